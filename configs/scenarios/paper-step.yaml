@@ -1,0 +1,17 @@
+description: >
+  Section 5.1's position step: [x, y, z] up by [10, 10, 10] m at t = 1 s from hover at
+  5 m, as the paper's tuning runs (with its random lumped disturbance on the position
+  channels), GPS at 50 Hz with noise and delay.
+duration_s: 10
+trajectory:
+  type: step
+  center_m: [0.0, 0.0, 5.0]
+  amplitude_m: [10.0, 10.0, 10.0]
+  step_time_s: 1.0
+  yaw_rad: 0.0
+environment:
+  wind: {mean_m_s: [0, 0, 0], gust_max_m_s: 0.0, turbulence: none, seed: 1}
+  gps: {rate_hz: 50, noise_std_m: 0.02, delay_s: 0.1}
+  lumped_disturbance: {accel_std_m_s2: 0.3, corr_time_s: 0.5}
+vehicle: x450
+plant_overrides: {}

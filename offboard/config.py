@@ -1,0 +1,415 @@
+"""Configs (YAML) loaded into typed, validated, frozen objects.
+
+An unknown key, a missing key or a value out of its bounds is a ConfigError whose message
+names the key and the file; the CLI prints it as one line and exits 2.
+"""
+import dataclasses
+import math
+import os
+from pathlib import Path
+from typing import Optional, Tuple
+
+import yaml
+
+CONFIG_ROOT = Path(os.environ.get("OFFBOARD_CONFIGS", Path(__file__).resolve().parent.parent / "configs"))
+
+
+class ConfigError(ValueError):
+    """A config that cannot be used; the message is one line naming file and key."""
+
+
+# ----------------------------------------------------------------------------- helpers
+
+def _read_yaml(path):
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read: {exc.strerror}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark else ""
+        raise ConfigError(f"{path}: malformed YAML{where}: {getattr(exc, 'problem', exc)}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping of keys at the top level")
+    return data
+
+
+def resolve(kind, name_or_path):
+    """A config named by its stem in configs/<kind>/, or given as a path."""
+    candidate = Path(name_or_path)
+    if candidate.suffix in (".yaml", ".yml") or candidate.exists():
+        if not candidate.exists():
+            raise ConfigError(f"{candidate}: no such {kind[:-1]} file")
+        return candidate
+    path = CONFIG_ROOT / kind / f"{name_or_path}.yaml"
+    if not path.exists():
+        known = sorted(p.stem for p in (CONFIG_ROOT / kind).glob("*.yaml"))
+        raise ConfigError(f"unknown {kind[:-1]} '{name_or_path}' (known: {', '.join(known)})")
+    return path
+
+
+class _Reader:
+    """Reads one mapping, tracking which keys were used so unknown ones are reported."""
+
+    def __init__(self, data, path, where=""):
+        if not isinstance(data, dict):
+            raise ConfigError(f"{path}: '{where or 'top level'}' must be a mapping")
+        self.data, self.path, self.where = data, path, where
+        self.used = set()
+
+    def _key(self, key):
+        return f"{self.where}.{key}" if self.where else key
+
+    def has(self, key):
+        return key in self.data
+
+    def raw(self, key, default=dataclasses.MISSING):
+        self.used.add(key)
+        if key not in self.data:
+            if default is dataclasses.MISSING:
+                raise ConfigError(f"{self.path}: missing key '{self._key(key)}'")
+            return default
+        return self.data[key]
+
+    def number(self, key, default=dataclasses.MISSING, lo=None, hi=None, lo_open=False):
+        value = self.raw(key, default)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ConfigError(f"{self.path}: '{self._key(key)}' must be a finite number, got {value!r}")
+        value = float(value)
+        if lo is not None and (value < lo or (lo_open and value == lo)):
+            rel = ">" if lo_open else ">="
+            raise ConfigError(f"{self.path}: '{self._key(key)}' must be {rel} {lo:g}, got {value:g}")
+        if hi is not None and value > hi:
+            raise ConfigError(f"{self.path}: '{self._key(key)}' must be <= {hi:g}, got {value:g}")
+        return value
+
+    def positive(self, key, default=dataclasses.MISSING):
+        return self.number(key, default, lo=0.0, lo_open=True)
+
+    def vector(self, key, length=3, default=dataclasses.MISSING, lo=None, lo_open=False):
+        value = self.raw(key, default)
+        if not isinstance(value, (list, tuple)) or len(value) != length:
+            raise ConfigError(f"{self.path}: '{self._key(key)}' must be a list of {length} numbers")
+        sub = _Reader({str(i): v for i, v in enumerate(value)}, self.path, self._key(key))
+        return tuple(sub.number(str(i), lo=lo, lo_open=lo_open) for i in range(length))
+
+    def text(self, key, default=dataclasses.MISSING, choices=None):
+        value = self.raw(key, default)
+        if not isinstance(value, str):
+            raise ConfigError(f"{self.path}: '{self._key(key)}' must be a string")
+        if choices is not None and value not in choices:
+            raise ConfigError(f"{self.path}: '{self._key(key)}' must be one of {', '.join(choices)}, got '{value}'")
+        return value
+
+    def flag(self, key, default=dataclasses.MISSING):
+        value = self.raw(key, default)
+        if not isinstance(value, bool):
+            raise ConfigError(f"{self.path}: '{self._key(key)}' must be true or false")
+        return value
+
+    def sub(self, key, default=dataclasses.MISSING):
+        value = self.raw(key, default)
+        return _Reader(value if value is not None else {}, self.path, self._key(key))
+
+    def done(self):
+        unknown = sorted(set(self.data) - self.used)
+        if unknown:
+            raise ConfigError(f"{self.path}: unknown key '{self._key(unknown[0])}'")
+
+
+# ----------------------------------------------------------------------------- vehicle
+
+VEHICLE_KEYS = ("mass_kg", "inertia_kg_m2", "arm_length_m", "thrust_coeff", "moment_coeff",
+                "drag_coeff", "motor_max_rad_s", "motor_min_rad_s", "motor_time_constant_s")
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleConfig:
+    name: str
+    mass_kg: float
+    inertia_kg_m2: Tuple[float, float, float]
+    arm_length_m: float
+    thrust_coeff: float
+    moment_coeff: float
+    drag_coeff: Tuple[float, float, float]
+    motor_max_rad_s: float
+    motor_min_rad_s: float
+    motor_time_constant_s: float
+
+
+def _vehicle_from(r, name):
+    cfg = VehicleConfig(
+        name=name,
+        mass_kg=r.positive("mass_kg"),
+        inertia_kg_m2=r.vector("inertia_kg_m2", lo=0.0, lo_open=True),
+        arm_length_m=r.positive("arm_length_m"),
+        thrust_coeff=r.positive("thrust_coeff"),
+        moment_coeff=r.positive("moment_coeff"),
+        drag_coeff=r.vector("drag_coeff", lo=0.0),
+        motor_max_rad_s=r.positive("motor_max_rad_s"),
+        motor_min_rad_s=r.number("motor_min_rad_s", lo=0.0),
+        motor_time_constant_s=r.positive("motor_time_constant_s"),
+    )
+    if cfg.motor_min_rad_s >= cfg.motor_max_rad_s:
+        raise ConfigError(f"{r.path}: 'motor_min_rad_s' must be below 'motor_max_rad_s'")
+    if 4 * cfg.thrust_coeff * cfg.motor_max_rad_s ** 2 <= cfg.mass_kg * 9.80665:
+        raise ConfigError(f"{r.path}: the motors cannot lift the vehicle (4 k_t w_max^2 <= m g)")
+    return cfg
+
+
+def load_vehicle(name_or_path):
+    path = resolve("vehicles", name_or_path)
+    r = _Reader(_read_yaml(path), path)
+    r.raw("description", "")
+    r.raw("assumptions", None)
+    cfg = _vehicle_from(r, path.stem)
+    r.done()
+    return cfg
+
+
+def apply_overrides(vehicle, overrides, path):
+    """The plant's vehicle: the model with plant_overrides applied (the keys of a vehicle)."""
+    if not overrides:
+        return vehicle
+    merged = {k: getattr(vehicle, k) for k in VEHICLE_KEYS}
+    for key, value in overrides.items():
+        if key not in VEHICLE_KEYS:
+            raise ConfigError(f"{path}: unknown key 'plant_overrides.{key}'")
+        merged[key] = value
+    r = _Reader(merged, path, "plant_overrides")
+    cfg = _vehicle_from(r, vehicle.name + "+overrides")
+    return cfg
+
+
+# ----------------------------------------------------------------------------- scenario
+
+PLANT_RATE_HZ = 1000.0
+TRAJECTORY_TYPES = ("lissajous", "circle", "figure8", "step", "hover")
+
+
+@dataclasses.dataclass(frozen=True)
+class TrajectoryConfig:
+    type: str
+    center_m: Tuple[float, float, float]
+    amplitude_m: Tuple[float, float, float]
+    omega_rad_s: Tuple[float, float, float]
+    phase_rad: Tuple[float, float, float]
+    yaw_rad: float
+    step_time_s: float
+
+
+@dataclasses.dataclass(frozen=True)
+class WindConfig:
+    mean_m_s: Tuple[float, float, float]
+    gust_max_m_s: float
+    turbulence: str                 # dryden | none
+    seed: int
+    turbulence_intensity_m_s: float  # sigma of horizontal Dryden turbulence
+    turbulence_speed_m_s: float      # airspeed that carries the frozen turbulence field
+    gust_rate_hz: float              # mean rate of discrete 1-cosine gusts
+    gust_duration_s: Tuple[float, float]
+
+
+@dataclasses.dataclass(frozen=True)
+class GpsConfig:
+    rate_hz: float
+    noise_std_m: float
+    delay_s: float
+    velocity_noise_std_m_s: float
+
+
+@dataclasses.dataclass(frozen=True)
+class ImuConfig:
+    rate_hz: float
+    attitude_noise_std_rad: float
+    gyro_noise_std_rad_s: float
+
+
+@dataclasses.dataclass(frozen=True)
+class LumpedDisturbanceConfig:
+    accel_std_m_s2: float
+    corr_time_s: float
+
+
+@dataclasses.dataclass(frozen=True)
+class ScenarioConfig:
+    name: str
+    path: str
+    duration_s: float
+    trajectory: TrajectoryConfig
+    wind: WindConfig
+    gps: GpsConfig
+    imu: ImuConfig
+    lumped: LumpedDisturbanceConfig
+    vehicle: VehicleConfig          # the model the controller knows
+    plant: VehicleConfig            # the vehicle that flies (model + plant_overrides)
+
+    def with_seed(self, seed):
+        return dataclasses.replace(self, wind=dataclasses.replace(self.wind, seed=int(seed)))
+
+
+def load_scenario(name_or_path):
+    path = resolve("scenarios", name_or_path)
+    r = _Reader(_read_yaml(path), path)
+    r.raw("description", "")
+    duration = r.positive("duration_s")
+
+    t = r.sub("trajectory")
+    traj = TrajectoryConfig(
+        type=t.text("type", choices=TRAJECTORY_TYPES),
+        center_m=t.vector("center_m"),
+        amplitude_m=t.vector("amplitude_m", default=(0.0, 0.0, 0.0)),
+        omega_rad_s=t.vector("omega_rad_s", default=(0.0, 0.0, 0.0)),
+        phase_rad=t.vector("phase_rad", default=(0.0, 0.0, 0.0)),
+        yaw_rad=t.number("yaw_rad", default=0.0),
+        step_time_s=t.number("step_time_s", default=1.0, lo=0.0),
+    )
+    t.done()
+
+    env = r.sub("environment")
+    w = env.sub("wind")
+    gust_max = w.number("gust_max_m_s", lo=0.0)
+    seed = w.raw("seed", 1)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"{path}: 'environment.wind.seed' must be a non-negative integer")
+    wind = WindConfig(
+        mean_m_s=w.vector("mean_m_s"),
+        gust_max_m_s=gust_max,
+        turbulence=w.text("turbulence", default="dryden", choices=("dryden", "none")),
+        seed=seed,
+        turbulence_intensity_m_s=w.number("turbulence_intensity_m_s", default=gust_max / 4.0, lo=0.0),
+        turbulence_speed_m_s=w.positive("turbulence_speed_m_s", default=5.0),
+        gust_rate_hz=w.number("gust_rate_hz", default=0.2, lo=0.0),
+        gust_duration_s=w.vector("gust_duration_s", length=2, default=(1.0, 3.0), lo=0.0, lo_open=True),
+    )
+    w.done()
+    g = env.sub("gps")
+    gps = GpsConfig(rate_hz=g.positive("rate_hz"), noise_std_m=g.number("noise_std_m", lo=0.0),
+                    delay_s=g.number("delay_s", lo=0.0, hi=2.0),
+                    velocity_noise_std_m_s=g.number("velocity_noise_std_m_s", default=0.05, lo=0.0))
+    g.done()
+    i = env.sub("imu", {})
+    imu = ImuConfig(rate_hz=i.positive("rate_hz", default=250.0),
+                    attitude_noise_std_rad=i.number("attitude_noise_std_rad", default=0.002, lo=0.0),
+                    gyro_noise_std_rad_s=i.number("gyro_noise_std_rad_s", default=0.005, lo=0.0))
+    i.done()
+    ld = env.sub("lumped_disturbance", {})
+    lumped = LumpedDisturbanceConfig(accel_std_m_s2=ld.number("accel_std_m_s2", default=0.0, lo=0.0),
+                                     corr_time_s=ld.positive("corr_time_s", default=0.5))
+    ld.done()
+    env.done()
+
+    vehicle = load_vehicle(r.text("vehicle", default="x450"))
+    overrides = r.raw("plant_overrides", {}) or {}
+    if not isinstance(overrides, dict):
+        raise ConfigError(f"{path}: 'plant_overrides' must be a mapping")
+    plant = apply_overrides(vehicle, overrides, path)
+    r.done()
+    for key, rate in (("gps", gps.rate_hz), ("imu", imu.rate_hz)):
+        steps = PLANT_RATE_HZ / rate
+        if rate > PLANT_RATE_HZ or abs(steps - round(steps)) > 1e-9:
+            raise ConfigError(f"{path}: 'environment.{key}.rate_hz' must divide {PLANT_RATE_HZ:g} Hz (the plant rate)")
+    return ScenarioConfig(name=path.stem, path=str(path), duration_s=duration, trajectory=traj,
+                          wind=wind, gps=gps, imu=imu, lumped=lumped, vehicle=vehicle, plant=plant)
+
+
+def _is_path(value):
+    return isinstance(value, str) and (value.endswith(".yaml") or "/" in value)
+
+
+# ----------------------------------------------------------------------------- controller
+
+CONTROLLER_NAMES = ("ladrc-cism", "ladrc", "pid")
+POSITION_AXES = ("x", "y", "z")
+ATTITUDE_AXES = ("roll", "pitch", "yaw")
+
+# Gain fields per law, each with its lower bound (exclusive 0 = strictly positive).
+LADRC_FIELDS = {"omega_o_rad_s": "positive", "omega_c_rad_s": "positive", "b0": "positive"}
+CISM_FIELDS = {"k0": "positive", "k1": "positive", "k": "positive", "mu": "positive"}
+PID_POSITION_FIELDS = {"kp_pos": "positive", "kp_vel": "positive", "ki_vel": "nonneg", "kd_vel": "nonneg"}
+PID_ATTITUDE_FIELDS = {"kp_att": "positive", "kp_rate": "positive", "ki_rate": "nonneg", "kd_rate": "nonneg"}
+
+LAWS = {
+    # controller name: (position law, attitude law)
+    "ladrc-cism": (("ladrc", LADRC_FIELDS), ("cism", CISM_FIELDS)),
+    "ladrc": (("ladrc", LADRC_FIELDS), ("ladrc", LADRC_FIELDS)),
+    "pid": (("pid", PID_POSITION_FIELDS), ("pid", PID_ATTITUDE_FIELDS)),
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class Limits:
+    tilt_max_rad: float
+    speed_max_m_s: float        # PID velocity setpoint limit (as MPC_XY_VEL_MAX)
+    rate_max_rad_s: float       # PID rate setpoint limit (as MC_ROLLRATE_MAX)
+    ang_accel_max_rad_s2: Tuple[float, float, float]  # attitude-law output limits
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerConfig:
+    """A controller name and its gains: per axis, a dict of the law's fields."""
+    name: str
+    path: str
+    reference_feedforward: bool
+    position: dict              # axis -> {field: value}
+    attitude: dict
+    limits: Limits
+    origin: str
+
+    def to_yaml_dict(self):
+        lim = self.limits
+        return {
+            "controller": self.name,
+            "origin": self.origin,
+            "reference_feedforward": self.reference_feedforward,
+            "position": {a: dict(g) for a, g in self.position.items()},
+            "attitude": {a: dict(g) for a, g in self.attitude.items()},
+            "limits": {"tilt_max_rad": lim.tilt_max_rad, "speed_max_m_s": lim.speed_max_m_s,
+                       "rate_max_rad_s": lim.rate_max_rad_s,
+                       "ang_accel_max_rad_s2": list(lim.ang_accel_max_rad_s2)},
+        }
+
+
+def _gains(r, axes, fields):
+    out = {}
+    for axis in axes:
+        a = r.sub(axis)
+        out[axis] = {f: (a.positive(f) if kind == "positive" else a.number(f, lo=0.0)) for f, kind in fields.items()}
+        a.done()
+    r.done()
+    return out
+
+
+def load_controller(name_or_path):
+    """A bare name means that controller with the gains in configs/controllers/NAME.yaml."""
+    if name_or_path not in CONTROLLER_NAMES and not _is_path(name_or_path) and not Path(name_or_path).exists():
+        raise ConfigError(f"unknown controller '{name_or_path}' (known: {', '.join(CONTROLLER_NAMES)}, or a controller YAML path)")
+    path = resolve("controllers", name_or_path)
+    r = _Reader(_read_yaml(path), path)
+    name = r.text("controller", choices=CONTROLLER_NAMES)
+    (_, pos_fields), (_, att_fields) = LAWS[name]
+    lim = r.sub("limits", {})
+    limits = Limits(tilt_max_rad=lim.number("tilt_max_rad", default=0.6, lo=0.05, hi=1.4),
+                    speed_max_m_s=lim.positive("speed_max_m_s", default=5.0),
+                    rate_max_rad_s=lim.positive("rate_max_rad_s", default=3.8),
+                    ang_accel_max_rad_s2=lim.vector("ang_accel_max_rad_s2", default=(200.0, 200.0, 20.0), lo=0.0, lo_open=True))
+    lim.done()
+    cfg = ControllerConfig(
+        name=name, path=str(path),
+        reference_feedforward=r.flag("reference_feedforward", default=True),
+        position=_gains(r.sub("position"), POSITION_AXES, pos_fields),
+        attitude=_gains(r.sub("attitude"), ATTITUDE_AXES, att_fields),
+        limits=limits,
+        origin=str(r.raw("origin", "")),
+    )
+    r.raw("description", "")
+    r.done()
+    return cfg
+
+
+def controller_from_gains(base, position, attitude, origin):
+    """A copy of controller config `base` with other gains (used by the tuner)."""
+    return dataclasses.replace(base, position=position, attitude=attitude, origin=origin, path="")

@@ -1,0 +1,178 @@
+"""The control laws, pure: measurements, references and a time step in, commands out.
+
+No I/O, no clocks, no MAVLink. Every value may be a float (one vehicle) or a numpy array
+of shape (N,) (a batch); see ``offboard.ops``. Equation numbers refer to the paper
+(shared/seed), errata are marked where the code differs from the print.
+
+Frames: ENU world (z up), FLU body, ZYX Euler angles (the paper's model). Positive pitch
+tilts thrust towards +x, positive roll towards -y at zero yaw.
+"""
+from offboard import ops
+
+GRAVITY_M_S2 = 9.80665
+
+
+# --------------------------------------------------------------------------------------
+# LESO + LADRC, eqs. (8)-(22)
+# --------------------------------------------------------------------------------------
+
+class LesoCoefficients:
+    """Discrete LESO for one channel, eq. (13) with bandwidth gains eqs. (14)-(16).
+
+    The continuous observer (s + w_o)^3 is discretised as a *current* estimator on the
+    exact zero-order-hold model of the integrator chain (Miklosovic, Radke, Gao, "Discrete
+    implementation and generalization of the extended state observer", ACC 2006): the
+    observer poles sit at z = exp(-w_o T), so it is stable for every w_o T, unlike forward
+    Euler which diverges once w_o T exceeds about 1.
+    """
+
+    __slots__ = ("dt_s", "b0", "l1", "l2", "l3", "half_dt2")
+
+    def __init__(self, omega_o_rad_s, b0, dt_s):
+        beta = ops.exp(-omega_o_rad_s * dt_s)
+        one_minus = 1.0 - beta
+        self.dt_s = dt_s
+        self.b0 = b0
+        self.l1 = 1.0 - beta * beta * beta
+        self.l2 = 1.5 * one_minus * one_minus * (1.0 + beta) / dt_s
+        self.l3 = one_minus * one_minus * one_minus / (dt_s * dt_s)
+        self.half_dt2 = 0.5 * dt_s * dt_s
+
+
+def leso_initial_state(y, y_dot, u_applied, b0):
+    """Start the observer at the first measurement in equilibrium (bumpless, no jump).
+
+    z3 = -b0 u makes z2' = z3 + b0 u = 0, so the first command equals the one applied.
+    """
+    return (y, y_dot, -b0 * u_applied)
+
+
+def leso_correct(z, y, c):
+    """Measurement update with the new sample y: z_k = z_k^- + L (y_k - z1_k^-)."""
+    z1, z2, z3 = z
+    err = y - z1
+    return (z1 + c.l1 * err, z2 + c.l2 * err, z3 + c.l3 * err)
+
+
+def leso_predict(z, u_applied, c):
+    """Time update over one sample with the command actually applied (after saturation),
+    held constant (ZOH): eq. (10) integrated exactly with z3 constant over the step."""
+    z1, z2, z3 = z
+    acc = z3 + c.b0 * u_applied
+    return (z1 + c.dt_s * z2 + c.half_dt2 * acc, z2 + c.dt_s * acc, z3)
+
+
+def ladrc_command(z, ref, ref_dot, ref_ddot, omega_c_rad_s, b0):
+    """LADRC control law, eqs. (17), (20), (22).
+
+    u0 = w_c^2 (r - z1) + 2 w_c (r' - z2) + r''; the paper's eq. (20) is the case
+    r' = r'' = 0 (pass zeros for no reference feedforward). u = (u0 - z3) / b0.
+    """
+    z1, z2, z3 = z
+    u0 = omega_c_rad_s * omega_c_rad_s * (ref - z1) + 2.0 * omega_c_rad_s * (ref_dot - z2) + ref_ddot
+    return (u0 - z3) / b0
+
+
+# --------------------------------------------------------------------------------------
+# CISM, conditional-integrator sliding mode, eqs. (30)-(33), (40)-(44)
+# --------------------------------------------------------------------------------------
+
+class CismCoefficients:
+    __slots__ = ("k0", "k1", "k", "mu", "decay", "gain")
+
+    def __init__(self, k0, k1, k, mu, dt_s):
+        self.k0, self.k1, self.k, self.mu = k0, k1, k, mu
+        # eq. (31)/(42), sigma' = -k0 sigma + mu tanh(s/mu), integrated exactly over the
+        # step with tanh(s/mu) held: stable for any k0 T.
+        self.decay = ops.exp(-k0 * dt_s)
+        self.gain = (1.0 - self.decay) / k0
+
+
+def cism_command(sigma, err, err_dot, ref_ddot, c):
+    """One CISM step for one axis: returns (angular acceleration demand, sigma_next, s).
+
+    err = angle - angle_ref (eq. 40). s = k0 sigma + k1 e + e' (eq. 30). Erratum: eq. (41)
+    prints k1 e' + e'' where eq. (30) and the derivation (43)-(44) need k1 e + e'.
+    Demand, eq. (44) divided by the inertia: r'' + k0^2 sigma - k0 mu tanh(s/mu) - k1 e' + v,
+    v = -k tanh(s/mu) (eq. 33). This gives s' = -k tanh(s/mu) on the model (eq. 34).
+    """
+    k0 = c.k0
+    s = k0 * sigma + c.k1 * err + err_dot
+    sat = ops.tanh(s / c.mu)
+    accel = ref_ddot + k0 * k0 * sigma - k0 * c.mu * sat - c.k1 * err_dot - c.k * sat
+    sigma_next = c.decay * sigma + c.gain * c.mu * sat
+    return accel, sigma_next, s
+
+
+# --------------------------------------------------------------------------------------
+# PID, as PX4's multicopter cascade does it
+# --------------------------------------------------------------------------------------
+
+def pid_command(integral, err, err_dot, kp, ki, kd, dt_s, saturation_excess, anti_windup_gain):
+    """One PID step with tracking anti-windup (Rundqwist 1990, as PX4's PositionControl).
+
+    saturation_excess = command - command applied, from the previous step: while the output
+    saturates, the integrator is driven so as to unsaturate it. Returns (command, integral).
+    """
+    integral = integral + (err - anti_windup_gain * saturation_excess) * dt_s
+    return kp * err + ki * integral + kd * err_dot, integral
+
+
+# --------------------------------------------------------------------------------------
+# Desired acceleration and yaw -> collective thrust and roll/pitch references
+# --------------------------------------------------------------------------------------
+
+def thrust_attitude_from_acceleration(ax, ay, az, yaw, mass_kg, thrust_min_n, thrust_max_n, tilt_max_rad):
+    """Exact inversion of m p'' = R T e3 - m g e3 (eq. 2), not the small-angle eq. (7).
+
+    Limits as PX4 prioritises them: the vertical thrust component is kept within
+    [thrust_min, thrust_max] first, then the horizontal component is shortened to respect
+    the tilt limit and the total thrust limit. Returns (roll, pitch, thrust_n, ax_applied,
+    ay_applied, az_applied): the last three are what the limited thrust vector produces,
+    for the observers (feed them the command actually applied).
+    """
+    fx = mass_kg * ax
+    fy = mass_kg * ay
+    fz = ops.clip(mass_kg * (az + GRAVITY_M_S2), thrust_min_n, thrust_max_n)
+    f_xy = ops.sqrt(fx * fx + fy * fy)
+    f_xy_max = ops.minimum(fz * ops.tan(tilt_max_rad),
+                           ops.sqrt(ops.maximum(thrust_max_n * thrust_max_n - fz * fz, 0.0)))
+    scale = ops.minimum(1.0, f_xy_max / ops.maximum(f_xy, 1e-9))
+    fx = fx * scale
+    fy = fy * scale
+    thrust_n = ops.sqrt(fx * fx + fy * fy + fz * fz)
+    roll, pitch = roll_pitch_from_thrust_direction(fx, fy, fz, yaw)
+    inv_m = 1.0 / mass_kg
+    return roll, pitch, thrust_n, fx * inv_m, fy * inv_m, fz * inv_m - GRAVITY_M_S2
+
+
+def roll_pitch_from_thrust_direction(fx, fy, fz, yaw):
+    """Roll and pitch (ZYX) that point body z along (fx, fy, fz) at the given yaw.
+
+    Body z in the world is R e3 = Rz(yaw) (c_roll s_pitch, -s_roll, c_roll c_pitch) (eq. 3's
+    third column, eq. 3 being body-to-earth despite its label). Undo the yaw, then read the
+    two angles off.
+    """
+    cy = ops.cos(yaw)
+    sy = ops.sin(yaw)
+    bx = cy * fx + sy * fy
+    by = -sy * fx + cy * fy
+    roll = ops.atan2(-by, ops.sqrt(bx * bx + fz * fz))
+    pitch = ops.atan2(bx, fz)
+    return roll, pitch
+
+
+def thrust_direction(roll, pitch, yaw):
+    """Unit body z axis in the world, the third column of eq. (3)."""
+    cr, sr = ops.cos(roll), ops.sin(roll)
+    cp, sp = ops.cos(pitch), ops.sin(pitch)
+    cy, sy = ops.cos(yaw), ops.sin(yaw)
+    return (cr * sp * cy + sr * sy, cr * sp * sy - sr * cy, cr * cp)
+
+
+def euler_rates_from_body_rates(roll, pitch, p, q, r):
+    """ZYX Euler angle rates from FLU body rates (exact kinematics; pitch away from +-90 deg)."""
+    sr, cr = ops.sin(roll), ops.cos(roll)
+    cp = ops.cos(pitch)
+    tp = ops.sin(pitch) / cp
+    return (p + (sr * q + cr * r) * tp, cr * q - sr * r, (sr * q + cr * r) / cp)

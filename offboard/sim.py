@@ -1,0 +1,126 @@
+"""`offboard sim`: the closed loop in one process, one vehicle or a batch.
+
+Rates: plant 1 kHz (RK4), attitude loop at the IMU rate (250 Hz by default), position loop
+on each GPS sample (50 Hz), starting in hover at the trajectory's first point. The same
+function flies one vehicle (floats) or N vehicles (numpy arrays) with their own seeds and,
+for the tuner, their own gains.
+"""
+import numpy as np
+
+from offboard import ops
+from offboard.config import PLANT_RATE_HZ
+from offboard.controllers import Reference, make_controller
+from offboard.trajectory import Trajectory
+from sitl_plant import physics
+from sitl_plant.environment import Gps, Imu, LumpedDisturbance, Wind
+
+PLANT_DT_S = 1.0 / PLANT_RATE_HZ
+WIND_PERIOD_STEPS = 10  # wind and lumped disturbance updated at 100 Hz, held in between
+
+# Columns of the CSV log (DESIGN.md), in order; internals of the laws follow them.
+LOG_COLUMNS = ("t", "phase", "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw",
+               "x_ref", "y_ref", "z_ref", "roll_ref", "pitch_ref", "yaw_ref", "thrust_n",
+               "x_true", "y_true", "z_true", "roll_true", "pitch_true", "yaw_true",
+               "wind_x", "wind_y", "wind_z")
+
+
+def vehicle_model(cfg, n=None, overrides=None):
+    """physics.VehicleModel from a VehicleConfig; per-vehicle arrays where overrides give them."""
+    values = {k: getattr(cfg, k) for k in ("mass_kg", "inertia_kg_m2", "arm_length_m", "thrust_coeff",
+                                           "moment_coeff", "drag_coeff", "motor_max_rad_s",
+                                           "motor_min_rad_s", "motor_time_constant_s")}
+    if overrides:
+        values.update(overrides)
+    return physics.VehicleModel(**values)
+
+
+class SimResult:
+    """Logged samples (one row per position-loop sample) as arrays: columns[name] has shape
+    (rows,) for one vehicle or (rows, N) for a batch. Text column `phase` is all 'track'."""
+
+    def __init__(self, columns, internals, controller, scenario, seeds):
+        self.columns, self.internals = columns, internals
+        self.controller, self.scenario, self.seeds = controller, scenario, seeds
+
+    @property
+    def samples(self):
+        return len(self.columns["t"])
+
+
+def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internals=True):
+    """Fly `scenario` with `controller_cfg`.
+
+    seeds: None (the scenario's seed, one vehicle), an int (one vehicle), or a sequence of
+    ints (a batch of len(seeds) vehicles). controller_cfg gains may hold arrays (N,).
+    """
+    batch = seeds is not None and not isinstance(seeds, (int, np.integer))
+    if seeds is None:
+        seeds = scenario.wind.seed
+    n = len(seeds) if batch else None
+    like = np.zeros(n) if batch else 0.0
+    duration_s = scenario.duration_s if duration_s is None else duration_s
+
+    plant = vehicle_model(scenario.plant)
+    stepper = physics.RigidBodyStepper(plant, PLANT_DT_S)
+    autopilot_mixer_model = vehicle_model(scenario.vehicle)   # the mixer knows the model, not the plant
+
+    traj = Trajectory(scenario.trajectory)
+    pos0, _, _ = traj.at(0.0)
+    yaw0 = traj.yaw_rad
+    x = physics.hover_state(pos0[0] + like, pos0[1] + like, pos0[2] + like, yaw0 + like, plant)
+    # a heavier or lighter plant than the model starts at the model's hover motor speed:
+    # the mismatch is the controller's to find, as on a real take-off into hover
+    w_model = autopilot_mixer_model.hover_motor_rad_s
+    for i in (physics.M1, physics.M2, physics.M3, physics.M4):
+        x[i] = w_model + like
+
+    gps = Gps(scenario.gps, PLANT_DT_S, seeds, x)
+    imu = Imu(scenario.imu, PLANT_DT_S, seeds)
+    wind = Wind(scenario.wind, pos0[2], PLANT_DT_S * WIND_PERIOD_STEPS, seeds, like)
+    lumped = LumpedDisturbance(scenario.lumped, PLANT_DT_S * WIND_PERIOD_STEPS, seeds, like)
+
+    ctrl = make_controller(controller_cfg, scenario.vehicle,
+                           gps.period_steps * PLANT_DT_S, imu.period_steps * PLANT_DT_S)
+    att0 = physics.euler_from_state(x)
+    ctrl.reset((x[physics.PX], x[physics.PY], x[physics.PZ]), (like, like, like), att0)
+
+    steps = int(round(duration_s * PLANT_RATE_HZ))
+    gps_period, imu_period = gps.period_steps, imu.period_steps
+    rows = steps // gps_period + 1
+    cols = {c: np.empty((rows, n) if batch else rows) for c in LOG_COLUMNS if c != "phase"}
+    internals = {}
+    row = 0
+    motor_cmd = physics.mix(ctrl.target.thrust_n, 0.0 * like, 0.0 * like, 0.0 * like, autopilot_mixer_model)
+    wind_now = wind.value
+    dist_now = lumped.value
+    att = att0  # the attitude the controller last received
+    for i in range(steps + 1):
+        gps.record(i, x)
+        if i % imu_period == 0:
+            t = i * PLANT_DT_S
+            if i % gps_period == 0:
+                pos, vel = gps.sample()
+                rp, rv, ra = traj.at(t)
+                target = ctrl.update_position(pos, vel, Reference(rp, rv, ra, yaw0))
+                att_true = physics.euler_from_state(x)
+                values = (t, pos[0], pos[1], pos[2], vel[0], vel[1], vel[2]) + tuple(att) + (
+                    rp[0], rp[1], rp[2], target.roll, target.pitch, target.yaw, target.thrust_n,
+                    x[physics.PX], x[physics.PY], x[physics.PZ]) + att_true + wind_now
+                for name, value in zip(cols, values):
+                    cols[name][row] = value
+                if log_internals:
+                    for name, value in ctrl.internals().items():
+                        internals.setdefault(name, np.empty((rows, n) if batch else rows))[row] = value
+                row += 1
+                if i == steps:
+                    break
+            att, rate = imu.sample(x)
+            torque = ctrl.update_attitude(att, rate)
+            motor_cmd = physics.mix(ctrl.target.thrust_n, torque[0], torque[1], torque[2], autopilot_mixer_model)
+        if i % WIND_PERIOD_STEPS == 0:
+            wind_now = wind.step(i * PLANT_DT_S)
+            dist_now = lumped.step()
+        stepper.step(x, motor_cmd, wind_now, dist_now)
+    return SimResult({k: v[:row] for k, v in cols.items()}, {k: v[:row] for k, v in internals.items()},
+                     controller_cfg.name, scenario.name, seeds)
+

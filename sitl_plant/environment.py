@@ -1,0 +1,214 @@
+"""Seeded disturbances and sensors for one vehicle (floats) or a batch (arrays (N,)).
+
+Every random process draws from its own stream, derived from the vehicle's seed and the
+stream's name, so a batch of N vehicles with seeds s_i draws exactly what N single runs with
+those seeds draw, and one process's draws never shift another's.
+"""
+import math
+from collections import deque
+
+import numpy as np
+
+from offboard import ops
+from sitl_plant import physics
+
+STREAM_IDS = {"turbulence": 1, "gusts": 2, "gps": 3, "imu": 4, "lumped": 5}
+
+
+class NormalStream:
+    """Standard normal (or uniform [0, 1)) draws, `width` per call, drawn in blocks.
+
+    seeds: an int (one vehicle: `next()` returns a list of floats) or a sequence of ints
+    (a batch: `next()` returns a (width, N) array whose column i comes from seed i).
+    """
+
+    def __init__(self, seeds, stream, width, uniform=False, block=500):
+        self.batch = not isinstance(seeds, (int, np.integer))
+        seed_list = list(seeds) if self.batch else [int(seeds)]
+        self.rngs = [np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(s), STREAM_IDS[stream]])))
+                     for s in seed_list]
+        self.width, self.uniform, self.block = width, uniform, block
+        self._rows, self._next = None, block
+
+    def _draw(self, rng):
+        shape = (self.block, self.width)
+        return rng.random(shape) if self.uniform else rng.standard_normal(shape)
+
+    def next(self):
+        if self._next >= self.block:
+            if self.batch:
+                self._rows = np.stack([self._draw(r) for r in self.rngs], axis=-1)  # (block, width, N)
+            else:
+                self._rows = self._draw(self.rngs[0]).tolist()
+            self._next = 0
+        row = self._rows[self._next]
+        self._next += 1
+        return row
+
+
+def _zeros_like(like):
+    return np.zeros_like(like) if isinstance(like, np.ndarray) else 0.0
+
+
+class Wind:
+    """Wind = mean + Dryden turbulence + discrete 1-cosine gusts, deviation bounded by gust_max.
+
+    Dryden (MIL-F-8785C, low altitude): length scales L_w = h, L_u = L_v = h / (0.177 +
+    0.000823 h)^1.2 with h in feet; sigma_w = sigma_u (0.177 + 0.000823 h)^0.4. The frozen
+    turbulence field is carried past the vehicle at turbulence_speed_m_s (a hovering vehicle
+    has no airspeed of its own to sample it with). u is the first-order Dryden filter;
+    v and w its second-order (1 + sqrt3 tau s)/(1 + tau s)^2 form, realised as two
+    cascaded exact first-order lags, output scaled to the exact discrete variance.
+    Discrete gusts arrive as a Poisson process (gust_rate_hz), horizontal, random direction,
+    amplitude uniform in [gust_max/2, gust_max], duration uniform in gust_duration_s.
+    """
+
+    def __init__(self, cfg, altitude_m, dt_s, seeds, like):
+        self.cfg, self.dt_s = cfg, dt_s
+        self.mean = cfg.mean_m_s
+        self.gust_max = cfg.gust_max_m_s
+        self.turbulent = cfg.turbulence == "dryden" and cfg.turbulence_intensity_m_s > 0.0
+        h_ft = max(altitude_m, 1.0) / 0.3048
+        k = 0.177 + 0.000823 * h_ft
+        length_u_m = h_ft / k ** 1.2 * 0.3048
+        length_w_m = h_ft * 0.3048
+        sigma_u = cfg.turbulence_intensity_m_s
+        sigma_w = sigma_u * k ** 0.4
+        speed = cfg.turbulence_speed_m_s
+        self.alpha = [math.exp(-dt_s * speed / L) for L in (length_u_m, length_u_m, length_w_m)]
+        self.sigma = (sigma_u, sigma_u, sigma_w)
+        self.out_gain = [sigma_u * math.sqrt(1.0 - self.alpha[0] ** 2)]
+        for axis in (1, 2):
+            self.out_gain.append(self.sigma[axis] / math.sqrt(_second_order_variance(self.alpha[axis])))
+        zero = _zeros_like(like)
+        self.turb = [zero, zero, zero]       # first-order states (unit-variance drive)
+        self.turb2 = [zero, zero]            # second lag of v and w
+        self.gust_t0 = zero - 1e9
+        self.gust_duration = zero + 1.0
+        self.gust_ax, self.gust_ay = zero, zero
+        self.noise = NormalStream(seeds, "turbulence", 3) if self.turbulent else None
+        self.gust_draws = NormalStream(seeds, "gusts", 4, uniform=True) if self.gust_max > 0.0 and cfg.gust_rate_hz > 0.0 else None
+        self.value = (self.mean[0] + zero, self.mean[1] + zero, self.mean[2] + zero)
+
+    def step(self, t_s):
+        """Advance to time t_s (one call per dt_s); returns (wx, wy, wz) [m/s] ENU."""
+        gx = gy = gz = 0.0
+        if self.noise is not None:
+            n = self.noise.next()
+            a = self.alpha
+            tu = self.turb
+            # unit-variance first-order lags; v and w pass through a second lag
+            tu[0] = a[0] * tu[0] + n[0]
+            tu[1] = a[1] * tu[1] + n[1]
+            tu[2] = a[2] * tu[2] + n[2]
+            t2 = self.turb2
+            t2[0] = a[1] * t2[0] + (1.0 - a[1]) * tu[1]
+            t2[1] = a[2] * t2[1] + (1.0 - a[2]) * tu[2]
+            sq3 = math.sqrt(3.0)
+            gx = self.out_gain[0] * tu[0]
+            gy = self.out_gain[1] * (sq3 * tu[1] + (1.0 - sq3) * t2[0])
+            gz = self.out_gain[2] * (sq3 * tu[2] + (1.0 - sq3) * t2[1])
+        if self.gust_draws is not None:
+            u = self.gust_draws.next()
+            c = self.cfg
+            idle = (t_s - self.gust_t0) >= self.gust_duration
+            start = (u[0] < c.gust_rate_hz * self.dt_s) & idle
+            amp = self.gust_max * (0.5 + 0.5 * u[1])
+            heading = 2.0 * math.pi * u[2]
+            lo, hi = c.gust_duration_s
+            self.gust_t0 = ops.where(start, t_s, self.gust_t0)
+            self.gust_duration = ops.where(start, lo + (hi - lo) * u[3], self.gust_duration)
+            self.gust_ax = ops.where(start, amp * ops.cos(heading), self.gust_ax)
+            self.gust_ay = ops.where(start, amp * ops.sin(heading), self.gust_ay)
+            phase = (t_s - self.gust_t0) / self.gust_duration
+            shape = ops.where(phase < 1.0, 0.5 - 0.5 * ops.cos(2.0 * math.pi * phase), 0.0)
+            gx = gx + shape * self.gust_ax
+            gy = gy + shape * self.gust_ay
+        if self.gust_max > 0.0:
+            norm = ops.sqrt(gx * gx + gy * gy + gz * gz)
+            scale = ops.minimum(1.0, self.gust_max / ops.maximum(norm, 1e-9))
+            gx, gy, gz = gx * scale, gy * scale, gz * scale
+        else:
+            gx = gy = gz = 0.0
+        self.value = (self.mean[0] + gx, self.mean[1] + gy, self.mean[2] + gz)
+        return self.value
+
+
+def _second_order_variance(alpha):
+    """Stationary variance of sqrt3 s1 + (1 - sqrt3) s2 for s1' = a s1 + n, s2' = a s2 + (1-a) s1."""
+    A = np.array([[alpha, 0.0], [(1.0 - alpha) * alpha, alpha]])
+    B = np.array([[1.0], [1.0 - alpha]])
+    # discrete Lyapunov equation P = A P A' + B B', solved as vec(P) = (I - A kron A)^-1 vec(BB')
+    P = np.linalg.solve(np.eye(4) - np.kron(A, A), (B @ B.T).reshape(4)).reshape(2, 2)
+    c = np.array([math.sqrt(3.0), 1.0 - math.sqrt(3.0)])
+    return float(c @ P @ c)
+
+
+class LumpedDisturbance:
+    """The paper's random lumped disturbance on the position channels: a first-order
+    Gauss-Markov acceleration [m/s^2] per axis (std, correlation time), seeded."""
+
+    def __init__(self, cfg, dt_s, seeds, like):
+        zero = _zeros_like(like)
+        self.active = cfg.accel_std_m_s2 > 0.0
+        self.alpha = math.exp(-dt_s / cfg.corr_time_s)
+        self.drive = cfg.accel_std_m_s2 * math.sqrt(1.0 - self.alpha ** 2)
+        self.value = (zero, zero, zero)
+        self.noise = NormalStream(seeds, "lumped", 3) if self.active else None
+
+    def step(self):
+        if self.active:
+            n = self.noise.next()
+            a, d = self.alpha, self.drive
+            self.value = (a * self.value[0] + d * n[0], a * self.value[1] + d * n[1], a * self.value[2] + d * n[2])
+        return self.value
+
+
+class Gps:
+    """GPS position and velocity at rate_hz, delayed by delay_s, with white noise.
+
+    The sample delivered at t is the truth at t - delay_s (before t = delay_s, the initial
+    hover state), plus noise. Call `record(i, x)` before each plant step i and `sample(i)`
+    at steps that are multiples of period_steps.
+    """
+
+    def __init__(self, cfg, plant_dt_s, seeds, initial_state):
+        self.cfg = cfg
+        self.period_steps = int(round(1.0 / (cfg.rate_hz * plant_dt_s)))
+        self.delay_steps = int(round(cfg.delay_s / plant_dt_s))
+        snapshot = _truth(initial_state)
+        self.fifo = deque(snapshot for _ in range(-(-self.delay_steps // self.period_steps)))
+        self.noise = NormalStream(seeds, "gps", 6)
+
+    def record(self, step, x):
+        if (step + self.delay_steps) % self.period_steps == 0:
+            self.fifo.append(_truth(x))
+
+    def sample(self):
+        """((x, y, z), (vx, vy, vz)) measured, ENU."""
+        p = self.fifo.popleft()
+        n = self.noise.next()
+        sp, sv = self.cfg.noise_std_m, self.cfg.velocity_noise_std_m_s
+        return ((p[0] + sp * n[0], p[1] + sp * n[1], p[2] + sp * n[2]),
+                (p[3] + sv * n[3], p[4] + sv * n[4], p[5] + sv * n[5]))
+
+
+def _truth(x):
+    return (x[physics.PX], x[physics.PY], x[physics.PZ], x[physics.VX], x[physics.VY], x[physics.VZ])
+
+
+class Imu:
+    """Attitude (ZYX Euler, as the autopilot's estimator reports it) and FLU body rates,
+    with white noise, at the IMU rate, undelayed."""
+
+    def __init__(self, cfg, plant_dt_s, seeds):
+        self.cfg = cfg
+        self.period_steps = int(round(1.0 / (cfg.rate_hz * plant_dt_s)))
+        self.noise = NormalStream(seeds, "imu", 6)
+
+    def sample(self, x):
+        roll, pitch, yaw = physics.euler_from_state(x)
+        n = self.noise.next()
+        sa, sg = self.cfg.attitude_noise_std_rad, self.cfg.gyro_noise_std_rad_s
+        return ((roll + sa * n[0], pitch + sa * n[1], ops.wrap_pi(yaw + sa * n[2])),
+                (x[physics.WX] + sg * n[3], x[physics.WY] + sg * n[4], x[physics.WZ] + sg * n[5]))
