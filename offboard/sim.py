@@ -47,11 +47,12 @@ class SimResult:
         return len(self.columns["t"])
 
 
-def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internals=True):
+def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internals=True, compiled=True):
     """Fly `scenario` with `controller_cfg`.
 
     seeds: None (the scenario's seed, one vehicle), an int (one vehicle), or a sequence of
     ints (a batch of len(seeds) vehicles). controller_cfg gains may hold arrays (N,).
+    compiled: step a batch's physics with numba when it is installed (same source).
     """
     batch = seeds is not None and not isinstance(seeds, (int, np.integer))
     if seeds is None:
@@ -61,18 +62,18 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
     duration_s = scenario.duration_s if duration_s is None else duration_s
 
     plant = vehicle_model(scenario.plant)
-    stepper = physics.RigidBodyStepper(plant, PLANT_DT_S)
+    stepper = physics.RigidBodyStepper(plant, PLANT_DT_S, n=n, compiled=compiled)
     autopilot_mixer_model = vehicle_model(scenario.vehicle)   # the mixer knows the model, not the plant
 
     traj = Trajectory(scenario.trajectory)
     pos0, _, _ = traj.at(0.0)
     yaw0 = traj.yaw_rad
-    x = physics.hover_state(pos0[0] + like, pos0[1] + like, pos0[2] + like, yaw0 + like, plant)
+    x = physics.hover_state(pos0[0], pos0[1], pos0[2], yaw0, plant, n=n)
     # a heavier or lighter plant than the model starts at the model's hover motor speed:
     # the mismatch is the controller's to find, as on a real take-off into hover
     w_model = autopilot_mixer_model.hover_motor_rad_s
     for i in (physics.M1, physics.M2, physics.M3, physics.M4):
-        x[i] = w_model + like
+        x[i] = w_model
 
     gps = Gps(scenario.gps, PLANT_DT_S, seeds, x)
     imu = Imu(scenario.imu, PLANT_DT_S, seeds)

@@ -37,7 +37,8 @@ class NormalStream:
     def next(self):
         if self._next >= self.block:
             if self.batch:
-                self._rows = np.stack([self._draw(r) for r in self.rngs], axis=-1)  # (block, width, N)
+                # (N, block, width): contiguous copies; a row is read as a (width, N) view
+                self._rows = np.stack([self._draw(r) for r in self.rngs]).transpose(1, 2, 0)
             else:
                 self._rows = self._draw(self.rngs[0]).tolist()
             self._next = 0
@@ -194,6 +195,9 @@ class Gps:
 
 
 def _truth(x):
+    # a batch state is stepped in place: keep copies, not views of its rows
+    if isinstance(x, np.ndarray):
+        return tuple(x[i].copy() for i in (physics.PX, physics.PY, physics.PZ, physics.VX, physics.VY, physics.VZ))
     return (x[physics.PX], x[physics.PY], x[physics.PZ], x[physics.VX], x[physics.VY], x[physics.VZ])
 
 

@@ -92,96 +92,84 @@ def mix(thrust_n, tx, ty, tz, v):
             ops.sqrt(ops.clip(u3 - yaw, lo, hi)), ops.sqrt(ops.clip(u4 + yaw, lo, hi)))
 
 
-def _rigid_body_rates(vx, vy, vz, qw, qx, qy, qz, wx, wy, wz, f):
-    """Derivatives of (v, q, w) for the held inputs f = _Inputs. Pure function of its args."""
-    avx, avy, avz = vx - f.wind_x, vy - f.wind_y, vz - f.wind_z
-    # third column of R (body z in the world), times thrust / m
-    ax = f.thrust_per_mass * 2.0 * (qx * qz + qw * qy) - f.drag_x * avx * abs(avx) + f.dist_x
-    ay = f.thrust_per_mass * 2.0 * (qy * qz - qw * qx) - f.drag_y * avy * abs(avy) + f.dist_y
-    az = (f.thrust_per_mass * (1.0 - 2.0 * (qx * qx + qy * qy)) - f.drag_z * avz * abs(avz)
-          + f.dist_z - GRAVITY_M_S2)
+def _rigid_body_rates(vx, vy, vz, qw, qx, qy, qz, wx, wy, wz, u, c):
+    """Derivatives of (v, q, w) with the inputs u and thrust per mass tpm held; pure."""
+    tpm = u[10]
+    avx, avy, avz = vx - u[4], vy - u[5], vz - u[6]
+    # third column of R (body z in the world), times thrust / m; drag relative to the air
+    ax = tpm * 2.0 * (qx * qz + qw * qy) - c[C_DRAG_X] * avx * abs(avx) + u[7]
+    ay = tpm * 2.0 * (qy * qz - qw * qx) - c[C_DRAG_Y] * avy * abs(avy) + u[8]
+    az = tpm * (1.0 - 2.0 * (qx * qx + qy * qy)) - c[C_DRAG_Z] * avz * abs(avz) + u[9] - GRAVITY_M_S2
     hx, hy, hz = 0.5 * wx, 0.5 * wy, 0.5 * wz
     dqw = -(qx * hx + qy * hy + qz * hz)
     dqx = qw * hx + qy * hz - qz * hy
     dqy = qw * hy + qz * hx - qx * hz
     dqz = qw * hz + qx * hy - qy * hx
-    dwx = f.accel_x - f.gyro_x * wy * wz
-    dwy = f.accel_y - f.gyro_y * wz * wx
-    dwz = f.accel_z - f.gyro_z * wx * wy
+    # I w' = tau - w x I w, with tau / I in u[11:14]
+    dwx = u[11] - c[C_GYRO_X] * wy * wz
+    dwy = u[12] - c[C_GYRO_Y] * wz * wx
+    dwz = u[13] - c[C_GYRO_Z] * wx * wy
     return ax, ay, az, dqw, dqx, dqy, dqz, dwx, dwy, dwz
 
 
-class _Inputs:
-    """Everything held constant over one step, pre-divided by mass and inertia."""
-    __slots__ = ("thrust_per_mass", "wind_x", "wind_y", "wind_z", "drag_x", "drag_y", "drag_z",
-                 "dist_x", "dist_y", "dist_z", "accel_x", "accel_y", "accel_z",
-                 "gyro_x", "gyro_y", "gyro_z")
+# Coefficients of one vehicle, in the order of the tuple/array `c` the step takes.
+(C_MOTOR_ALPHA, C_THRUST, C_LEVER, C_MOMENT, C_INV_MASS, C_INV_IXX, C_INV_IYY, C_INV_IZZ,
+ C_DRAG_X, C_DRAG_Y, C_DRAG_Z, C_GYRO_X, C_GYRO_Y, C_GYRO_Z) = range(14)
+COEFF_SIZE = 14
 
 
-class RigidBodyStepper:
-    """Steps the state list of one vehicle or a batch by dt_s with RK4.
+def step_coefficients(v, dt_s):
+    """The tuple `c` of physics_step for VehicleModel v (floats or arrays)."""
+    return (1.0 - ops.exp(-dt_s / v.motor_time_constant_s), v.thrust_coeff, v.lever, v.moment_coeff,
+            1.0 / v.mass_kg, 1.0 / v.ixx, 1.0 / v.iyy, 1.0 / v.izz,
+            v.drag_coeff[0] / v.mass_kg, v.drag_coeff[1] / v.mass_kg, v.drag_coeff[2] / v.mass_kg,
+            (v.izz - v.iyy) / v.ixx, (v.ixx - v.izz) / v.iyy, (v.iyy - v.ixx) / v.izz)
 
-    Coefficients that depend only on the vehicle are computed once here.
-    """
 
-    def __init__(self, vehicle, dt_s):
-        v = vehicle
-        self.vehicle = v
-        self.dt_s = dt_s
-        self.motor_alpha = 1.0 - ops.exp(-dt_s / v.motor_time_constant_s)
-        self._in = _Inputs()
-        f = self._in
-        f.drag_x = v.drag_coeff[0] / v.mass_kg
-        f.drag_y = v.drag_coeff[1] / v.mass_kg
-        f.drag_z = v.drag_coeff[2] / v.mass_kg
-        f.gyro_x = (v.izz - v.iyy) / v.ixx
-        f.gyro_y = (v.ixx - v.izz) / v.iyy
-        f.gyro_z = (v.iyy - v.ixx) / v.izz
-        self.inv_mass = 1.0 / v.mass_kg
-        self.inv_ixx, self.inv_iyy, self.inv_izz = 1.0 / v.ixx, 1.0 / v.iyy, 1.0 / v.izz
+def _make_physics_step(rates):
+    def physics_step(x, u, c, h):
+        """Advance state x (17 entries) in place by h seconds; pure arithmetic, no calls out
+        but `rates`, so that the same source runs on floats, numpy rows, or compiled.
 
-    def step(self, x, motor_cmd, wind, accel_disturbance):
-        """Advance state list x in place by one step.
-
-        motor_cmd: 4 motor speed commands [rad/s]; wind: (wx, wy, wz) [m/s] ENU;
-        accel_disturbance: (ax, ay, az) [m/s^2] ENU, the paper's lumped disturbance.
+        u: motor speed commands [rad/s] (4), wind [m/s] ENU (3), lumped disturbance
+        [m/s^2] ENU (3), then 4 scratch entries this function fills (thrust / m, tau / I).
         """
-        v = self.vehicle
-        a = self.motor_alpha
+        a = c[C_MOTOR_ALPHA]
         # first-order motor lag, exact for a command held over the step
-        m1 = x[M1] + (motor_cmd[0] - x[M1]) * a
-        m2 = x[M2] + (motor_cmd[1] - x[M2]) * a
-        m3 = x[M3] + (motor_cmd[2] - x[M3]) * a
-        m4 = x[M4] + (motor_cmd[3] - x[M4]) * a
-        x[M1], x[M2], x[M3], x[M4] = m1, m2, m3, m4
-        thrust, tx, ty, tz = wrench_from_motor_speeds(m1, m2, m3, m4, v)
-        f = self._in
-        f.thrust_per_mass = thrust * self.inv_mass
-        f.accel_x, f.accel_y, f.accel_z = tx * self.inv_ixx, ty * self.inv_iyy, tz * self.inv_izz
-        f.wind_x, f.wind_y, f.wind_z = wind
-        f.dist_x, f.dist_y, f.dist_z = accel_disturbance
+        m1 = x[M1] + (u[0] - x[M1]) * a
+        m2 = x[M2] + (u[1] - x[M2]) * a
+        m3 = x[M3] + (u[2] - x[M3]) * a
+        m4 = x[M4] + (u[3] - x[M4]) * a
+        x[M1] = m1
+        x[M2] = m2
+        x[M3] = m3
+        x[M4] = m4
+        # eq. (5), the wrench held over the step
+        s1, s2, s3, s4 = m1 * m1, m2 * m2, m3 * m3, m4 * m4
+        u[10] = c[C_THRUST] * (s1 + s2 + s3 + s4) * c[C_INV_MASS]
+        u[11] = c[C_LEVER] * (s1 - s2 - s3 + s4) * c[C_INV_IXX]
+        u[12] = c[C_LEVER] * (s1 + s2 - s3 - s4) * c[C_INV_IYY]
+        u[13] = c[C_MOMENT] * (-s1 + s2 - s3 + s4) * c[C_INV_IZZ]
 
-        h = self.dt_s
         h2 = 0.5 * h
         vx, vy, vz = x[VX], x[VY], x[VZ]
         qw, qx, qy, qz = x[QW], x[QX], x[QY], x[QZ]
         wx, wy, wz = x[WX], x[WY], x[WZ]
-        d = _rigid_body_rates
-        k1 = d(vx, vy, vz, qw, qx, qy, qz, wx, wy, wz, f)
-        v2 = (vx + h2 * k1[0], vy + h2 * k1[1], vz + h2 * k1[2])
-        k2 = d(v2[0], v2[1], v2[2], qw + h2 * k1[3], qx + h2 * k1[4], qy + h2 * k1[5],
-               qz + h2 * k1[6], wx + h2 * k1[7], wy + h2 * k1[8], wz + h2 * k1[9], f)
-        v3 = (vx + h2 * k2[0], vy + h2 * k2[1], vz + h2 * k2[2])
-        k3 = d(v3[0], v3[1], v3[2], qw + h2 * k2[3], qx + h2 * k2[4], qy + h2 * k2[5],
-               qz + h2 * k2[6], wx + h2 * k2[7], wy + h2 * k2[8], wz + h2 * k2[9], f)
-        v4 = (vx + h * k3[0], vy + h * k3[1], vz + h * k3[2])
-        k4 = d(v4[0], v4[1], v4[2], qw + h * k3[3], qx + h * k3[4], qy + h * k3[5],
-               qz + h * k3[6], wx + h * k3[7], wy + h * k3[8], wz + h * k3[9], f)
+        k1 = rates(vx, vy, vz, qw, qx, qy, qz, wx, wy, wz, u, c)
+        v2x, v2y, v2z = vx + h2 * k1[0], vy + h2 * k1[1], vz + h2 * k1[2]
+        k2 = rates(v2x, v2y, v2z, qw + h2 * k1[3], qx + h2 * k1[4], qy + h2 * k1[5],
+                   qz + h2 * k1[6], wx + h2 * k1[7], wy + h2 * k1[8], wz + h2 * k1[9], u, c)
+        v3x, v3y, v3z = vx + h2 * k2[0], vy + h2 * k2[1], vz + h2 * k2[2]
+        k3 = rates(v3x, v3y, v3z, qw + h2 * k2[3], qx + h2 * k2[4], qy + h2 * k2[5],
+                   qz + h2 * k2[6], wx + h2 * k2[7], wy + h2 * k2[8], wz + h2 * k2[9], u, c)
+        v4x, v4y, v4z = vx + h * k3[0], vy + h * k3[1], vz + h * k3[2]
+        k4 = rates(v4x, v4y, v4z, qw + h * k3[3], qx + h * k3[4], qy + h * k3[5],
+                   qz + h * k3[6], wx + h * k3[7], wy + h * k3[8], wz + h * k3[9], u, c)
         h6 = h / 6.0
         # p' = v: its RK4 stages are the stage velocities
-        x[PX] = x[PX] + h6 * (vx + 2.0 * (v2[0] + v3[0]) + v4[0])
-        x[PY] = x[PY] + h6 * (vy + 2.0 * (v2[1] + v3[1]) + v4[1])
-        x[PZ] = x[PZ] + h6 * (vz + 2.0 * (v2[2] + v3[2]) + v4[2])
+        x[PX] = x[PX] + h6 * (vx + 2.0 * (v2x + v3x) + v4x)
+        x[PY] = x[PY] + h6 * (vy + 2.0 * (v2y + v3y) + v4y)
+        x[PZ] = x[PZ] + h6 * (vz + 2.0 * (v2z + v3z) + v4z)
         x[VX] = vx + h6 * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0])
         x[VY] = vy + h6 * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1])
         x[VZ] = vz + h6 * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2])
@@ -189,21 +177,95 @@ class RigidBodyStepper:
         qx = qx + h6 * (k1[4] + 2.0 * (k2[4] + k3[4]) + k4[4])
         qy = qy + h6 * (k1[5] + 2.0 * (k2[5] + k3[5]) + k4[5])
         qz = qz + h6 * (k1[6] + 2.0 * (k2[6] + k3[6]) + k4[6])
-        inv_norm = 1.0 / ops.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-        x[QW], x[QX], x[QY], x[QZ] = qw * inv_norm, qx * inv_norm, qy * inv_norm, qz * inv_norm
+        inv_norm = (qw * qw + qx * qx + qy * qy + qz * qz) ** -0.5
+        x[QW] = qw * inv_norm
+        x[QX] = qx * inv_norm
+        x[QY] = qy * inv_norm
+        x[QZ] = qz * inv_norm
         x[WX] = wx + h6 * (k1[7] + 2.0 * (k2[7] + k3[7]) + k4[7])
         x[WY] = wy + h6 * (k1[8] + 2.0 * (k2[8] + k3[8]) + k4[8])
         x[WZ] = wz + h6 * (k1[9] + 2.0 * (k2[9] + k3[9]) + k4[9])
+    return physics_step
 
 
-def hover_state(x_m, y_m, z_m, yaw_rad, vehicle):
-    """State list in hover at rest at the given point and yaw, motors at hover speed."""
+physics_step = _make_physics_step(_rigid_body_rates)
+INPUT_SIZE = 14
+
+
+def _compiled_batch_step():
+    """The same physics_step source compiled by numba and looped over the batch's columns.
+
+    numba is optional: without it the batch runs physics_step on numpy rows, slower.
+    """
+    try:
+        import numba
+    except ImportError:
+        return None
+    step = numba.njit(cache=True)(_make_physics_step(numba.njit(cache=True)(_rigid_body_rates)))
+
+    @numba.njit(cache=True)
+    def batch_step(X, U, C, h):
+        for i in range(X.shape[1]):
+            step(X[:, i], U[:, i], C[:, i], h)
+    return batch_step
+
+
+class RigidBodyStepper:
+    """Steps one vehicle (state: a list of 17 floats) or a batch (a (17, N) array) by dt_s."""
+
+    def __init__(self, vehicle, dt_s, n=None, compiled=True):
+        self.vehicle = vehicle
+        self.dt_s = dt_s
+        coeffs = step_coefficients(vehicle, dt_s)
+        self.n = n
+        if n is None:
+            self.c = coeffs
+            self.u = [0.0] * INPUT_SIZE
+            self._batch_step = None
+        else:
+            import numpy as np
+            self.c = np.asfortranarray([np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in coeffs])
+            self.u = np.zeros((INPUT_SIZE, n), order="F")
+            self._batch_step = _batch_kernel() if compiled else None
+
+    def step(self, x, motor_cmd, wind, accel_disturbance):
+        """Advance x in place by one step.
+
+        motor_cmd: 4 motor speed commands [rad/s]; wind: (wx, wy, wz) [m/s] ENU;
+        accel_disturbance: (ax, ay, az) [m/s^2] ENU, the paper's lumped disturbance.
+        """
+        u = self.u
+        u[0], u[1], u[2], u[3] = motor_cmd
+        u[4], u[5], u[6] = wind
+        u[7], u[8], u[9] = accel_disturbance
+        if self._batch_step is not None:
+            self._batch_step(x, u, self.c, self.dt_s)
+        else:
+            physics_step(x, u, self.c, self.dt_s)
+
+
+_KERNEL = []
+
+
+def _batch_kernel():
+    if not _KERNEL:
+        _KERNEL.append(_compiled_batch_step())
+    return _KERNEL[0]
+
+
+def hover_state(x_m, y_m, z_m, yaw_rad, vehicle, n=None):
+    """State in hover at rest at the given point and yaw, motors at hover speed: a list of
+    floats, or for a batch of n a (17, n) array (arguments may be floats or arrays)."""
     w_hover = vehicle.hover_motor_rad_s
     half = 0.5 * yaw_rad
-    return [x_m, y_m, z_m, 0.0 * x_m, 0.0 * x_m, 0.0 * x_m,
-            ops.cos(half) + 0.0 * x_m, 0.0 * x_m, 0.0 * x_m, ops.sin(half) + 0.0 * x_m,
-            0.0 * x_m, 0.0 * x_m, 0.0 * x_m, w_hover + 0.0 * x_m, w_hover + 0.0 * x_m,
-            w_hover + 0.0 * x_m, w_hover + 0.0 * x_m]
+    values = [x_m, y_m, z_m, 0.0, 0.0, 0.0, ops.cos(half), 0.0, 0.0, ops.sin(half),
+              0.0, 0.0, 0.0, w_hover, w_hover, w_hover, w_hover]
+    if n is None:
+        return [float(v) for v in values]
+    import numpy as np
+    # Fortran order: one vehicle's 17 entries are contiguous for the compiled step, while
+    # x[k] is still component k of every vehicle for the numpy code
+    return np.asfortranarray([np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in values])
 
 
 def euler_from_state(x):

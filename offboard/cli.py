@@ -1,0 +1,128 @@
+"""The `offboard` command: sim, report (fly and tune come with their issues).
+
+Bad input (unknown controller, malformed or incomplete YAML, a bad log) gets one line on
+stderr naming what is wrong and exit code 2, never a traceback.
+"""
+import argparse
+import json
+import sys
+
+import numpy as np
+
+from offboard import metrics
+from offboard.config import ConfigError, load_controller, load_scenario
+from offboard.logfile import LogError, read_csv_log, write_sim_log
+
+EXIT_BAD_INPUT = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        # one line, not argparse's usage block
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        sys.exit(EXIT_BAD_INPUT)
+
+
+def _seed(text):
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError("must be a non-negative integer")
+    return value
+
+
+def build_parser():
+    p = _Parser(prog="offboard", description="LADRC-CISM offboard companion controller for PX4")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    s = sub.add_parser("sim", help="fly a scenario in one process (no MAVLink) and score it")
+    s.add_argument("--controller", required=True, help="ladrc-cism | ladrc | pid, or a controller YAML path")
+    s.add_argument("--scenario", required=True, help="a name in configs/scenarios/ or a YAML path")
+    s.add_argument("--log", help="write the CSV log here")
+    s.add_argument("--json", action="store_true", help="print the report as JSON")
+    s.add_argument("--seed", type=_seed, help="reseed every random process of the scenario")
+
+    r = sub.add_parser("report", help="e_max / e_mse of eq. (46) from flight logs")
+    r.add_argument("logs", nargs="+", metavar="LOG")
+    r.add_argument("--json", action="store_true")
+    r.add_argument("--phase", choices=("track", "all"), default="track")
+    r.add_argument("--truth", action="store_true", help="score the true position (sim logs)")
+    r.add_argument("--from", dest="t_from", type=float, help="start of the scored window [s]")
+    r.add_argument("--to", dest="t_to", type=float, help="end of the scored window [s]")
+    return p
+
+
+def _entry(path, controller, scenario, columns):
+    t = columns["t"]
+    return {"path": str(path) if path else None, "controller": controller, "scenario": scenario,
+            "samples": int(len(t)), "duration_s": float(t[-1] - t[0]) if len(t) else 0.0,
+            "axes": None}
+
+
+def cmd_sim(args):
+    scenario = load_scenario(args.scenario)
+    if args.seed is not None:
+        scenario = scenario.with_seed(args.seed)
+    controller = load_controller(args.controller)
+    from offboard.sim import simulate  # imported here so that `--help` stays fast
+    result = simulate(scenario, controller)
+    columns = result.columns
+    finite = all(np.all(np.isfinite(v)) for v in columns.values())
+    if args.log:
+        write_sim_log(args.log, result, {"controller": controller.name, "scenario": scenario.name,
+                                         "seed": scenario.wind.seed, "source": "sim"})
+    entry = _entry(args.log, controller.name, scenario.name, columns)
+    entry["axes"] = metrics.axis_metrics(columns)
+    truth = metrics.axis_metrics(columns, truth=True)
+    if args.json:
+        print(json.dumps({"logs": [entry]}))
+    else:
+        print(f"offboard sim: {controller.name} ({controller.path}) on {scenario.name}, seed {scenario.wind.seed}: "
+              f"{entry['samples']} samples over {entry['duration_s']:.1f} s")
+        print("eq. (46), measured (what the controller received) | true:")
+        true_entry = dict(entry, controller="true", axes=truth)
+        print(metrics.format_table([dict(entry, controller="measured"), true_entry]))
+        if args.log:
+            print(f"log: {args.log}")
+    if not finite:
+        print("offboard sim: the flight diverged (non-finite state)", file=sys.stderr)
+        return 1
+    return 0
+
+
+def cmd_report(args):
+    entries = []
+    for path in args.logs:
+        meta, columns, phases = read_csv_log(path)
+        keep = np.ones(len(phases), dtype=bool)
+        if args.phase == "track":
+            keep &= np.array([p == "track" for p in phases])
+        if args.t_from is not None:
+            keep &= columns["t"] >= args.t_from
+        if args.t_to is not None:
+            keep &= columns["t"] <= args.t_to
+        if not keep.any():
+            raise LogError(f"{path}: no samples in the selected phase/window")
+        if args.truth and "x_true" not in columns:
+            raise LogError(f"{path}: --truth needs x_true, y_true, z_true (a sim log)")
+        selected = {k: v[keep] for k, v in columns.items()}
+        entry = _entry(path, meta.get("controller"), meta.get("scenario"), selected)
+        entry["axes"] = metrics.axis_metrics(selected, truth=args.truth)
+        entries.append(entry)
+    if args.json:
+        print(json.dumps({"logs": entries}))
+    else:
+        print(metrics.format_table(entries))
+    return 0
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    try:
+        return {"sim": cmd_sim, "report": cmd_report}[args.command](args)
+    except (ConfigError, LogError) as exc:
+        print(f"offboard {args.command}: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

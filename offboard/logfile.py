@@ -1,0 +1,95 @@
+"""The CSV telemetry log (DESIGN.md): one row per position-loop sample, ENU, SI, radians.
+
+The first line is a comment naming the controller and the scenario
+(`# offboard-log controller=NAME scenario=NAME ...`); the header row follows. Rows are
+flushed as they are written, so a killed process loses at most what the OS had not written.
+"""
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+
+REQUIRED_COLUMNS = ("t", "phase", "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw",
+                    "x_ref", "y_ref", "z_ref", "roll_ref", "pitch_ref", "yaw_ref", "thrust_n")
+
+
+class LogError(ValueError):
+    """A log that cannot be scored; the message is one line naming the file."""
+
+
+class CsvLogWriter:
+    def __init__(self, path, columns, meta):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.columns = list(columns)
+        self._file = open(self.path, "w", newline="")
+        meta_text = " ".join(f"{k}={v}" for k, v in meta.items())
+        self._file.write(f"# offboard-log {meta_text}\n")
+        self._csv = csv.writer(self._file)
+        self._csv.writerow(self.columns)
+        self._file.flush()
+
+    def write(self, values):
+        self._csv.writerow(v if isinstance(v, str) else f"{v:.6g}" if abs(v) >= 1e5 else f"{v:.6f}" for v in values)
+
+    def flush(self):
+        self._file.flush()
+
+    def close(self):
+        self._file.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def write_sim_log(path, result, meta):
+    """Write a one-vehicle SimResult as a CSV log (all rows phase 'track')."""
+    names = [c for c in result.columns]
+    extra = list(result.internals)
+    with CsvLogWriter(path, ["t", "phase"] + [c for c in names if c != "t"] + extra, meta) as w:
+        data = [result.columns[c] for c in names if c != "t"] + [result.internals[c] for c in extra]
+        t = result.columns["t"]
+        for i in range(len(t)):
+            w.write([float(t[i]), "track"] + [float(col[i]) for col in data])
+
+
+def read_csv_log(path):
+    """(meta dict, {column: numpy array}, phase list). Raises LogError with one clear line."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise LogError(f"{path}: cannot read: {exc.strerror}") from None
+    lines = text.splitlines()
+    meta = {}
+    if lines and lines[0].startswith("#"):
+        for item in lines[0].lstrip("#").split()[1:]:
+            key, _, value = item.partition("=")
+            meta[key] = value
+        lines = lines[1:]
+    if not lines:
+        raise LogError(f"{path}: empty log (no header row)")
+    reader = csv.reader(lines)
+    header = next(reader)
+    missing = [c for c in REQUIRED_COLUMNS if c not in header]
+    if missing:
+        raise LogError(f"{path}: not an offboard CSV log (missing column '{missing[0]}')")
+    rows = [r for r in reader if r]
+    if not rows:
+        raise LogError(f"{path}: log has a header but no samples")
+    phase_idx = header.index("phase")
+    phases, data = [], []
+    for n, r in enumerate(rows, start=2 + bool(meta)):
+        if len(r) != len(header):
+            raise LogError(f"{path}: line {n} has {len(r)} fields, the header {len(header)} (truncated log?)")
+        phases.append(r[phase_idx])
+        try:
+            data.append([math.nan if i == phase_idx else float(v) for i, v in enumerate(r)])
+        except ValueError:
+            raise LogError(f"{path}: line {n} holds a value that is not a number") from None
+    arr = np.array(data)
+    return meta, {name: arr[:, i] for i, name in enumerate(header) if i != phase_idx}, phases

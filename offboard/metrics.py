@@ -1,0 +1,48 @@
+"""Tracking metrics of eq. (46) and the report's table and JSON."""
+import math
+
+import numpy as np
+
+AXES = ("x", "y", "z", "roll", "pitch", "yaw")
+ANGLE_AXES = ("roll", "pitch", "yaw")
+
+
+def tracking_errors(ref, measured, angle=False):
+    """l_i = reference - measured at each sample (angles wrapped to [-pi, pi))."""
+    err = np.asarray(ref, dtype=float) - np.asarray(measured, dtype=float)
+    if angle:
+        err = (err + math.pi) % (2.0 * math.pi) - math.pi
+    return err
+
+
+def e_max_mse(err):
+    """eq. (46): e_max = max |l_i|, e_mse = sqrt(mean(l_i^2)) (a root mean square, though the
+    paper calls it mse). Along axis 0, so a batch (samples, N) gives one value per vehicle."""
+    err = np.asarray(err, dtype=float)
+    if err.shape[0] == 0:
+        raise ValueError("no samples to score")
+    return np.max(np.abs(err), axis=0), np.sqrt(np.mean(err * err, axis=0))
+
+
+def axis_metrics(columns, truth=False):
+    """{axis: {"e_max": .., "e_mse": ..}} from log columns (arrays by name)."""
+    out = {}
+    for axis in AXES:
+        measured = columns.get(f"{axis}_true") if truth else None
+        if measured is None:
+            measured = columns[axis]
+        e_max, e_mse = e_max_mse(tracking_errors(columns[f"{axis}_ref"], measured, axis in ANGLE_AXES))
+        out[axis] = {"e_max": float(e_max), "e_mse": float(e_mse)}
+    return out
+
+
+def format_table(entries):
+    """Text table: one block of e_max / e_mse columns per log entry (a dict as in the JSON)."""
+    head = f"{'axis':<6}" + "".join(f"{'e_max':>10}{'e_mse':>10}  " for _ in entries)
+    names = f"{'':<6}" + "".join(f"{(e['controller'] or '?')[:20]:>20}  " for e in entries)
+    lines = [names, head]
+    for axis in AXES:
+        unit = "rad" if axis in ANGLE_AXES else "m"
+        cells = "".join(f"{e['axes'][axis]['e_max']:>10.4f}{e['axes'][axis]['e_mse']:>10.4f}  " for e in entries)
+        lines.append(f"{axis:<6}{cells}{unit}")
+    return "\n".join(lines)
