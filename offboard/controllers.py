@@ -59,24 +59,27 @@ class LadrcPosition:
     def __init__(self, gains, dt_s, feedforward):
         self.gains = [gains[a] for a in POSITION_AXES]
         self.leso = [laws.LesoCoefficients(g["omega_o_rad_s"], g["b0"], dt_s) for g in self.gains]
+        self.omega_c = [g["omega_c_rad_s"] for g in self.gains]
+        self.b0 = [g["b0"] for g in self.gains]
         self.feedforward = feedforward
         self.z = None
 
     def reset(self, pos, vel, acc_applied):
-        self.z = [laws.leso_initial_state(pos[i], vel[i], acc_applied[i], self.gains[i]["b0"]) for i in range(3)]
+        self.z = [laws.leso_initial_state(pos[i], vel[i], acc_applied[i], self.b0[i]) for i in range(3)]
 
     def command(self, pos, vel, ref):
-        acc = []
-        for i in range(3):
-            g = self.gains[i]
-            self.z[i] = laws.leso_correct(self.z[i], pos[i], self.leso[i])
-            ref_dot, ref_ddot = (ref.vel[i], ref.acc[i]) if self.feedforward else (0.0, 0.0)
-            acc.append(laws.ladrc_command(self.z[i], ref.pos[i], ref_dot, ref_ddot, g["omega_c_rad_s"], g["b0"]))
+        z, leso, wc, b0 = self.z, self.leso, self.omega_c, self.b0
+        ref_dot, ref_ddot = (ref.vel, ref.acc) if self.feedforward else ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+        acc = [0.0, 0.0, 0.0]
+        for i in (0, 1, 2):
+            z[i] = zi = laws.leso_correct(z[i], pos[i], leso[i])
+            acc[i] = laws.ladrc_command(zi, ref.pos[i], ref_dot[i], ref_ddot[i], wc[i], b0[i])
         return acc
 
     def applied(self, acc_applied):
-        for i in range(3):
-            self.z[i] = laws.leso_predict(self.z[i], acc_applied[i], self.leso[i])
+        z, leso = self.z, self.leso
+        for i in (0, 1, 2):
+            z[i] = laws.leso_predict(z[i], acc_applied[i], leso[i])
 
     def internals(self):
         out = {}
@@ -153,10 +156,10 @@ class CismAttitude:
 
     def command(self, att, rate, target):
         e, e_dot = _errors(att, rate, target)
-        out = []
-        for i in range(3):
-            accel, self.sigma[i], self.surface[i] = laws.cism_command(self.sigma[i], e[i], e_dot[i], 0.0, self.coeffs[i])
-            out.append(accel)
+        sigma, surface, coeffs = self.sigma, self.surface, self.coeffs
+        out = [0.0, 0.0, 0.0]
+        for i in (0, 1, 2):
+            out[i], sigma[i], surface[i] = laws.cism_command(sigma[i], e[i], e_dot[i], 0.0, coeffs[i])
         return out
 
     def applied(self, accel_applied):
@@ -294,8 +297,9 @@ class CascadeController:
         return self.target
 
     def update_attitude(self, att, rate):
-        accel = self.attitude.command(att, rate, self.target)
-        limited = [ops.clip(a, -lim, lim) for a, lim in zip(accel, self.ang_accel_max)]
+        ax, ay, az = self.attitude.command(att, rate, self.target)
+        lim = self.ang_accel_max
+        limited = (ops.clip(ax, -lim[0], lim[0]), ops.clip(ay, -lim[1], lim[1]), ops.clip(az, -lim[2], lim[2]))
         self.attitude.applied(limited)
         inertia = self.model.inertia_kg_m2
         return (inertia[0] * limited[0], inertia[1] * limited[1], inertia[2] * limited[2])

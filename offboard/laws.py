@@ -22,8 +22,9 @@ class LesoCoefficients:
     The continuous observer (s + w_o)^3 is discretised as a *current* estimator on the
     exact zero-order-hold model of the integrator chain (Miklosovic, Radke, Gao, "Discrete
     implementation and generalization of the extended state observer", ACC 2006): the
-    observer poles sit at z = exp(-w_o T), so it is stable for every w_o T, unlike forward
-    Euler which diverges once w_o T exceeds about 1.
+    observer poles sit at z = exp(-w_o T), so it is stable for every w_o T. Forward Euler
+    puts them at 1 - w_o T (diverging past w_o T = 2), and a forward-Euler current
+    estimator of this correct-then-predict form already diverges past w_o T = 0.54.
     """
 
     __slots__ = ("dt_s", "b0", "l1", "l2", "l3", "half_dt2")

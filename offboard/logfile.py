@@ -61,9 +61,13 @@ def read_csv_log(path):
     """(meta dict, {column: numpy array}, phase list). Raises LogError with one clear line."""
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_bytes().decode("utf-8")
     except OSError as exc:
         raise LogError(f"{path}: cannot read: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise LogError(f"{path}: not a CSV log (binary data; .tlog and .ulg are not read yet)") from None
+    if text and not text.endswith("\n"):
+        raise LogError(f"{path}: line {text.count(chr(10)) + 1} is incomplete (truncated log)")
     lines = text.splitlines()
     meta = {}
     if lines and lines[0].startswith("#"):

@@ -1,0 +1,421 @@
+"""The `offboard` CLI as a subprocess: sim --json / --log, report, seeds, and bad input
+(DESIGN.md: one clear line naming what is wrong, exit 2, never a traceback)."""
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+AXES = ("x", "y", "z", "roll", "pitch", "yaw")
+ANGLES = ("roll", "pitch", "yaw")
+DESIGN_COLUMNS = ("t", "phase", "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw",
+                  "x_ref", "y_ref", "z_ref", "roll_ref", "pitch_ref", "yaw_ref", "thrust_n",
+                  "x_true", "y_true", "z_true")
+CSV_TOL = 1e-5  # the log prints 6 decimals
+
+
+# ----------------------------------------------------------------------------- helpers
+
+def _read_log(path):
+    """(comment line, header, rows as lists of strings) of a CSV log, read independently."""
+    lines = path.read_text().splitlines()
+    assert lines[0].startswith("#"), "the first line is the comment naming controller and scenario"
+    rows = list(csv.reader(lines[1:]))
+    return lines[0], rows[0], [r for r in rows[1:] if r]
+
+
+def _columns(path):
+    _, header, rows = _read_log(path)
+    cols = {}
+    for i, name in enumerate(header):
+        values = [r[i] for r in rows]
+        cols[name] = values if name == "phase" else np.array([float(v) for v in values])
+    return cols
+
+
+def _eq46(columns, truth=False):
+    """e_max / e_mse (an RMS) of eq. (46) per axis, computed here from the raw columns."""
+    out = {}
+    for axis in AXES:
+        measured = columns[f"{axis}_true"] if truth else columns[axis]
+        err = columns[f"{axis}_ref"] - measured
+        if axis in ANGLES:
+            err = (err + math.pi) % (2 * math.pi) - math.pi
+        out[axis] = {"e_max": float(np.max(np.abs(err))), "e_mse": float(np.sqrt(np.mean(err ** 2)))}
+    return out
+
+
+def _assert_axes_close(a, b, tol=CSV_TOL):
+    for axis in AXES:
+        for key in ("e_max", "e_mse"):
+            assert a[axis][key] == pytest.approx(b[axis][key], abs=tol), (axis, key)
+
+
+def _one_json(proc):
+    assert proc.returncode == 0, proc.stderr
+    lines = [l for l in proc.stdout.splitlines() if l.strip()]
+    assert len(lines) == 1, f"expected one JSON line, got {proc.stdout!r}"
+    return json.loads(lines[0])
+
+
+def _assert_bad_input(proc, *names):
+    """exit 2, exactly one non-empty stderr line naming the problem, no traceback."""
+    assert "Traceback" not in proc.stderr and "Traceback" not in proc.stdout, proc.stderr
+    assert proc.returncode == 2, (proc.returncode, proc.stderr)
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].strip(), f"expected one line on stderr, got {proc.stderr!r}"
+    for name in names:
+        assert str(name) in lines[0], f"{name!r} not named in {lines[0]!r}"
+    return lines[0]
+
+
+# ----------------------------------------------------------------------------- a shared sim run
+
+@pytest.fixture(scope="module")
+def sim_run(tmp_path_factory, run_offboard):
+    """`offboard sim --controller ladrc-cism --scenario paper-lissajous --json --log LOG`."""
+    workdir = tmp_path_factory.mktemp("sim")
+    log = workdir / "flight.csv"
+    proc = run_offboard("sim", "--controller", "ladrc-cism", "--scenario", "paper-lissajous",
+                        "--json", "--log", log, cwd=workdir)
+    return proc, log
+
+
+@pytest.fixture(scope="module")
+def sim_json(sim_run):
+    return _one_json(sim_run[0])
+
+
+@pytest.fixture(scope="module")
+def sim_log(sim_run):
+    assert sim_run[0].returncode == 0, sim_run[0].stderr
+    return sim_run[1]
+
+
+# ----------------------------------------------------------------------------- --help
+
+@pytest.mark.parametrize("args", [("--help",), ("sim", "--help"), ("report", "--help")])
+def test_help(run_offboard, args):
+    proc = run_offboard(*args)
+    assert proc.returncode == 0 and "usage" in proc.stdout.lower()
+
+
+# ----------------------------------------------------------------------------- sim --json
+
+def test_sim_json_shape(sim_json, sim_log):
+    assert set(sim_json) == {"logs"} and len(sim_json["logs"]) == 1
+    entry = sim_json["logs"][0]
+    assert {"path", "controller", "scenario", "samples", "duration_s", "axes"} <= set(entry)
+    assert entry["path"] == str(sim_log) or entry["path"].endswith(sim_log.name)
+    assert entry["controller"] == "ladrc-cism"
+    assert entry["scenario"] == "paper-lissajous"
+    assert entry["samples"] == 1001  # 20 s at 50 Hz, both ends
+    assert entry["duration_s"] == pytest.approx(20.0)
+    assert set(entry["axes"]) == set(AXES)
+    for axis in AXES:
+        m = entry["axes"][axis]
+        assert set(m) == {"e_max", "e_mse"}
+        assert all(isinstance(v, float) and math.isfinite(v) for v in m.values()), (axis, m)
+        assert 0.0 <= m["e_mse"] <= m["e_max"] + 1e-12, (axis, m)
+
+
+def test_sim_without_log_still_prints_json(run_offboard, tmp_path):
+    proc = run_offboard("sim", "--controller", "pid", "--scenario", "paper-lissajous-calm", "--json", cwd=tmp_path)
+    entry = _one_json(proc)["logs"][0]
+    assert entry["controller"] == "pid" and entry["samples"] == 1001
+    assert list(tmp_path.iterdir()) == []  # no log written when none was asked for
+
+
+def test_sim_text_output(run_offboard, tmp_path):
+    proc = run_offboard("sim", "--controller", "ladrc-cism", "--scenario", "paper-lissajous-calm", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    for axis in AXES:
+        assert axis in proc.stdout
+    assert "e_max" in proc.stdout and "e_mse" in proc.stdout
+
+
+# ----------------------------------------------------------------------------- the CSV log
+
+def test_log_header_has_design_columns(sim_log):
+    comment, header, _ = _read_log(sim_log)
+    assert "controller=ladrc-cism" in comment and "scenario=paper-lissajous" in comment
+    for name in DESIGN_COLUMNS:
+        assert name in header, name
+    assert len(header) == len(set(header)), "duplicate column names"
+    # the laws' internals: LESO disturbance estimates and CISM sliding surfaces
+    assert [c for c in header if "disturbance" in c], header
+    assert [c for c in header if "surface" in c], header
+
+
+def test_log_rows(sim_log):
+    _, header, rows = _read_log(sim_log)
+    assert len(rows) == 1001  # one row per 50 Hz sample over 20 s
+    assert all(len(r) == len(header) for r in rows)
+    cols = _columns(sim_log)
+    assert set(cols["phase"]) == {"track"}
+    t = cols["t"]
+    assert t[0] == pytest.approx(0.0) and t[-1] == pytest.approx(20.0)
+    assert np.allclose(np.diff(t), 0.02, atol=2e-6)
+    for name, values in cols.items():
+        if name != "phase":
+            assert np.all(np.isfinite(values)), name
+
+
+def test_log_reference_is_the_lissajous(sim_log):
+    c = _columns(sim_log)
+    t = c["t"]
+    assert np.allclose(c["x_ref"], np.sin(0.5 * t), atol=CSV_TOL)
+    assert np.allclose(c["y_ref"], np.sin(0.25 * t), atol=CSV_TOL)
+    assert np.allclose(c["z_ref"], 9.5, atol=CSV_TOL)
+    assert np.allclose(c["yaw_ref"], 0.0, atol=CSV_TOL)
+
+
+def test_log_measured_is_not_truth(sim_log):
+    """x, y, z are what the controller received (GPS: noisy, 0.1 s late), not the truth."""
+    c = _columns(sim_log)
+    for axis in ("x", "y", "z"):
+        d = c[axis] - c[f"{axis}_true"]
+        assert np.std(d) > 0.005, axis       # the 0.02 m noise (plus the delay) shows
+        assert np.max(np.abs(d)) < 0.5, axis  # but it is the same vehicle
+
+
+def test_sim_json_matches_the_log(sim_json, sim_log):
+    _assert_axes_close(sim_json["logs"][0]["axes"], _eq46(_columns(sim_log)))
+
+
+# ----------------------------------------------------------------------------- report
+
+def test_report_json_equals_sim_json(run_offboard, sim_json, sim_log):
+    report = _one_json(run_offboard("report", sim_log, "--json"))
+    assert len(report["logs"]) == 1
+    entry, sim_entry = report["logs"][0], sim_json["logs"][0]
+    assert entry["samples"] == sim_entry["samples"] == 1001
+    assert entry["duration_s"] == pytest.approx(sim_entry["duration_s"])
+    assert entry["controller"] == "ladrc-cism" and entry["scenario"] == "paper-lissajous"
+    assert entry["path"].endswith(sim_log.name)
+    _assert_axes_close(entry["axes"], sim_entry["axes"])
+
+
+def test_report_phase_all_equals_track_for_a_sim_log(run_offboard, sim_log):
+    track = _one_json(run_offboard("report", sim_log, "--json"))["logs"][0]
+    every = _one_json(run_offboard("report", sim_log, "--json", "--phase", "all"))["logs"][0]
+    assert every["samples"] == track["samples"]
+    _assert_axes_close(every["axes"], track["axes"], tol=1e-12)
+
+
+def test_report_truth(run_offboard, sim_json, sim_log):
+    truth = _one_json(run_offboard("report", sim_log, "--json", "--truth"))["logs"][0]
+    measured = sim_json["logs"][0]["axes"]
+    assert truth["samples"] == 1001
+    _assert_axes_close(truth["axes"], _eq46(_columns(sim_log), truth=True))
+    for axis in ("x", "y", "z"):
+        assert abs(truth["axes"][axis]["e_mse"] - measured[axis]["e_mse"]) > 1e-4, axis
+        assert abs(truth["axes"][axis]["e_max"] - measured[axis]["e_max"]) > 1e-4, axis
+
+
+def test_report_window(run_offboard, sim_log):
+    entry = _one_json(run_offboard("report", sim_log, "--json", "--from", 5, "--to", 10))["logs"][0]
+    assert entry["samples"] == 251  # 5.00, 5.02, ..., 10.00
+    assert entry["duration_s"] == pytest.approx(5.0)
+    c = _columns(sim_log)
+    keep = (c["t"] >= 5 - 1e-9) & (c["t"] <= 10 + 1e-9)
+    window = {k: (v[keep] if k != "phase" else v) for k, v in c.items()}
+    _assert_axes_close(entry["axes"], _eq46(window))
+
+
+def test_report_several_logs(run_offboard, sim_log, tmp_path):
+    other = tmp_path / "pid.csv"
+    assert run_offboard("sim", "--controller", "pid", "--scenario", "paper-lissajous", "--log", other).returncode == 0
+    report = _one_json(run_offboard("report", sim_log, other, "--json"))
+    assert [e["controller"] for e in report["logs"]] == ["ladrc-cism", "pid"]
+    _assert_axes_close(report["logs"][1]["axes"], _eq46(_columns(other)))
+
+
+def test_report_text(run_offboard, sim_log):
+    proc = run_offboard("report", sim_log)
+    assert proc.returncode == 0, proc.stderr
+    assert "ladrc-cism" in proc.stdout and "e_mse" in proc.stdout
+
+
+# ----------------------------------------------------------------------------- seeds
+
+def test_seed_reproducible_and_different(run_offboard, tmp_path):
+    logs = {}
+    for name, seed in (("a", 7), ("b", 7), ("c", 8)):
+        logs[name] = tmp_path / f"{name}.csv"
+        proc = run_offboard("sim", "--controller", "ladrc-cism", "--scenario", "paper-lissajous",
+                            "--seed", seed, "--log", logs[name])
+        assert proc.returncode == 0, proc.stderr
+    a, b, c = (logs[k].read_bytes() for k in "abc")
+    assert a == b, "the same seed must give the same log, byte for byte"
+    # the comment line names the seed; the samples themselves must differ too
+    rows_a, rows_c = a.splitlines()[2:], c.splitlines()[2:]
+    assert len(rows_a) == len(rows_c) == 1001
+    assert rows_a != rows_c
+    ca, cc = _columns(logs["a"]), _columns(logs["c"])
+    assert np.allclose(ca["x_ref"], cc["x_ref"])          # same flight plan
+    assert not np.allclose(ca["x"], cc["x"], atol=1e-4)    # other GPS noise and gusts
+    assert not np.allclose(ca["wind_x"], cc["wind_x"], atol=1e-4)
+
+
+# ----------------------------------------------------------------------------- bad input
+
+def _scenario_data(repo_root):
+    return yaml.safe_load((repo_root / "configs" / "scenarios" / "paper-lissajous.yaml").read_text())
+
+
+def _controller_data(repo_root):
+    return yaml.safe_load((repo_root / "configs" / "controllers" / "ladrc-cism.yaml").read_text())
+
+
+def _dump(path, data):
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def test_bad_unknown_controller(run_offboard):
+    _assert_bad_input(run_offboard("sim", "--controller", "nope", "--scenario", "paper-lissajous"), "nope")
+
+
+def test_bad_unknown_scenario_name(run_offboard):
+    _assert_bad_input(run_offboard("sim", "--controller", "pid", "--scenario", "nowhere"), "nowhere")
+
+
+def test_bad_malformed_scenario(run_offboard, tmp_path):
+    path = tmp_path / "malformed.yaml"
+    path.write_text("duration_s: 20\ntrajectory: {type: lissajous, center_m: [0, 0\n")
+    _assert_bad_input(run_offboard("sim", "--controller", "pid", "--scenario", path), path.name)
+
+
+def test_bad_missing_key(run_offboard, repo_root, tmp_path):
+    data = _scenario_data(repo_root)
+    del data["duration_s"]
+    path = _dump(tmp_path / "nodur.yaml", data)
+    _assert_bad_input(run_offboard("sim", "--controller", "pid", "--scenario", path), path.name, "duration_s")
+
+
+def test_bad_missing_controller_key(run_offboard, repo_root, tmp_path):
+    data = _controller_data(repo_root)
+    del data["attitude"]["roll"]["k1"]
+    path = _dump(tmp_path / "nok1.yaml", data)
+    _assert_bad_input(run_offboard("sim", "--controller", path, "--scenario", "paper-lissajous"),
+                      path.name, "attitude.roll.k1")
+
+
+def test_bad_unknown_key(run_offboard, repo_root, tmp_path):
+    data = _scenario_data(repo_root)
+    data["environment"]["wind"]["gusty"] = True
+    path = _dump(tmp_path / "gusty.yaml", data)
+    _assert_bad_input(run_offboard("sim", "--controller", "pid", "--scenario", path),
+                      path.name, "environment.wind.gusty")
+
+
+def test_bad_negative_bandwidth(run_offboard, repo_root, tmp_path):
+    data = _controller_data(repo_root)
+    data["position"]["y"]["omega_o_rad_s"] = -5
+    path = _dump(tmp_path / "negative.yaml", data)
+    line = _assert_bad_input(run_offboard("sim", "--controller", path, "--scenario", "paper-lissajous"),
+                             path.name, "position.y.omega_o_rad_s")
+    assert "> 0" in line
+
+
+def test_bad_nonexistent_scenario_path(run_offboard, tmp_path):
+    path = tmp_path / "absent" / "scenario.yaml"
+    _assert_bad_input(run_offboard("sim", "--controller", "pid", "--scenario", path), "scenario.yaml")
+
+
+def test_bad_seed(run_offboard):
+    _assert_bad_input(run_offboard("sim", "--controller", "pid", "--scenario", "paper-lissajous", "--seed", "-3"),
+                      "--seed")
+
+
+def test_bad_empty_log(run_offboard, tmp_path):
+    path = tmp_path / "empty.csv"
+    path.write_text("")
+    _assert_bad_input(run_offboard("report", path), path.name)
+
+
+def test_bad_header_only_log(run_offboard, sim_log, tmp_path):
+    path = tmp_path / "header-only.csv"
+    path.write_text("\n".join(sim_log.read_text().splitlines()[:2]) + "\n")
+    _assert_bad_input(run_offboard("report", path), path.name)
+
+
+def test_bad_truncated_log(run_offboard, sim_log, tmp_path):
+    text = sim_log.read_text()
+    cut = text.index("\n", len(text) // 2) + 40  # 40 characters into a row, in its first fields
+    path = tmp_path / "truncated.csv"
+    path.write_text(text[:cut])
+    line = _assert_bad_input(run_offboard("report", path), path.name)
+    assert "line" in line  # which line is short
+
+
+def test_bad_log_truncated_in_last_field(run_offboard, sim_log, tmp_path):
+    data = sim_log.read_bytes()
+    cut = data.rstrip(b"\r\n")[:-3]  # the last value loses its last 3 digits
+    assert cut.count(b"\n") == data.count(b"\n") - 1
+    path = tmp_path / "truncated-last-field.csv"
+    path.write_bytes(cut)
+    proc = run_offboard("report", path, "--json")
+    if proc.returncode == 0:  # acceptable too: the incomplete row is dropped, not scored
+        assert _one_json(proc)["logs"][0]["samples"] == 1000
+    else:
+        _assert_bad_input(proc, path.name)
+
+
+def test_bad_log_of_wrong_kind_yaml(run_offboard, repo_root):
+    path = repo_root / "configs" / "scenarios" / "paper-lissajous.yaml"
+    _assert_bad_input(run_offboard("report", path), path.name)
+
+
+def test_bad_log_of_wrong_kind_binary(run_offboard, tmp_path):
+    path = tmp_path / "flight.tlog"
+    path.write_bytes(bytes([0xFD, 0x93, 0x00, 0xFF, 0xFE]) + bytes(range(256)))
+    _assert_bad_input(run_offboard("report", path), path.name)
+
+
+def test_bad_log_nonexistent(run_offboard, tmp_path):
+    path = tmp_path / "never-written.csv"
+    _assert_bad_input(run_offboard("report", path), path.name)
+
+
+def test_bad_log_non_numeric(run_offboard, sim_log, tmp_path):
+    lines = sim_log.read_text().splitlines()
+    fields = lines[10].split(",")
+    fields[3] = "abc"
+    lines[10] = ",".join(fields)
+    path = tmp_path / "text-in-log.csv"
+    path.write_text("\n".join(lines) + "\n")
+    _assert_bad_input(run_offboard("report", path), path.name)
+
+
+def test_bad_report_window_empty(run_offboard, sim_log):
+    _assert_bad_input(run_offboard("report", sim_log, "--from", 30), sim_log.name)
+
+
+def test_bad_report_truth_without_truth_columns(run_offboard, sim_log, tmp_path):
+    lines = sim_log.read_text().splitlines()
+    header = lines[1].split(",")
+    keep = [i for i, name in enumerate(header) if not name.endswith("_true")]
+    path = tmp_path / "measured-only.csv"
+    path.write_text("\n".join([lines[0]] + [",".join(l.split(",")[i] for i in keep) for l in lines[1:]]) + "\n")
+    assert run_offboard("report", path, "--json").returncode == 0  # a flight log scores
+    _assert_bad_input(run_offboard("report", path, "--truth"), path.name)
+
+
+@pytest.mark.parametrize("content", [
+    pytest.param(b"duration_s: 20\x07\n", id="control-character"),
+    pytest.param(b"\x93\xff\xfe\x00duration_s: 20\n", id="not-utf8"),
+])
+def test_bad_scenario_bytes(run_offboard, tmp_path, content):
+    path = tmp_path / "odd.yaml"
+    path.write_bytes(content)
+    _assert_bad_input(run_offboard("sim", "--controller", "pid", "--scenario", path), path.name)
+
+
+def test_bad_unknown_subcommand(run_offboard):
+    proc = run_offboard("hover")
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert len(proc.stderr.splitlines()) == 1

@@ -1,0 +1,185 @@
+"""Closed loop in one process (offboard.sim.simulate): the shipped controllers track the paper's
+Lissajous [sin 0.5t, sin 0.25t, 9.5] m, in calm air and in gusts, and the paper's printed gains
+do not fly this plant.
+
+Scores are eq. (46) of the TRUE position (axis_metrics(..., truth=True)), seed 1 (the scenarios').
+"""
+import dataclasses
+import functools
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from offboard.config import load_controller, load_scenario
+from offboard.metrics import axis_metrics
+from offboard.sim import simulate
+
+ROOT = Path(__file__).resolve().parents[1]
+CALM, GUSTY = "paper-lissajous-calm", "paper-lissajous"
+CONTROLLERS = ("ladrc-cism", "ladrc", "pid")
+
+# A vehicle that tracks a 1 m Lissajous has true x/y e_mse well below 0.2 m (20 % of the
+# amplitude; the paper's real flights: 0.07-0.13 m) and e_max below 0.5 m.
+TRACKING_E_MSE_XY_M = 0.2
+TRACKING_E_MAX_XY_M = 0.5
+
+# Bounds on the true e_mse / e_max, about 2x the larger of what calm and gusty measured
+# (seed 1; measured values e_max / e_mse in the comments), and all below the tracking limits.
+BOUNDS = {
+    "ladrc-cism": {
+        # calm   x .109/.040  y .059/.019  z .028/.010  roll .095/.027  pitch .181/.029  yaw .007/.0012
+        # gusty  x .112/.044  y .068/.026  z .048/.013  roll .094/.027  pitch .181/.029  yaw .007/.0013
+        "e_mse": {"x": 0.09, "y": 0.052, "z": 0.026, "roll": 0.055, "pitch": 0.06, "yaw": 0.0026},
+        "e_max": {"x": 0.23, "y": 0.14, "z": 0.096, "roll": 0.19, "pitch": 0.36, "yaw": 0.014},
+    },
+    "ladrc": {
+        # calm   x .098/.039  y .053/.019  z .027/.0094  roll .117/.034  pitch .182/.032  yaw .011/.0036
+        # gusty  x .105/.042  y .063/.025  z .043/.012   roll .116/.034  pitch .182/.032  yaw .013/.0038
+        "e_mse": {"x": 0.084, "y": 0.05, "z": 0.024, "roll": 0.068, "pitch": 0.064, "yaw": 0.0076},
+        "e_max": {"x": 0.21, "y": 0.13, "z": 0.086, "roll": 0.24, "pitch": 0.37, "yaw": 0.026},
+    },
+    "pid": {
+        # calm   x .072/.033  y .033/.012  z .014/.0073  roll .244/.074  pitch .401/.082  yaw .057/.0097
+        # gusty  x .071/.025  y .033/.017  z .019/.0081  roll .246/.074  pitch .401/.082  yaw .057/.0097
+        "e_mse": {"x": 0.066, "y": 0.034, "z": 0.017, "roll": 0.15, "pitch": 0.17, "yaw": 0.02},
+        "e_max": {"x": 0.15, "y": 0.07, "z": 0.04, "roll": 0.5, "pitch": 0.8, "yaw": 0.12},
+    },
+}
+
+
+@functools.lru_cache(maxsize=None)
+def _run(controller, scenario):
+    with np.errstate(all="ignore"):  # the paper's gains diverge; do not let warnings hide that
+        return simulate(load_scenario(scenario), load_controller(controller))
+
+
+def _truth(controller, scenario):
+    return axis_metrics(_run(controller, scenario).columns, truth=True)
+
+
+def _paper(table):
+    return str(ROOT / "configs" / "controllers" / f"paper-{table}.yaml")
+
+
+def _cases(*scenarios):
+    return [pytest.param(c, s, id=f"{c}-{s}") for c in CONTROLLERS for s in scenarios]
+
+
+# ----------------------------------------------------------------------------- tracking
+
+@pytest.mark.parametrize("controller,scenario", _cases(CALM, GUSTY))
+def test_tracks_the_lissajous(controller, scenario):
+    m = _truth(controller, scenario)
+    for axis in ("x", "y"):
+        assert m[axis]["e_mse"] < TRACKING_E_MSE_XY_M, (axis, m[axis])
+        assert m[axis]["e_max"] < TRACKING_E_MAX_XY_M, (axis, m[axis])
+    for kind in ("e_mse", "e_max"):
+        for axis, bound in BOUNDS[controller][kind].items():
+            assert m[axis][kind] <= bound, f"{controller} on {scenario}: {axis} {kind} {m[axis][kind]:.4f} > {bound}"
+
+
+@pytest.mark.parametrize("controller,scenario", _cases(CALM, GUSTY))
+def test_error_does_not_grow(controller, scenario):
+    """Horizontal true error: RMS over the last 10 s within 2x that of the first 10 s, which
+    holds the start transient (measured ratios calm / gusty: ladrc-cism 0.98 / 1.19,
+    ladrc 1.06 / 1.28, pid 1.51 / 1.02; a growing oscillation measured 2.5)."""
+    c = _run(controller, scenario).columns
+    e = np.hypot(c["x_true"] - c["x_ref"], c["y_true"] - c["y_ref"])
+    half = len(e) // 2
+    first, last = np.sqrt(np.mean(e[:half] ** 2)), np.sqrt(np.mean(e[half:] ** 2))
+    assert last <= 2.0 * first, (first, last)
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_gusts_make_holding_a_hover_worse(controller):
+    """hover-gust (2 m/s mean wind, gusts up to 3.5 m/s) against the same hover in calm air,
+    seeds 1-3: x + y true e_mse larger in wind. On the Lissajous the gusts' share of the
+    error is too small to show per seed: the 0.1 s GPS delay dominates (|v_ref| * 0.1 s)."""
+    gusty = load_scenario("hover-gust")
+    calm_wind = dataclasses.replace(gusty.wind, mean_m_s=(0.0, 0.0, 0.0), gust_max_m_s=0.0, turbulence="none")
+    calm = dataclasses.replace(gusty, wind=calm_wind)
+    cfg = load_controller(controller)
+    xy = []
+    for scenario in (calm, gusty):
+        cols = simulate(scenario, cfg, seeds=[1, 2, 3], log_internals=False).columns
+        xy.append(sum(np.sqrt(np.mean((cols[f"{a}_true"] - cols[f"{a}_ref"]) ** 2, axis=0)) for a in "xy"))
+    assert np.all(xy[1] > 1.2 * xy[0]), xy  # measured ratios 1.4-2.6 (ladrc 1.44 on seed 2)
+
+
+def test_the_two_scenarios_differ_only_in_wind():
+    calm, gusty = load_scenario(CALM), load_scenario(GUSTY)
+    assert calm.trajectory == gusty.trajectory and calm.gps == gusty.gps and calm.plant == gusty.plant
+    assert calm.wind.seed == gusty.wind.seed
+    assert calm.wind.gust_max_m_s == 0.0 and gusty.wind.gust_max_m_s == pytest.approx(3.5)
+    assert np.allclose(_run("pid", CALM).columns["wind_x"], 0.0)
+    assert np.max(np.abs(_run("pid", GUSTY).columns["wind_x"])) > 0.5
+
+
+# ----------------------------------------------------------------------------- sanity of the log
+
+@pytest.mark.parametrize("controller,scenario", [(c, s) for c in CONTROLLERS for s in (CALM, GUSTY)])
+def test_logged_values_finite_and_thrust_within_limits(controller, scenario):
+    result = _run(controller, scenario)
+    assert result.samples == 1001
+    for name, values in list(result.columns.items()) + list(result.internals.items()):
+        assert np.all(np.isfinite(values)), name
+    v = load_scenario(scenario).vehicle
+    thrust_min = 4 * v.thrust_coeff * v.motor_min_rad_s ** 2
+    thrust_max = 4 * v.thrust_coeff * v.motor_max_rad_s ** 2
+    thrust = result.columns["thrust_n"]
+    assert thrust.min() >= thrust_min - 1e-9 and thrust.max() <= thrust_max * (1 + 1e-12)
+    # slow trajectory: the mean thrust is the weight (measured 1.00 m g; ladrc 1.09-1.11 m g)
+    assert np.mean(thrust) == pytest.approx(v.mass_kg * 9.80665, rel=0.15)
+    assert np.allclose(np.diff(result.columns["t"]), 0.02)
+
+
+@pytest.mark.parametrize("controller", ["ladrc-cism", "ladrc"])
+def test_internals_logged(controller):
+    internals = _run(controller, GUSTY).internals
+    assert {f"leso_{a}_disturbance" for a in ("x", "y", "z")} <= set(internals)
+    if controller == "ladrc-cism":
+        assert {f"cism_{a}_surface" for a in ("roll", "pitch", "yaw")} <= set(internals)
+
+
+# ----------------------------------------------------------------------------- the paper's gains
+
+def _paper_run(table):
+    return _run(_paper(table), GUSTY)
+
+
+def test_paper_table1_gains_do_not_fly_this_plant():
+    """Table 1 as printed (position w_c 520-678 rad/s at 50 Hz with a 0.1 s GPS delay).
+    Measured: finite, but thrust bangs between the floor (1.8 N, 60 % of samples) and the
+    maximum (37.8 N, 40 %), the vehicle bounces +-3 m in height and wanders off: true e_max
+    x 12.4, y 13.9, z 7.1 m (e_mse 5.5 / 6.2 / 4.0 m); 17.8 m off at worst in calm air."""
+    c = _paper_run("table1").columns
+    finite = all(np.all(np.isfinite(v)) for v in c.values())
+    if finite:
+        m = axis_metrics(c, truth=True)
+        worst = max(m[a]["e_max"] for a in ("x", "y", "z"))
+        assert worst > 5.0, m
+        assert max(m[a]["e_mse"] for a in ("x", "y", "z")) > 2.0, m
+
+
+def test_paper_table2_gains_tumble_and_fall():
+    """Table 2 as printed (LADRC in both loops, position w_o ~500 rad/s). Measured: the
+    attitude is lost within 2 s (roll 1.5 rad at t = 2 s, then tumbling, |roll| up to pi),
+    thrust sits at its maximum (98 % of samples), and the vehicle falls: z_true -260 m at
+    20 s (no ground in the plant), 271 m from the reference; the state stays finite."""
+    c = _paper_run("table2").columns
+    assert all(np.all(np.isfinite(v)) for v in c.values())
+    att_max = max(np.max(np.abs(c["roll_true"])), np.max(np.abs(c["pitch_true"])))
+    assert att_max > math.pi / 2  # upside down at some point
+    assert c["z_true"][-1] < c["z_ref"][-1] - 100.0  # fallen far below the reference
+    assert np.mean(c["thrust_n"] >= 0.99 * c["thrust_n"].max()) > 0.9  # saturated at full thrust
+    m = axis_metrics(c, truth=True)
+    assert m["z"]["e_max"] > 100.0
+
+
+def test_paper_tables_are_marked_as_reference_only():
+    for table in ("table1", "table2"):
+        cfg = load_controller(_paper(table))
+        assert cfg.reference_feedforward is False  # as printed: eq. (20), no feedforward
+        assert "reference" in cfg.origin.lower()

@@ -1,0 +1,272 @@
+"""Tests for offboard.config: the shipped YAML loads; bad YAML is a ConfigError naming the file
+and the key (DESIGN.md: "an unknown or missing key is an error that names the key and the file")."""
+import dataclasses
+from pathlib import Path
+
+import pytest
+import yaml
+
+from offboard import config
+from offboard.config import ConfigError, load_controller, load_scenario, load_vehicle
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = sorted((ROOT / "configs" / "scenarios").glob("*.yaml"))
+CONTROLLERS = sorted((ROOT / "configs" / "controllers").glob("*.yaml"))
+VEHICLES = sorted((ROOT / "configs" / "vehicles").glob("*.yaml"))
+
+
+def _shipped(kind, stem):
+    return yaml.safe_load((ROOT / "configs" / kind / f"{stem}.yaml").read_text())
+
+
+def _write(tmp_path, name, data):
+    path = tmp_path / name
+    path.write_text(data if isinstance(data, str) else yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def _error(loader, path):
+    with pytest.raises(ConfigError) as info:
+        loader(str(path))
+    message = str(info.value)
+    assert "\n" not in message, f"not one line: {message!r}"
+    assert path.name in message, f"the file is not named: {message!r}"
+    return message
+
+
+# ----------------------------------------------------------------------------- shipped configs
+
+def test_shipped_configs_exist():
+    stems = {p.stem for p in SCENARIOS}
+    assert {"paper-lissajous", "paper-lissajous-calm"} <= stems
+    assert {"ladrc-cism", "ladrc", "pid", "paper-table1", "paper-table2"} <= {p.stem for p in CONTROLLERS}
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
+def test_every_shipped_scenario_loads(path):
+    by_name = load_scenario(path.stem)
+    by_path = load_scenario(str(path))
+    assert by_name.name == by_path.name == path.stem
+    assert by_name.duration_s > 0
+    assert by_name.trajectory.type in config.TRAJECTORY_TYPES
+    assert by_name.vehicle.mass_kg > 0 and by_name.plant.mass_kg > 0
+    # loading is deterministic and gives equal frozen objects (apart from how it was named)
+    assert dataclasses.replace(by_name, path="") == dataclasses.replace(by_path, path="")
+
+
+@pytest.mark.parametrize("path", CONTROLLERS, ids=lambda p: p.stem)
+def test_every_shipped_controller_loads(path):
+    cfg = load_controller(str(path))
+    assert cfg.name in config.CONTROLLER_NAMES
+    assert set(cfg.position) == {"x", "y", "z"}
+    assert set(cfg.attitude) == {"roll", "pitch", "yaw"}
+    for gains in list(cfg.position.values()) + list(cfg.attitude.values()):
+        assert gains and all(v >= 0 for v in gains.values())
+
+
+@pytest.mark.parametrize("name", config.CONTROLLER_NAMES)
+def test_bare_controller_name_is_the_shipped_file(name):
+    cfg = load_controller(name)
+    assert cfg.name == name
+    assert Path(cfg.path).resolve() == (ROOT / "configs" / "controllers" / f"{name}.yaml").resolve()
+
+
+@pytest.mark.parametrize("path", VEHICLES, ids=lambda p: p.stem)
+def test_every_shipped_vehicle_loads(path):
+    v = load_vehicle(path.stem)
+    assert v.mass_kg > 0 and len(v.inertia_kg_m2) == 3 and len(v.drag_coeff) == 3
+
+
+def test_x450_has_the_papers_parameters():
+    v = load_vehicle("x450")
+    assert v.mass_kg == pytest.approx(1.515)
+    assert v.inertia_kg_m2 == pytest.approx((0.0211, 0.0211, 0.0366))
+    assert v.arm_length_m == pytest.approx(0.63)
+    assert v.thrust_coeff == pytest.approx(1.681e-5)
+    assert v.moment_coeff == pytest.approx(2.783e-7)
+
+
+# ----------------------------------------------------------------------------- malformed / missing / unknown
+
+def test_malformed_yaml_names_the_file(tmp_path):
+    path = _write(tmp_path, "broken.yaml", "duration_s: 20\ntrajectory: [1, 2\n")
+    message = _error(load_scenario, path)
+    assert "malformed" in message.lower() or "yaml" in message.lower()
+
+
+def test_malformed_controller_yaml_names_the_file(tmp_path):
+    path = _write(tmp_path, "broken-ctl.yaml", "controller: ladrc\nposition: {x: {omega_o_rad_s: 5\n")
+    _error(load_controller, path)
+
+
+def test_yaml_that_is_not_a_mapping(tmp_path):
+    path = _write(tmp_path, "list.yaml", "- 1\n- 2\n")
+    _error(load_scenario, path)
+
+
+def test_control_character_in_yaml_is_a_one_line_error(tmp_path):
+    path = _write(tmp_path, "bell.yaml", "duration_s: 20\x07\n")
+    _error(load_scenario, path)
+
+
+def test_binary_yaml_is_a_config_error(tmp_path):
+    path = tmp_path / "binary.yaml"
+    path.write_bytes(b"\x93\xff\xfe\x00duration_s: 20\n")
+    _error(load_scenario, path)
+
+
+def test_scenario_missing_duration(tmp_path):
+    data = _shipped("scenarios", "paper-lissajous")
+    del data["duration_s"]
+    message = _error(load_scenario, _write(tmp_path, "no-duration.yaml", data))
+    assert "duration_s" in message and "missing" in message.lower()
+
+
+def test_scenario_missing_nested_key(tmp_path):
+    data = _shipped("scenarios", "paper-lissajous")
+    del data["environment"]["gps"]["rate_hz"]
+    message = _error(load_scenario, _write(tmp_path, "no-gps-rate.yaml", data))
+    assert "environment.gps.rate_hz" in message
+
+
+def test_controller_missing_attitude_roll_k1(tmp_path):
+    data = _shipped("controllers", "ladrc-cism")
+    del data["attitude"]["roll"]["k1"]
+    message = _error(load_controller, _write(tmp_path, "no-k1.yaml", data))
+    assert "attitude.roll.k1" in message and "missing" in message.lower()
+
+
+def test_scenario_unknown_top_level_key(tmp_path):
+    data = _shipped("scenarios", "paper-lissajous")
+    data["durration_s"] = 20
+    message = _error(load_scenario, _write(tmp_path, "typo.yaml", data))
+    assert "durration_s" in message and "unknown" in message.lower()
+
+
+def test_scenario_unknown_nested_key(tmp_path):
+    data = _shipped("scenarios", "paper-lissajous")
+    data["environment"]["wind"]["gusty"] = True
+    message = _error(load_scenario, _write(tmp_path, "gusty.yaml", data))
+    assert "environment.wind.gusty" in message and "unknown" in message.lower()
+
+
+def test_controller_unknown_key(tmp_path):
+    data = _shipped("controllers", "ladrc-cism")
+    data["attitude"]["yaw"]["omega_o_rad_s"] = 10.0  # an LADRC gain in a CISM axis
+    message = _error(load_controller, _write(tmp_path, "mixed.yaml", data))
+    assert "attitude.yaw.omega_o_rad_s" in message
+
+
+@pytest.mark.parametrize("value", [-5, 0])
+def test_controller_bandwidth_must_be_positive(tmp_path, value):
+    data = _shipped("controllers", "ladrc-cism")
+    data["position"]["x"]["omega_o_rad_s"] = value
+    message = _error(load_controller, _write(tmp_path, "neg.yaml", data))
+    assert "position.x.omega_o_rad_s" in message
+    assert "> 0" in message
+
+
+def test_controller_gain_must_be_a_number(tmp_path):
+    data = _shipped("controllers", "pid")
+    data["position"]["z"]["kp_vel"] = "fast"
+    message = _error(load_controller, _write(tmp_path, "text-gain.yaml", data))
+    assert "position.z.kp_vel" in message
+
+
+def test_controller_unknown_law_name(tmp_path):
+    data = _shipped("controllers", "ladrc")
+    data["controller"] = "mpc"
+    message = _error(load_controller, _write(tmp_path, "mpc.yaml", data))
+    assert "controller" in message and "mpc" in message
+
+
+def test_unknown_controller_name():
+    with pytest.raises(ConfigError) as info:
+        load_controller("no-such-controller")
+    message = str(info.value)
+    assert "no-such-controller" in message and "\n" not in message
+    assert "ladrc-cism" in message  # it says which names are known
+
+
+def test_unknown_scenario_name():
+    with pytest.raises(ConfigError) as info:
+        load_scenario("no-such-scenario")
+    message = str(info.value)
+    assert "no-such-scenario" in message and "\n" not in message
+    assert "paper-lissajous" in message
+
+
+def test_nonexistent_scenario_path(tmp_path):
+    path = tmp_path / "missing.yaml"
+    message = _error(load_scenario, path)
+    assert str(path) in message
+
+
+def test_scenario_unknown_vehicle(tmp_path):
+    data = _shipped("scenarios", "paper-lissajous")
+    data["vehicle"] = "x999"
+    with pytest.raises(ConfigError) as info:
+        load_scenario(str(_write(tmp_path, "x999.yaml", data)))
+    assert "x999" in str(info.value)
+
+
+def test_scenario_bad_trajectory_type(tmp_path):
+    data = _shipped("scenarios", "paper-lissajous")
+    data["trajectory"]["type"] = "spiral"
+    message = _error(load_scenario, _write(tmp_path, "spiral.yaml", data))
+    assert "trajectory.type" in message and "spiral" in message
+
+
+# ----------------------------------------------------------------------------- plant overrides, seeds
+
+def test_plant_overrides_unknown_key(tmp_path):
+    data = _shipped("scenarios", "paper-lissajous")
+    data["plant_overrides"] = {"mass": 1.9}
+    message = _error(load_scenario, _write(tmp_path, "ov-unknown.yaml", data))
+    assert "plant_overrides.mass" in message
+
+
+def test_plant_overrides_bad_value(tmp_path):
+    data = _shipped("scenarios", "paper-lissajous")
+    data["plant_overrides"] = {"mass_kg": -1.0}
+    message = _error(load_scenario, _write(tmp_path, "ov-negative.yaml", data))
+    assert "plant_overrides.mass_kg" in message
+
+
+def test_plant_overrides_mass_changes_plant_not_model(tmp_path):
+    data = _shipped("scenarios", "paper-lissajous")
+    data["plant_overrides"] = {"mass_kg": 1.9}
+    s = load_scenario(str(_write(tmp_path, "heavy.yaml", data)))
+    assert s.plant.mass_kg == pytest.approx(1.9)
+    assert s.vehicle.mass_kg == pytest.approx(1.515)
+    for field in config.VEHICLE_KEYS:  # nothing else differs
+        if field != "mass_kg":
+            assert getattr(s.plant, field) == getattr(s.vehicle, field), field
+
+
+def test_no_plant_overrides_plant_is_the_model():
+    s = load_scenario("paper-lissajous")
+    for field in config.VEHICLE_KEYS:
+        assert getattr(s.plant, field) == getattr(s.vehicle, field), field
+
+
+def test_with_seed_changes_the_seed_only():
+    s = load_scenario("paper-lissajous")
+    t = s.with_seed(s.wind.seed + 41)
+    assert t.wind.seed == s.wind.seed + 41
+    assert s.wind.seed == load_scenario("paper-lissajous").wind.seed  # frozen: original unchanged
+    assert dataclasses.replace(t, wind=s.wind) == s
+
+
+def test_scenario_is_frozen():
+    s = load_scenario("paper-lissajous")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        s.duration_s = 1.0
+
+
+@pytest.mark.parametrize("seed", [-1, 1.5, "one", True])
+def test_bad_wind_seed(tmp_path, seed):
+    data = _shipped("scenarios", "paper-lissajous")
+    data["environment"]["wind"]["seed"] = seed
+    message = _error(load_scenario, _write(tmp_path, "seed.yaml", data))
+    assert "environment.wind.seed" in message
