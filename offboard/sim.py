@@ -12,10 +12,9 @@ from offboard.config import PLANT_RATE_HZ
 from offboard.controllers import Reference, make_controller
 from offboard.trajectory import Trajectory
 from sitl_plant import physics
-from sitl_plant.environment import Gps, Imu, LumpedDisturbance, Wind
+from sitl_plant.environment import Plant
 
 PLANT_DT_S = 1.0 / PLANT_RATE_HZ
-WIND_PERIOD_STEPS = 10  # wind and lumped disturbance updated at 100 Hz, held in between
 
 # Columns of the CSV log (DESIGN.md), in order; internals of the laws follow them.
 LOG_COLUMNS = ("t", "phase", "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw",
@@ -61,24 +60,20 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
     like = np.zeros(n) if batch else 0.0
     duration_s = scenario.duration_s if duration_s is None else duration_s
 
-    plant = vehicle_model(scenario.plant)
-    stepper = physics.RigidBodyStepper(plant, PLANT_DT_S, n=n, compiled=compiled)
+    plant_model = vehicle_model(scenario.plant)
     autopilot_mixer_model = vehicle_model(scenario.vehicle)   # the mixer knows the model, not the plant
 
     traj = Trajectory(scenario.trajectory)
     pos0, _, _ = traj.at(0.0)
     yaw0 = traj.yaw_rad
-    x = physics.hover_state(pos0[0], pos0[1], pos0[2], yaw0, plant, n=n)
+    x = physics.hover_state(pos0[0], pos0[1], pos0[2], yaw0, plant_model, n=n)
     # a heavier or lighter plant than the model starts at the model's hover motor speed:
     # the mismatch is the controller's to find, as on a real take-off into hover
     w_model = autopilot_mixer_model.hover_motor_rad_s
     for i in (physics.M1, physics.M2, physics.M3, physics.M4):
         x[i] = w_model
-
-    gps = Gps(scenario.gps, PLANT_DT_S, seeds, x)
-    imu = Imu(scenario.imu, PLANT_DT_S, seeds)
-    wind = Wind(scenario.wind, pos0[2], PLANT_DT_S * WIND_PERIOD_STEPS, seeds, like)
-    lumped = LumpedDisturbance(scenario.lumped, PLANT_DT_S * WIND_PERIOD_STEPS, seeds, like)
+    plant = Plant(scenario, plant_model, seeds, PLANT_DT_S, x, compiled=compiled)
+    gps, imu = plant.gps, plant.imu
 
     ctrl = make_controller(controller_cfg, scenario.vehicle,
                            gps.period_steps * PLANT_DT_S, imu.period_steps * PLANT_DT_S)
@@ -92,21 +87,17 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
     internals = {}
     row = 0
     motor_cmd = physics.mix(ctrl.target.thrust_n, 0.0 * like, 0.0 * like, 0.0 * like, autopilot_mixer_model)
-    wind_now = wind.value
-    dist_now = lumped.value
     att = att0  # the attitude the controller last received
     for i in range(steps + 1):
-        gps.record(i, x)
-        if i % imu_period == 0:
-            t = i * PLANT_DT_S
-            if i % gps_period == 0:
+        if plant.imu_due():
+            if plant.gps_due():
                 pos, vel = gps.sample()
+                t = plant.t_s
                 rp, rv, ra = traj.at(t)
                 target = ctrl.update_position(pos, vel, Reference(rp, rv, ra, yaw0))
-                att_true = physics.euler_from_state(x)
                 values = (t, pos[0], pos[1], pos[2], vel[0], vel[1], vel[2]) + tuple(att) + (
                     rp[0], rp[1], rp[2], target.roll, target.pitch, target.yaw, target.thrust_n,
-                    x[physics.PX], x[physics.PY], x[physics.PZ]) + att_true + wind_now
+                    x[physics.PX], x[physics.PY], x[physics.PZ]) + physics.euler_from_state(x) + plant.wind.value
                 for name, value in zip(cols, values):
                     cols[name][row] = value
                 if log_internals:
@@ -118,10 +109,7 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
             att, rate = imu.sample(x)
             torque = ctrl.update_attitude(att, rate)
             motor_cmd = physics.mix(ctrl.target.thrust_n, torque[0], torque[1], torque[2], autopilot_mixer_model)
-        if i % WIND_PERIOD_STEPS == 0:
-            wind_now = wind.step(i * PLANT_DT_S)
-            dist_now = lumped.step()
-        stepper.step(x, motor_cmd, wind_now, dist_now)
+        plant.advance(motor_cmd)
     return SimResult({k: v[:row] for k, v in cols.items()}, {k: v[:row] for k, v in internals.items()},
                      controller_cfg.name, scenario.name, seeds)
 

@@ -216,3 +216,55 @@ class Imu:
         sa, sg = self.cfg.attitude_noise_std_rad, self.cfg.gyro_noise_std_rad_s
         return ((roll + sa * n[0], pitch + sa * n[1], ops.wrap_pi(yaw + sa * n[2])),
                 (x[physics.WX] + sg * n[3], x[physics.WY] + sg * n[4], x[physics.WZ] + sg * n[5]))
+
+
+class Plant:
+    """The vehicle in its world: physics, wind, lumped disturbance, GPS and IMU, stepped at
+    the plant rate. One implementation for `offboard sim` (one vehicle or a batch) and the
+    emulator. Step index i is the plant's clock: t = i * dt_s.
+
+    seeds: an int (one vehicle) or a sequence (a batch). The model's mixer is not here: the
+    autopilot that mixes knows the model, the plant is the truth.
+    """
+
+    WIND_PERIOD_STEPS = 10  # wind and lumped disturbance updated at 100 Hz, held in between
+
+    def __init__(self, scenario, vehicle, seeds, dt_s, initial_state, compiled=True, ground=False):
+        self.batch = not isinstance(seeds, (int, np.integer))
+        self.n = len(seeds) if self.batch else None
+        like = np.zeros(self.n) if self.batch else 0.0
+        self.dt_s = dt_s
+        self.vehicle = vehicle
+        self.stepper = physics.RigidBodyStepper(vehicle, dt_s, n=self.n, compiled=compiled)
+        self.x = initial_state
+        self.step_index = 0
+        self.ground = ground
+        altitude_m = float(np.max(initial_state[physics.PZ])) if self.batch else initial_state[physics.PZ]
+        wind_dt = dt_s * self.WIND_PERIOD_STEPS
+        self.wind = Wind(scenario.wind, max(altitude_m, scenario.trajectory.center_m[2]), wind_dt, seeds, like)
+        self.lumped = LumpedDisturbance(scenario.lumped, wind_dt, seeds, like)
+        self.gps = Gps(scenario.gps, dt_s, seeds, initial_state)
+        self.imu = Imu(scenario.imu, dt_s, seeds)
+        self.gps.record(0, self.x)
+
+    @property
+    def t_s(self):
+        return self.step_index * self.dt_s
+
+    def gps_due(self):
+        return self.step_index % self.gps.period_steps == 0
+
+    def imu_due(self):
+        return self.step_index % self.imu.period_steps == 0
+
+    def advance(self, motor_cmd):
+        """One plant step with the motor speed commands held [rad/s]."""
+        i = self.step_index
+        if i % self.WIND_PERIOD_STEPS == 0:
+            self.wind.step(i * self.dt_s)
+            self.lumped.step()
+        self.stepper.step(self.x, motor_cmd, self.wind.value, self.lumped.value)
+        if self.ground:
+            physics.ground_contact(self.x)
+        self.step_index = i + 1
+        self.gps.record(self.step_index, self.x)

@@ -275,3 +275,16 @@ def euler_from_state(x):
     pitch = ops.asin_clamped(2.0 * (qw * qy - qz * qx))
     yaw = ops.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
     return roll, pitch, yaw
+
+
+def ground_contact(x):
+    """Flat ground at z = 0 (ENU), one vehicle: a vehicle at or below it is put on it at rest,
+    level at its yaw (a landing skid's contact, no bounce). Only the emulator uses it."""
+    if x[PZ] >= 0.0:
+        return False
+    roll, pitch, yaw = euler_from_state(x)
+    x[PZ] = 0.0
+    x[VX] = x[VY] = x[VZ] = 0.0
+    x[WX] = x[WY] = x[WZ] = 0.0
+    x[QW], x[QX], x[QY], x[QZ] = ops.cos(0.5 * yaw), 0.0, 0.0, ops.sin(0.5 * yaw)
+    return True
