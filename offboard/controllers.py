@@ -228,21 +228,29 @@ class PidAttitude:
         self.excess = [zero, zero, zero]
 
     def command(self, att, rate, target):
-        if self.rate_prev is None:
-            self.rate_prev = list(rate)
+        return self.rate_command(self.rate_setpoint(att, target), rate)
+
+    def rate_setpoint(self, att, target):
+        """Attitude P: Euler-angle errors -> Euler-rate setpoints -> body rates (exact
+        inverse kinematics), each clipped to rate_max."""
         e = (target.roll - att[0], target.pitch - att[1], ops.wrap_pi(target.yaw - att[2]))
         g = self.gains
-        # Euler-rate setpoints -> body rate setpoints (exact inverse kinematics)
         d_roll, d_pitch, d_yaw = (g[i]["kp_att"] * e[i] for i in range(3))
         sr, cr = ops.sin(att[0]), ops.cos(att[0])
         sp, cp = ops.sin(att[1]), ops.cos(att[1])
         rate_sp = (d_roll - sp * d_yaw, cr * d_pitch + sr * cp * d_yaw, -sr * d_pitch + cr * cp * d_yaw)
+        return tuple(ops.clip(r, -self.rate_max, self.rate_max) for r in rate_sp)
+
+    def rate_command(self, rate_sp, rate):
+        """Rate PID: body rate setpoints [rad/s] -> angular acceleration demand [rad/s^2]."""
+        if self.rate_prev is None:
+            self.rate_prev = list(rate)
+        g = self.gains
         out = []
         for i in range(3):
-            sp_i = ops.clip(rate_sp[i], -self.rate_max, self.rate_max)
             self.rate_accel[i] = self.rate_accel[i] + self.d_alpha * ((rate[i] - self.rate_prev[i]) / self.dt_s - self.rate_accel[i])
             self.rate_prev[i] = rate[i]
-            u, self.integral[i] = laws.pid_command(self.integral[i], sp_i - rate[i], -self.rate_accel[i],
+            u, self.integral[i] = laws.pid_command(self.integral[i], rate_sp[i] - rate[i], -self.rate_accel[i],
                                                    g[i]["kp_rate"], g[i]["ki_rate"], g[i]["kd_rate"], self.dt_s,
                                                    self.excess[i], 1.0 / g[i]["kp_rate"])
             out.append(u)
@@ -297,7 +305,19 @@ class CascadeController:
         return self.target
 
     def update_attitude(self, att, rate):
-        ax, ay, az = self.attitude.command(att, rate, self.target)
+        """Attitude loop towards the last target (from update_position or set_target)."""
+        return self._torque(self.attitude.command(att, rate, self.target))
+
+    def set_target(self, target):
+        """An attitude target from outside (an offboard attitude setpoint)."""
+        self.target = target
+
+    def update_rates(self, rate_sp, rate):
+        """Rate loop only (laws with a rate stage: pid), towards body rate setpoints."""
+        return self._torque(self.attitude.rate_command(rate_sp, rate))
+
+    def _torque(self, accel):
+        ax, ay, az = accel
         lim = self.ang_accel_max
         limited = (ops.clip(ax, -lim[0], lim[0]), ops.clip(ay, -lim[1], lim[1]), ops.clip(az, -lim[2], lim[2]))
         self.attitude.applied(limited)

@@ -35,3 +35,54 @@ def run_offboard():
                               timeout=CLI_TIMEOUT_S)
 
     return run
+
+
+# ----------------------------------------------------------------------------- sitl-plant
+
+def free_udp_port():
+    """A UDP port on 127.0.0.1 that nothing is bound to right now."""
+    import socket
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class SitlProcess:
+    """A running `sitl-plant` that sends to 127.0.0.1:port (the test listens there)."""
+
+    def __init__(self, args, port):
+        self.port = port
+        self.url = f"udpin:127.0.0.1:{port}"          # for pymavlink clients
+        self.mavsdk_url = f"udpin://127.0.0.1:{port}"  # for MAVSDK
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "sitl_plant.cli", "--mavlink", f"udpout:127.0.0.1:{port}", *map(str, args)],
+            cwd=str(ROOT), env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    def stop(self, timeout_s=5.0):
+        """SIGTERM, bounded wait, then SIGKILL; returns (returncode, stdout, stderr)."""
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                out, err = self.proc.communicate(timeout=timeout_s)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                out, err = self.proc.communicate(timeout=timeout_s)
+        else:
+            out, err = self.proc.communicate(timeout=timeout_s)
+        return self.proc.returncode, out, err
+
+
+@pytest.fixture
+def sitl():
+    """sitl(*args) starts `sitl-plant --mavlink udpout:127.0.0.1:<free port> ARGS`; every
+    process started is stopped at teardown."""
+    started = []
+
+    def start(*args):
+        p = SitlProcess(args, free_udp_port())
+        started.append(p)
+        return p
+
+    yield start
+    for p in started:
+        p.stop()

@@ -1,0 +1,325 @@
+"""A PX4-like autopilot, in pure logic: flight modes, arming rules, offboard enforcement and
+failsafe, setpoint handling, and the onboard controllers. No sockets, no clocks: the server
+feeds it sensor samples, setpoints and commands with the emulator's time t [s].
+
+Frames inside: ENU world, FLU body (the server converts MAVLink's NED/FRD at the edge).
+
+Onboard control is PX4's cascade, the project's `pid` controller (configs/controllers/pid.yaml):
+position P -> velocity PID -> thrust/attitude -> attitude P -> rate PID -> torque -> mixer.
+Normalized thrust t in [0, 1] makes t * T_max of force (T_max = 4 k_t w_max^2: the motors'
+thrust is taken as linear in the command, as PX4's THR_MDL_FAC makes it); the autopilot's
+own thrust demand is normalized with MPC_THR_HOVER, so a wrong MPC_THR_HOVER mis-scales it
+as on PX4 (its integrators then make up the difference). Normalized torques in [-1, 1] are
+scaled by the torque of one motor pair at full speed: k_t L sqrt(1/2) w_max^2 (roll,
+pitch) and k_m w_max^2 (yaw).
+"""
+import math
+
+from offboard import ops
+from offboard.config import load_controller
+from offboard.controllers import AttitudeTarget, Reference, make_controller
+from offboard.laws import GRAVITY_M_S2
+from sitl_plant import physics
+
+MAV_RESULT_ACCEPTED, MAV_RESULT_TEMPORARILY_REJECTED, MAV_RESULT_DENIED, MAV_RESULT_UNSUPPORTED, \
+    MAV_RESULT_FAILED = 0, 1, 2, 3, 4
+SEVERITY_CRITICAL, SEVERITY_WARNING, SEVERITY_NOTICE, SEVERITY_INFO = 2, 4, 5, 6
+LANDED_ON_GROUND, LANDED_IN_AIR, LANDED_TAKEOFF, LANDED_LANDING = 1, 2, 3, 4
+
+OFFBOARD_STREAM_TIMEOUT_S = 0.5   # PX4: a setpoint older than this is no signal
+OFFBOARD_STREAM_WARMUP_S = 1.0    # setpoints must have been streaming this long to enter OFFBOARD
+FAILSAFE_HOLD_BEFORE_LAND_S = 5.0
+FORCE_DISARM_MAGIC = 21196
+HOLD_MODES = ("POSCTL", "AUTO.LOITER")
+
+
+class Setpoint:
+    """An offboard setpoint, ENU/FLU. kind: attitude | rates | torque | position."""
+    __slots__ = ("kind", "t_s", "roll", "pitch", "yaw", "rates", "thrust_norm", "torque_norm",
+                 "pos", "vel", "yaw_rate_ff")
+
+    def __init__(self, kind, t_s, **fields):
+        self.kind, self.t_s = kind, t_s
+        self.roll = self.pitch = self.yaw = 0.0
+        self.rates = self.torque_norm = (0.0, 0.0, 0.0)
+        self.thrust_norm = 0.0
+        self.pos = self.vel = None
+        self.yaw_rate_ff = 0.0
+        for k, v in fields.items():
+            setattr(self, k, v)
+
+
+class Autopilot:
+    def __init__(self, vehicle_cfg, params, gps_dt_s, imu_dt_s, controller="pid"):
+        from offboard.sim import vehicle_model
+        self.model = vehicle_model(vehicle_cfg)
+        self.params = params
+        self.gps_dt_s, self.imu_dt_s = gps_dt_s, imu_dt_s
+        self.ctrl = make_controller(load_controller(controller), vehicle_cfg, gps_dt_s, imu_dt_s)
+        m = self.model
+        self.thrust_max_n = m.thrust_max_n
+        self.torque_max = (m.lever * m.speed2_max, m.lever * m.speed2_max, m.moment_coeff * m.speed2_max)
+        self.mode = "POSCTL"
+        self.armed = False
+        self.landed = True
+        self.events = []                 # (severity, text) waiting for STATUSTEXT
+        self.setpoint = None
+        self.stream_start_s = None
+        self.last_setpoint_s = -math.inf
+        self.pos = self.vel = None       # estimate from the last GPS sample, ENU
+        self.att = (0.0, 0.0, 0.0)
+        self.rate = (0.0, 0.0, 0.0)
+        self.gps_ok = False
+        self.hold_point = (0.0, 0.0, 0.0)
+        self.hold_yaw = 0.0
+        self.ref_z = 0.0
+        self.takeoff_z = 0.0
+        self.failsafe_since_s = None
+        self.landed_since_s = None
+        self.ground_since_s = None
+        self.motor_cmd = (0.0, 0.0, 0.0, 0.0)
+        self._controller_fresh = True
+
+    # ------------------------------------------------------------------ state
+
+    def say(self, severity, text):
+        self.events.append((severity, text))
+
+    def landed_state(self):
+        if self.landed:
+            return LANDED_ON_GROUND
+        if self.mode == "AUTO.TAKEOFF":
+            return LANDED_TAKEOFF
+        if self.mode == "AUTO.LAND":
+            return LANDED_LANDING
+        return LANDED_IN_AIR
+
+    def stream_ok(self, t):
+        """Setpoints with thrust streaming at > 2 Hz (no gap over 0.5 s) for about a second."""
+        return (self.stream_start_s is not None and t - self.last_setpoint_s < OFFBOARD_STREAM_TIMEOUT_S
+                and t - self.stream_start_s >= OFFBOARD_STREAM_WARMUP_S)
+
+    def _set_mode(self, mode, t, why=""):
+        if mode == self.mode:
+            return
+        self.mode = mode
+        if self.pos is not None:
+            self.hold_point = self.pos
+            self.hold_yaw = self.att[2]
+            self.ref_z = self.pos[2]
+        self._controller_fresh = True
+        self.say(SEVERITY_INFO, f"Mode {mode}{': ' + why if why else ''}")
+
+    def _arm(self, t):
+        self.armed = True
+        self.landed_since_s = t
+        self._controller_fresh = True
+        self.say(SEVERITY_INFO, "Armed")
+
+    def _disarm(self, why):
+        self.armed = False
+        self.say(SEVERITY_INFO, f"Disarmed{': ' + why if why else ''}")
+        self.failsafe_since_s = None
+
+    # ------------------------------------------------------------------ inputs
+
+    def on_setpoint(self, sp):
+        t = sp.t_s
+        if t - self.last_setpoint_s >= OFFBOARD_STREAM_TIMEOUT_S:
+            self.stream_start_s = t
+        self.last_setpoint_s = t
+        self.setpoint = sp
+
+    def on_gps(self, t, pos, vel, valid=True):
+        self.gps_ok = valid
+        if not valid:
+            return
+        self.pos, self.vel = pos, vel
+        if self.landed and self.armed and pos[2] > 0.3:
+            self.landed = False
+            self.landed_since_s = None
+            self.say(SEVERITY_INFO, "Takeoff detected")
+        if not self.armed:
+            return
+        ref = self._position_reference(t)
+        if ref is not None:
+            if self._controller_fresh:
+                self.ctrl.reset(pos, vel, self.att)
+                self._controller_fresh = False
+            self.ctrl.update_position(pos, vel, ref)
+            # the autopilot's thrust demand, normalized with MPC_THR_HOVER (see module doc)
+            target = self.ctrl.target
+            thrust_norm = target.thrust_n / (self.model.mass_kg * GRAVITY_M_S2) * self.params["MPC_THR_HOVER"]
+            target.thrust_n = thrust_norm * self.thrust_max_n
+
+    def _position_reference(self, t):
+        """The onboard position reference for the current mode, or None (no position loop)."""
+        if self.mode == "OFFBOARD":
+            sp = self.setpoint
+            if sp is None or sp.kind != "position":
+                return None
+            pos = sp.pos if sp.pos is not None else self.hold_point
+            vel = sp.vel if sp.vel is not None else (0.0, 0.0, 0.0)
+            if sp.pos is None and sp.vel is not None:  # velocity only: move the hold point
+                self.hold_point = tuple(h + v * self.gps_dt_s for h, v in zip(self.hold_point, vel))
+                pos = self.hold_point
+            return Reference(pos, vel, (0.0, 0.0, 0.0), sp.yaw if sp.yaw is not None else self.hold_yaw)
+        if self.landed and self.mode != "AUTO.TAKEOFF":
+            return None
+        hx, hy, hz = self.hold_point
+        vz = 0.0
+        if self.mode == "AUTO.TAKEOFF":
+            speed = self.params["MPC_TKO_SPEED"]
+            self.ref_z = min(self.ref_z + speed * self.gps_dt_s, self.takeoff_z)
+            vz = speed if self.ref_z < self.takeoff_z else 0.0
+            hz = self.ref_z
+        elif self.mode in ("AUTO.LAND", "AUTO.RTL"):
+            if self.mode == "AUTO.RTL" and math.hypot(self.pos[0], self.pos[1]) > 0.5:
+                hx, hy = 0.0, 0.0  # home is the origin of the local frame
+            else:
+                speed = self.params["MPC_LAND_SPEED"]
+                self.ref_z = self.ref_z - speed * self.gps_dt_s
+                vz = -speed
+                hz = self.ref_z
+        return Reference((hx, hy, hz), (0.0, 0.0, vz), (0.0, 0.0, 0.0), self.hold_yaw)
+
+    def on_imu(self, t, att, rate):
+        """Attitude/rate loops at the IMU rate; returns the 4 motor speed commands."""
+        self.att, self.rate = att, rate
+        m = self.model
+        if not self.armed:
+            self.motor_cmd = (0.0, 0.0, 0.0, 0.0)
+            return self.motor_cmd
+        idle = (m.motor_min_rad_s,) * 4
+        sp = self.setpoint if self.mode == "OFFBOARD" else None
+        if sp is not None and sp.kind != "position":
+            thrust_n = sp.thrust_norm * self.thrust_max_n
+            if self._controller_fresh:
+                self.ctrl.reset(self.pos or (0.0, 0.0, 0.0), self.vel or (0.0, 0.0, 0.0), att)
+                self._controller_fresh = False
+            if sp.kind == "torque":
+                torque = tuple(n * tm for n, tm in zip(sp.torque_norm, self.torque_max))
+            elif sp.kind == "rates":
+                torque = self.ctrl.update_rates(sp.rates, rate)
+            else:
+                self.ctrl.set_target(AttitudeTarget(sp.roll, sp.pitch, sp.yaw, thrust_n))
+                rate_sp = list(self.ctrl.attitude.rate_setpoint(att, self.ctrl.target))
+                rate_sp[2] += sp.yaw_rate_ff
+                torque = self.ctrl.update_rates(rate_sp, rate)
+        elif self.landed and self.mode != "AUTO.TAKEOFF" and not (sp is not None and sp.kind == "position"):
+            self._controller_fresh = True
+            self.motor_cmd = idle
+            return idle
+        elif self._controller_fresh or self.pos is None:
+            self.motor_cmd = idle if self.landed else self.motor_cmd
+            return self.motor_cmd
+        else:
+            torque = self.ctrl.update_attitude(att, rate)
+            thrust_n = self.ctrl.target.thrust_n
+        self.motor_cmd = physics.mix(thrust_n, torque[0], torque[1], torque[2], m)
+        if not all(map(math.isfinite, self.motor_cmd)):
+            self.motor_cmd = idle  # never let a NaN reach the motors
+        return self.motor_cmd
+
+    # ------------------------------------------------------------------ time
+
+    def tick(self, t):
+        """Rules that run on time: offboard loss failsafe, landing, auto-disarm."""
+        p = self.params
+        if self.mode == "OFFBOARD" and self.armed:
+            lost_for = t - self.last_setpoint_s - OFFBOARD_STREAM_TIMEOUT_S
+            if lost_for > p["COM_OF_LOSS_T"]:
+                self._offboard_lost(t)
+        if self.failsafe_since_s is not None and self.mode == "AUTO.LOITER" \
+                and t - self.failsafe_since_s > FAILSAFE_HOLD_BEFORE_LAND_S:
+            self._set_mode("AUTO.LAND", t, "failsafe: no offboard signal, landing")
+            self.failsafe_since_s = None
+        if self.mode == "AUTO.TAKEOFF" and self.pos is not None and abs(self.pos[2] - self.takeoff_z) < 0.3:
+            self._set_mode("AUTO.LOITER", t, "takeoff complete")
+            self.hold_point = (self.hold_point[0], self.hold_point[1], self.takeoff_z)
+        # landed: low and not descending for 1 s in a mode that is trying to come down
+        if self.armed and not self.landed and self.pos is not None:
+            low = self.pos[2] < 0.15 and abs(self.vel[2]) < 0.3
+            descending_mode = self.mode in ("AUTO.LAND", "AUTO.RTL") or self.ctrl.target is None \
+                or self.ctrl.target.thrust_n < 0.8 * self.model.mass_kg * GRAVITY_M_S2
+            if low and descending_mode:
+                self.ground_since_s = self.ground_since_s if self.ground_since_s is not None else t
+                if t - self.ground_since_s > 1.0:
+                    self.landed = True
+                    self.landed_since_s = t
+                    self.say(SEVERITY_INFO, "Landing detected")
+            else:
+                self.ground_since_s = None
+        if self.armed and self.landed and self.landed_since_s is not None and p["COM_DISARM_LAND"] >= 0 \
+                and self.mode in ("AUTO.LAND", "AUTO.RTL") and t - self.landed_since_s > p["COM_DISARM_LAND"]:
+            self._disarm("landed")
+
+    def _offboard_lost(self, t):
+        action = self.params["COM_OBL_RC_ACT"]
+        if action in (6, 7):
+            self._disarm("failsafe: offboard lost")
+            return
+        if action == 4:
+            self._set_mode("AUTO.LAND", t, "failsafe: offboard lost")
+        elif action == 3:
+            self._set_mode("AUTO.RTL", t, "failsafe: offboard lost")
+        else:  # position, altitude, manual and hold: with no RC, PX4 holds
+            self._set_mode("AUTO.LOITER", t, "failsafe: offboard lost, holding")
+            self.failsafe_since_s = t
+        self.say(SEVERITY_CRITICAL, "Failsafe: no offboard signal")
+
+    # ------------------------------------------------------------------ commands
+
+    def arm_disarm(self, t, arm, force=False):
+        if arm:
+            if self.armed:
+                return MAV_RESULT_ACCEPTED
+            if not self.gps_ok or self.pos is None:
+                self.say(SEVERITY_CRITICAL, "Arming denied: no GPS position")
+                return MAV_RESULT_DENIED
+            if self.mode == "OFFBOARD" and not self.stream_ok(t):
+                self.say(SEVERITY_CRITICAL, "Arming denied: no offboard signal")
+                return MAV_RESULT_DENIED
+            self._arm(t)
+            return MAV_RESULT_ACCEPTED
+        if not self.armed:
+            return MAV_RESULT_ACCEPTED
+        if not self.landed and not force:
+            self.say(SEVERITY_CRITICAL, "Disarming denied: not landed")
+            return MAV_RESULT_DENIED
+        self._disarm("forced" if force and not self.landed else "")
+        return MAV_RESULT_ACCEPTED
+
+    def request_mode(self, t, mode):
+        if mode is None:
+            return MAV_RESULT_UNSUPPORTED
+        if mode == "MANUAL":
+            self.say(SEVERITY_CRITICAL, "Mode MANUAL denied: no RC")
+            return MAV_RESULT_DENIED
+        if mode == "OFFBOARD" and self.armed and not self.stream_ok(t):
+            self.say(SEVERITY_CRITICAL, "Switching to OFFBOARD denied: no offboard signal")
+            return MAV_RESULT_TEMPORARILY_REJECTED
+        if mode == "AUTO.TAKEOFF":
+            return self.takeoff(t, math.nan)
+        self.failsafe_since_s = None
+        self._set_mode(mode, t)
+        return MAV_RESULT_ACCEPTED
+
+    def takeoff(self, t, altitude_rel_m):
+        if not self.armed:
+            self.say(SEVERITY_CRITICAL, "Takeoff denied: disarmed")
+            return MAV_RESULT_DENIED
+        if self.pos is None:
+            return MAV_RESULT_TEMPORARILY_REJECTED
+        alt = altitude_rel_m if math.isfinite(altitude_rel_m) and altitude_rel_m > 0.5 else self.params["MIS_TAKEOFF_ALT"]
+        self._set_mode("AUTO.TAKEOFF", t)
+        self.takeoff_z = alt
+        self.ref_z = max(self.pos[2], 0.0)
+        self.say(SEVERITY_INFO, f"Takeoff to {alt:.1f} m")
+        return MAV_RESULT_ACCEPTED
+
+    def land(self, t):
+        if self.landed:
+            return MAV_RESULT_ACCEPTED
+        self._set_mode("AUTO.LAND", t)
+        return MAV_RESULT_ACCEPTED

@@ -1,0 +1,95 @@
+"""`sitl-plant`: the X450 and its PX4 autopilot, emulated behind a MAVLink 2 link.
+
+Bad input gets one line naming what is wrong and exit code 2; SIGINT or SIGTERM end it
+cleanly (exit 0).
+"""
+import argparse
+import signal
+import sys
+
+from offboard.config import ConfigError, load_scenario
+
+EXIT_BAD_INPUT = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        sys.exit(EXIT_BAD_INPUT)
+
+
+def _positive(text):
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError("must be > 0")
+    return value
+
+
+def _percent(text):
+    value = float(text)
+    if not 0.0 <= value <= 100.0:
+        raise argparse.ArgumentTypeError("must be within 0-100")
+    return value
+
+
+def _non_negative(text):
+    value = float(text)
+    if not value >= 0:
+        raise argparse.ArgumentTypeError("must be >= 0")
+    return value
+
+
+def signing_key(text):
+    """A MAVLink 2 signing key: 64 hex digits (32 bytes)."""
+    try:
+        key = bytes.fromhex(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError("must be 64 hex digits") from None
+    if len(key) != 32:
+        raise argparse.ArgumentTypeError(f"must be 64 hex digits (32 bytes), got {len(key)} bytes")
+    return key
+
+
+def build_parser():
+    p = _Parser(prog="sitl-plant", description="MAVLink PX4 stand-in: X450 physics, wind, GPS at 50 Hz")
+    p.add_argument("--scenario", default="paper-lissajous", help="wind, GPS and plant settings (name or YAML path)")
+    p.add_argument("--mavlink", metavar="URL",
+                   help="pymavlink connection string (default: udp from 127.0.0.1:14580 to 127.0.0.1:14540, as PX4 SITL)")
+    p.add_argument("--speed", type=_positive, default=1.0, help="run K times faster than real time")
+    p.add_argument("--signing-key", type=signing_key, metavar="HEX", help="MAVLink 2 signing: refuse unsigned commands and setpoints")
+    p.add_argument("--loss", type=_percent, default=0.0, metavar="PCT", help="drop this percentage of packets each way")
+    p.add_argument("--latency-ms", type=_non_negative, default=0.0, metavar="MS", help="add this one-way latency")
+    p.add_argument("--seed", type=int, help="reseed the scenario's random processes")
+    return p
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    try:
+        scenario = load_scenario(args.scenario)
+    except ConfigError as exc:
+        print(f"sitl-plant: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.seed is not None:
+        scenario = scenario.with_seed(args.seed)
+    from sitl_plant.server import DEFAULT_URL, Emulator
+    try:
+        emu = Emulator(scenario, url=args.mavlink, speed=args.speed, signing_key=args.signing_key,
+                       loss_pct=args.loss, latency_ms=args.latency_ms)
+    except (OSError, ValueError) as exc:
+        print(f"sitl-plant: cannot open the link {args.mavlink or DEFAULT_URL}: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+    def stop(signum, frame):
+        emu.stop = True
+    signal.signal(signal.SIGINT, stop)
+    signal.signal(signal.SIGTERM, stop)
+    print(f"sitl-plant: X450 ({scenario.name}) on {args.mavlink or DEFAULT_URL + ' from :14580'}, "
+          f"speed x{args.speed:g}{', signing on' if args.signing_key else ''}", flush=True)
+    emu.run()
+    print(f"sitl-plant: stopped at t = {emu.t_s:.1f} s (emulator time)", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,137 @@
+"""PX4's conventions on the wire: flight-mode encoding, parameters, health bits.
+
+Names and meanings follow PX4 wherever PX4 has them, so that tools written for PX4 read and
+set them unchanged; emulator-only parameters start with SIM_.
+"""
+import math
+import struct
+
+# PX4 custom_mode: main mode in bits 16-23, sub mode in bits 24-31 (px4_custom_mode.h).
+MAIN_MANUAL, MAIN_ALTCTL, MAIN_POSCTL, MAIN_AUTO, MAIN_ACRO, MAIN_OFFBOARD, MAIN_STABILIZED = 1, 2, 3, 4, 5, 6, 7
+SUB_AUTO_READY, SUB_AUTO_TAKEOFF, SUB_AUTO_LOITER, SUB_AUTO_MISSION, SUB_AUTO_RTL, SUB_AUTO_LAND = 1, 2, 3, 4, 5, 6
+
+MODES = {
+    # name: (main, sub)
+    "MANUAL": (MAIN_MANUAL, 0),
+    "POSCTL": (MAIN_POSCTL, 0),
+    "AUTO.TAKEOFF": (MAIN_AUTO, SUB_AUTO_TAKEOFF),
+    "AUTO.LOITER": (MAIN_AUTO, SUB_AUTO_LOITER),
+    "AUTO.RTL": (MAIN_AUTO, SUB_AUTO_RTL),
+    "AUTO.LAND": (MAIN_AUTO, SUB_AUTO_LAND),
+    "OFFBOARD": (MAIN_OFFBOARD, 0),
+}
+MODE_BY_CODE = {v: k for k, v in MODES.items()}
+
+
+def custom_mode(name):
+    main, sub = MODES[name]
+    return (main << 16) | (sub << 24)
+
+
+def mode_from_custom(main, sub):
+    """Mode name for DO_SET_MODE's (custom main, custom sub), or None if we do not fly it."""
+    main, sub = int(main), int(sub)
+    if main == MAIN_AUTO and sub == 0:
+        sub = SUB_AUTO_LOITER
+    if main != MAIN_AUTO:
+        sub = 0
+    return MODE_BY_CODE.get((main, sub))
+
+
+# MAV_MODE_FLAG bits as PX4 sets them in the heartbeat's base_mode.
+FLAG_CUSTOM_MODE_ENABLED = 1
+FLAG_AUTO_ENABLED = 4
+FLAG_GUIDED_ENABLED = 8
+FLAG_STABILIZE_ENABLED = 16
+FLAG_MANUAL_INPUT_ENABLED = 64
+FLAG_SAFETY_ARMED = 128
+
+
+def base_mode(name, armed):
+    flags = FLAG_CUSTOM_MODE_ENABLED | FLAG_STABILIZE_ENABLED | FLAG_MANUAL_INPUT_ENABLED
+    if name.startswith("AUTO") or name == "OFFBOARD":
+        flags |= FLAG_AUTO_ENABLED | FLAG_GUIDED_ENABLED
+    elif name == "POSCTL":
+        flags |= FLAG_GUIDED_ENABLED
+    if armed:
+        flags |= FLAG_SAFETY_ARMED
+    return flags
+
+
+# ----------------------------------------------------------------------------- parameters
+
+INT32, REAL32 = 6, 9  # MAV_PARAM_TYPE
+
+
+class Param:
+    __slots__ = ("name", "kind", "default", "lo", "hi", "doc")
+
+    def __init__(self, name, kind, default, lo, hi, doc):
+        self.name, self.kind, self.default, self.lo, self.hi, self.doc = name, kind, default, lo, hi, doc
+
+
+def param_table(hover_thrust, scenario):
+    """The emulator's parameters with PX4's names, defaults as in PX4 unless said."""
+    w, g = scenario.wind, scenario.gps
+    return [
+        Param("COM_OF_LOSS_T", REAL32, 1.0, 0.0, 60.0, "offboard loss timeout [s] after the 0.5 s stream timeout"),
+        Param("COM_OBL_RC_ACT", INT32, 0, 0, 7, "offboard loss action: 0 position (hold without RC), 1 altitude, 2 manual, 3 return, 4 land, 5 hold, 6 terminate, 7 disarm"),
+        Param("COM_RC_IN_MODE", INT32, 3, 0, 4, "RC input mode: 0 RC only, 1 MAVLink only, 2 either, 3 RC and MAVLink with fallback, 4 none"),
+        Param("COM_RCL_EXCEPT", INT32, 0, 0, 7, "RC loss exceptions bitmask: 1 mission, 2 hold, 4 offboard"),
+        Param("NAV_DLL_ACT", INT32, 0, 0, 6, "data link loss action: 0 disabled, 1 hold, 2 return, 3 land, 5 terminate, 6 disarm"),
+        Param("NAV_RCL_ACT", INT32, 2, 0, 6, "RC loss action: 1 hold, 2 return, 3 land, 5 terminate, 6 disarm"),
+        Param("COM_DISARM_LAND", REAL32, 2.0, -1.0, 20.0, "disarm this long after landing [s], -1 never"),
+        Param("MPC_THR_HOVER", REAL32, round(hover_thrust, 3), 0.1, 0.8,
+              "hover thrust the autopilot assumes (normalized); emulator default: this airframe's true hover thrust"),
+        Param("MPC_TKO_SPEED", REAL32, 1.5, 0.6, 5.0, "takeoff climb rate [m/s]"),
+        Param("MPC_LAND_SPEED", REAL32, 0.7, 0.6, 5.0, "landing descent rate [m/s]"),
+        Param("MIS_TAKEOFF_ALT", REAL32, 2.5, 0.0, 100.0, "default takeoff altitude above home [m]"),
+        Param("MAV_1_MODE", INT32, 2, 0, 13, "TELEM2 MAVLink mode: 0 normal, 2 onboard"),
+        Param("MAV_1_RATE", INT32, 0, 0, 1000000, "TELEM2 max data rate [B/s], 0 = half the baud rate"),
+        Param("MAV_SYS_ID", INT32, 1, 1, 250, "system id"),
+        Param("SIM_WIND_GUST", REAL32, w.gust_max_m_s, 0.0, 30.0, "emulator: gust bound [m/s]"),
+        Param("SIM_WIND_N", REAL32, w.mean_m_s[1], -30.0, 30.0, "emulator: mean wind toward north [m/s]"),
+        Param("SIM_WIND_E", REAL32, w.mean_m_s[0], -30.0, 30.0, "emulator: mean wind toward east [m/s]"),
+        Param("SIM_GPS_NOISE", REAL32, g.noise_std_m, 0.0, 10.0, "emulator: GPS position noise std [m]"),
+        Param("SIM_GPS_DELAY", REAL32, g.delay_s, 0.0, 1.0, "emulator: GPS delay [s] (read at start)"),
+        Param("SIM_GPS_BLOCK", INT32, 0, 0, 1, "emulator: 1 blocks GPS (a dropout)"),
+        Param("SIM_LOSS_PCT", REAL32, 0.0, 0.0, 100.0, "emulator: packet loss each way [%]"),
+        Param("SIM_LATENCY_MS", REAL32, 0.0, 0.0, 5000.0, "emulator: added one-way latency [ms]"),
+    ]
+
+
+def encode_value(kind, value):
+    """PARAM_VALUE's float field: INT32 as its bit pattern (PX4's bytewise encoding)."""
+    if kind == INT32:
+        return struct.unpack("<f", struct.pack("<i", int(value)))[0]
+    return float(value)
+
+
+def decode_value(kind, field):
+    if kind == INT32:
+        return struct.unpack("<i", struct.pack("<f", field))[0]
+    return float(field)
+
+
+class Params:
+    def __init__(self, table):
+        self.table = table
+        self.index = {p.name: i for i, p in enumerate(table)}
+        self.values = {p.name: p.default for p in table}
+
+    def __getitem__(self, name):
+        return self.values[name]
+
+    def set(self, name, field):
+        """Set from a PARAM_SET's float field, decoded by the parameter's own type (as PX4
+        does); returns the value stored, or None if the name is unknown. Out-of-range
+        values are clamped to the parameter's bounds; non-finite ones are ignored."""
+        p = self.table[self.index[name]] if name in self.index else None
+        if p is None:
+            return None
+        value = decode_value(p.kind, field)
+        if isinstance(value, float) and not math.isfinite(value):
+            return self.values[name]
+        value = min(max(value, p.lo), p.hi)
+        self.values[name] = int(value) if p.kind == INT32 else float(value)
+        return self.values[name]
