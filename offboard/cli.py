@@ -30,6 +30,30 @@ def _seed(text):
     return value
 
 
+def _positive(text):
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError("must be > 0")
+    return value
+
+
+def _non_negative(text):
+    value = float(text)
+    if not value >= 0:
+        raise argparse.ArgumentTypeError("must be >= 0")
+    return value
+
+
+def _signing_key(text):
+    try:
+        key = bytes.fromhex(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError("must be 64 hex digits") from None
+    if len(key) != 32:
+        raise argparse.ArgumentTypeError(f"must be 64 hex digits (32 bytes), got {len(key)} bytes")
+    return key
+
+
 def build_parser():
     p = _Parser(prog="offboard", description="LADRC-CISM offboard companion controller for PX4")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -40,6 +64,22 @@ def build_parser():
     s.add_argument("--log", help="write the CSV log here")
     s.add_argument("--json", action="store_true", help="print the report as JSON")
     s.add_argument("--seed", type=_seed, help="reseed every random process of the scenario")
+
+    f = sub.add_parser("fly", help="fly the scenario's mission offboard over MAVLink (PX4 or sitl-plant)")
+    f.add_argument("--controller", required=True, help="ladrc-cism | ladrc | pid, or a controller YAML path")
+    f.add_argument("--scenario", required=True, help="the trajectory to fly and the vehicle model")
+    f.add_argument("--connect", metavar="URL", help="pymavlink connection string (default udpin:0.0.0.0:14540; "
+                   "serial: /dev/ttyAMA0,921600)")
+    f.add_argument("--setpoint", choices=("attitude", "rates", "torque"), default="attitude",
+                   help="attitude: SET_ATTITUDE_TARGET attitude+thrust; rates: body rates+thrust (CISM on the "
+                        "companion); torque: SET_ACTUATOR_CONTROL_TARGET (PX4 <= 1.13, sitl-plant)")
+    f.add_argument("--log", help="CSV log; PATH.tlog and PATH.stats.json are written beside it")
+    f.add_argument("--signing-key", type=_signing_key, metavar="HEX", help="MAVLink 2 signing key, 64 hex digits")
+    f.add_argument("--no-arm", action="store_true", help="rehearse everything short of arming")
+    f.add_argument("--geofence-radius-m", type=_positive, default=10.0, help="abort beyond this distance from the start point")
+    f.add_argument("--geofence-alt-max-m", type=_positive, default=30.0, help="abort above this altitude")
+    f.add_argument("--settle-s", type=_non_negative, default=3.0, help="hold at the start point before tracking")
+    f.add_argument("--transit-speed-m-s", type=_positive, default=1.0, help="climb and return speed")
 
     r = sub.add_parser("report", help="e_max / e_mse of eq. (46) from flight logs")
     r.add_argument("logs", nargs="+", metavar="LOG")
@@ -89,6 +129,18 @@ def cmd_sim(args):
     return 0
 
 
+def cmd_fly(args):
+    scenario = load_scenario(args.scenario)
+    controller = load_controller(args.controller)
+    from offboard.fly import fly
+    from offboard.link import LinkError
+    try:
+        return fly(args, scenario, controller)
+    except LinkError as exc:
+        print(f"offboard fly: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
 def cmd_report(args):
     entries = []
     for path in args.logs:
@@ -118,7 +170,7 @@ def cmd_report(args):
 def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
-        return {"sim": cmd_sim, "report": cmd_report}[args.command](args)
+        return {"sim": cmd_sim, "fly": cmd_fly, "report": cmd_report}[args.command](args)
     except (ConfigError, LogError) as exc:
         print(f"offboard {args.command}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -2,10 +2,11 @@
 
 The first line is a comment naming the controller and the scenario
 (`# offboard-log controller=NAME scenario=NAME ...`); the header row follows. Rows are
-flushed as they are written, so a killed process loses at most what the OS had not written.
+flushed at least every half second, so a killed process loses at most that much.
 """
 import csv
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -29,9 +30,14 @@ class CsvLogWriter:
         self._csv = csv.writer(self._file)
         self._csv.writerow(self.columns)
         self._file.flush()
+        self._last_flush = time.monotonic()
 
     def write(self, values):
         self._csv.writerow(v if isinstance(v, str) else f"{v:.6g}" if abs(v) >= 1e5 else f"{v:.6f}" for v in values)
+        now = time.monotonic()
+        if now - self._last_flush >= 0.5:  # a killed process loses at most the last half second
+            self._file.flush()
+            self._last_flush = now
 
     def flush(self):
         self._file.flush()

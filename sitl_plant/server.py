@@ -38,6 +38,11 @@ DEFAULT_INTERVALS = {
     "HOME_POSITION": 2.0, "ALTITUDE": 0.1, "SYSTEM_TIME": 1.0,
 }
 MIN_INTERVAL_S = 0.004  # 250 Hz at most
+# Streams of a sensor's estimate go out with its fresh samples (as PX4 publishes them when
+# the estimator updates), the others on the emulator clock.
+SAMPLE_STREAMS = {"gps": ("LOCAL_POSITION_NED", "GLOBAL_POSITION_INT", "GPS_RAW_INT"),
+                  "imu": ("ATTITUDE", "ATTITUDE_QUATERNION", "HIGHRES_IMU")}
+CLOCK_STREAMS = tuple(n for n in DEFAULT_INTERVALS if n not in SAMPLE_STREAMS["gps"] + SAMPLE_STREAMS["imu"])
 MSG_IDS = {name: getattr(mav, f"MAVLINK_MSG_ID_{name}") for name in DEFAULT_INTERVALS}
 MSG_IDS["AUTOPILOT_VERSION"] = mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION
 MSG_NAMES = {v: k for k, v in MSG_IDS.items()}
@@ -203,6 +208,7 @@ class Emulator:
         """One plant step, with the autopilot's sensor loops when they are due."""
         p, a = self.plant, self.ap
         t = p.t_s
+        fresh = ()
         if p.imu_due():
             if p.gps_due():
                 pos, vel = p.gps.sample()
@@ -210,9 +216,12 @@ class Emulator:
                 if self.gps_valid:
                     self.est_pos, self.est_vel = pos, vel
                 a.on_gps(t, pos, vel, valid=self.gps_valid)
+                fresh = SAMPLE_STREAMS["gps"]
             self.att, self.rate = p.imu.sample(p.x)
             self._update_specific_force()
             a.on_imu(t, self.att, self.rate)
+            fresh = fresh + SAMPLE_STREAMS["imu"]
+        self.send_due_streams(fresh)
         p.advance(a.motor_cmd)
         if p.step_index % 10 == 0:
             a.tick(p.t_s)
@@ -244,7 +253,9 @@ class Emulator:
                 behind = max_steps
             for _ in range(behind):
                 self.step()
-                self.send_due_streams()
+                if self.plant.imu_due():  # read what arrived at least once per control period
+                    for msg in self.link.receive():
+                        self.handle(msg)
             for msg in self.link.receive():
                 self.handle(msg)
             self.announce()
@@ -255,12 +266,17 @@ class Emulator:
 
     # ------------------------------------------------------------------ telemetry
 
-    def send_due_streams(self):
+    def send_due_streams(self, fresh=()):
+        """Clock streams whose interval is due, and sample streams (`fresh`: a new sample
+        has just arrived) whose interval is due. A stream keeps its long-run rate exactly;
+        a sample stream slower than its sensor skips samples, one faster sends each once."""
         t = self.t_s
-        for name, interval in self.intervals.items():
-            if interval > 0 and t + 1e-9 >= self.next_due[name]:
-                self.next_due[name] = max(self.next_due[name] + interval, t)
-                self.send_message(name)
+        for names in (CLOCK_STREAMS, fresh):
+            for name in names:
+                interval = self.intervals[name]
+                if interval > 0 and t + 1e-9 >= self.next_due[name]:
+                    self.next_due[name] = max(self.next_due[name] + interval, t - interval + 1e-6)
+                    self.send_message(name)
 
     def send_message(self, name):
         m = self.link.mav

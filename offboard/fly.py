@@ -1,0 +1,486 @@
+"""`offboard fly`: the companion flies the mission over MAVLink, fails safe, and logs.
+
+The loop runs on telemetry and the autopilot's own timestamps: the position loop on each
+LOCAL_POSITION_NED (50 Hz), the attitude loop (rates and torque interfaces) on each
+ATTITUDE (250 Hz), so it flies the emulator at --speed K unchanged. Frames are NED/FRD on
+the wire and ENU/FLU inside; offboard.frames converts, here and nowhere else.
+
+Sequence: connect, request streams, check GPS fix, home and position, stream setpoints
+for a second, OFFBOARD (confirmed by the heartbeat), arm, take off under our own
+controller to the trajectory's first point, settle, track for duration_s, return to the
+start point, land (PX4's land mode), confirm disarm.
+
+Exit codes: 0 completed, 1 failed (link or autopilot), 2 bad input, 3 aborted (a
+failsafe of ours, a mode taken away, a signal: the vehicle was handed to the autopilot).
+"""
+import json
+import math
+import signal
+import statistics
+import time
+from pathlib import Path
+
+from offboard import frames, metrics
+from offboard.controllers import Reference, make_controller
+from offboard.laws import GRAVITY_M_S2
+from offboard.link import Link, LinkError, mav
+from offboard.logfile import CsvLogWriter
+from offboard.trajectory import Trajectory
+
+EXIT_COMPLETED, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_ABORTED = 0, 1, 2, 3
+POSITION_RATE_HZ = 50.0
+ATTITUDE_RATE_HZ = 250.0
+PX4_OFFBOARD, PX4_AUTO, PX4_LOITER = 6, 4, 3
+POSITION_LOST_S = 0.5
+AUTOPILOT_LOST_S = 1.0
+SETTLED_M = 0.1
+SETTLE_MAX_S = 20.0
+RATE_LOOP_TIME_CONSTANT_S = 0.03  # rates interface: demand alpha becomes w_sp = w + tau alpha
+LOG_COLUMNS = ("t", "phase", "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw",
+               "x_ref", "y_ref", "z_ref", "roll_ref", "pitch_ref", "yaw_ref", "thrust_n", "thrust_norm")
+
+
+class Aborted(Exception):
+    """Hand the vehicle to the autopilot and exit 3; the message says why."""
+
+
+class Telemetry:
+    """The latest state the autopilot reported, ENU/FLU, with its timestamps."""
+
+    def __init__(self):
+        self.pos = self.vel = None
+        self.pos_time_ms = None
+        self.pos_wall = None
+        self.att = (0.0, 0.0, 0.0)
+        self.rate = (0.0, 0.0, 0.0)
+        self.att_time_ms = None
+        self.main_mode = self.sub_mode = None
+        self.armed = False
+        self.heartbeat_wall = None
+        self.landed_state = 0
+        self.gps_fix = 0
+        self.home = None
+        self.statustext = []
+
+    def update(self, msg):
+        kind = msg.get_type()
+        if kind == "LOCAL_POSITION_NED":
+            values = (msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz)
+            if all(map(math.isfinite, values)):  # bad input never becomes a setpoint
+                self.pos = frames.ned_to_enu(msg.x, msg.y, msg.z)
+                self.vel = frames.ned_to_enu(msg.vx, msg.vy, msg.vz)
+                self.pos_time_ms = msg.time_boot_ms
+                self.pos_wall = time.monotonic()
+                return "position"
+        elif kind == "ATTITUDE":
+            values = (msg.roll, msg.pitch, msg.yaw, msg.rollspeed, msg.pitchspeed, msg.yawspeed)
+            if all(map(math.isfinite, values)):
+                self.att = frames.euler_ned_frd_to_enu_flu(msg.roll, msg.pitch, msg.yaw)
+                self.rate = frames.frd_to_flu(msg.rollspeed, msg.pitchspeed, msg.yawspeed)
+                self.att_time_ms = msg.time_boot_ms
+                return "attitude"
+        elif kind == "HEARTBEAT" and msg.get_srcComponent() == 1 and msg.autopilot != mav.MAV_AUTOPILOT_INVALID:
+            self.main_mode = (msg.custom_mode >> 16) & 0xFF
+            self.sub_mode = (msg.custom_mode >> 24) & 0xFF
+            self.armed = bool(msg.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED)
+            self.heartbeat_wall = time.monotonic()
+        elif kind == "EXTENDED_SYS_STATE":
+            self.landed_state = msg.landed_state
+        elif kind == "GPS_RAW_INT":
+            self.gps_fix = msg.fix_type
+        elif kind == "HOME_POSITION":
+            self.home = (msg.latitude, msg.longitude, msg.altitude)
+        elif kind == "STATUSTEXT":
+            self.statustext.append(msg.text)
+        return None
+
+
+class Geofence:
+    def __init__(self, center_m, radius_m, alt_min_m, alt_max_m):
+        self.center, self.radius, self.alt_min, self.alt_max = center_m, radius_m, alt_min_m, alt_max_m
+
+    def breach(self, pos):
+        dx, dy = pos[0] - self.center[0], pos[1] - self.center[1]
+        if math.hypot(dx, dy) > self.radius:
+            return f"geofence: {math.hypot(dx, dy):.1f} m from the start, limit {self.radius:g} m"
+        if pos[2] > self.alt_max:
+            return f"geofence: altitude {pos[2]:.1f} m above {self.alt_max:g} m"
+        return None
+
+
+class Flight:
+    """The mission: phases, references, setpoints, log. The module around the laws."""
+
+    def __init__(self, args, scenario, controller_cfg, link, log_writer, live=None):
+        self.args = args
+        self.scenario = scenario
+        self.cfg = controller_cfg
+        self.link = link
+        self.log = log_writer
+        self.tel = Telemetry()
+        self.traj = Trajectory(scenario.trajectory)
+        self.yaw_ref = self.traj.yaw_rad
+        v = scenario.vehicle
+        self.mass_kg = v.mass_kg
+        self.torque_max = (math.sqrt(0.5) * v.thrust_coeff * v.arm_length_m * v.motor_max_rad_s ** 2,) * 2 + (
+            v.moment_coeff * v.motor_max_rad_s ** 2,)
+        self.ctrl = make_controller(controller_cfg, v, 1.0 / POSITION_RATE_HZ, 1.0 / ATTITUDE_RATE_HZ)
+        self.hover_thrust = None
+        self.phase = "takeoff"
+        self.phase_start_ms = None
+        self.track_start_ms = None
+        self.settled_since_ms = None
+        self.start_pos = None
+        self.ramp_from = None
+        self.thrust_norm = 0.0
+        self.latencies_ms = []
+        self.intervals_ms = []
+        self.arrivals = []
+        self.stop_requested = 0
+        self.errors = {a: [] for a in ("x", "y", "z")}
+        pos0, _, _ = self.traj.at(0.0)
+        self.fence = Geofence(pos0, args.geofence_radius_m, 0.0, args.geofence_alt_max_m)
+        self.live = live
+
+    # ------------------------------------------------------------------ helpers
+
+    def pump(self, timeout_s):
+        """Receive one message (bounded); update telemetry; run the loops it triggers."""
+        self.link.heartbeat(time.monotonic())
+        msg = self.link.recv(timeout_s)
+        if msg is None:
+            return None
+        return self.tel.update(msg)
+
+    def wait_for(self, what, predicate, timeout_s):
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            self.pump(0.05)
+            self._check_autopilot_alive()
+            if predicate():
+                return
+        raise LinkError(f"timed out after {timeout_s:g} s waiting for {what}")
+
+    def _check_autopilot_alive(self):
+        hb = self.tel.heartbeat_wall
+        if hb is not None and time.monotonic() - hb > AUTOPILOT_LOST_S:
+            raise LinkError(f"autopilot heartbeat lost for more than {AUTOPILOT_LOST_S:g} s")
+
+    def in_offboard(self):
+        return self.tel.main_mode == PX4_OFFBOARD
+
+    def set_mode(self, main, sub=0):
+        return self.link.command(mav.MAV_CMD_DO_SET_MODE, (mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, sub),
+                                 on_message=self.tel.update)
+
+    # ------------------------------------------------------------------ preparation
+
+    def prepare(self):
+        link, tel = self.link, self.tel
+        link.wait_autopilot(10.0, on_message=tel.update)
+        streams = {"LOCAL_POSITION_NED": POSITION_RATE_HZ, "EXTENDED_SYS_STATE": 5.0, "GPS_RAW_INT": 5.0,
+                   "ATTITUDE": ATTITUDE_RATE_HZ if self.args.setpoint != "attitude" else POSITION_RATE_HZ}
+        for name, rate in streams.items():
+            link.set_message_rate(name, rate, on_message=tel.update)
+        result = link.command(mav.MAV_CMD_REQUEST_MESSAGE, (mav.MAVLINK_MSG_ID_HOME_POSITION,), on_message=tel.update)
+        if result != mav.MAV_RESULT_ACCEPTED:
+            raise LinkError(f"the autopilot refused to send HOME_POSITION (MAV_RESULT {result})")
+        self.hover_thrust = float(link.read_param("MPC_THR_HOVER", on_message=tel.update))
+        if not 0.05 < self.hover_thrust < 0.95:
+            raise LinkError(f"MPC_THR_HOVER = {self.hover_thrust:g} is not a usable hover thrust")
+        self.wait_for("a 3D GPS fix, home and a valid position",
+                      lambda: tel.gps_fix >= 3 and tel.home is not None and tel.pos is not None, 15.0)
+
+    def arm_into_offboard(self):
+        """Stream setpoints for a second, switch to OFFBOARD, confirm it, arm, confirm it."""
+        tel = self.tel
+        t_end = time.monotonic() + 1.2
+        while time.monotonic() < t_end:
+            if self.pump(0.05) == "position":
+                self._send_idle()
+        for attempt in range(3):
+            result = self.set_mode(PX4_OFFBOARD)
+            if result == mav.MAV_RESULT_ACCEPTED:
+                try:
+                    self._stream_until(lambda: self.in_offboard(), 3.0, "the heartbeat to show OFFBOARD")
+                    break
+                except LinkError:
+                    continue
+        else:
+            raise LinkError("the autopilot did not enter OFFBOARD after 3 tries")
+        if self.args.no_arm:
+            return False
+        result = self.link.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, (1.0,), on_message=tel.update)
+        if result != mav.MAV_RESULT_ACCEPTED:
+            raise LinkError(f"arming refused (MAV_RESULT {result}): {' / '.join(tel.statustext[-2:])}")
+        self._stream_until(lambda: tel.armed, 3.0, "the heartbeat to show armed")
+        return True
+
+    def _stream_until(self, predicate, timeout_s, what):
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if self.pump(0.05) == "position":
+                self._send_idle()
+            if predicate():
+                return
+        raise LinkError(f"timed out after {timeout_s:g} s waiting for {what}")
+
+    def _send_idle(self):
+        q = frames.quat_enu_flu_to_ned_frd(frames.euler_to_quat(0.0, 0.0, self.yaw_ref))
+        self.link.send_attitude(self.tel.pos_time_ms or 0, q, 0.0)
+
+    # ------------------------------------------------------------------ the flight
+
+    def run(self):
+        """Fly from armed on the ground to landed and disarmed."""
+        tel = self.tel
+        self.start_pos = tel.pos
+        self.ctrl.reset(tel.pos, tel.vel, tel.att)
+        self.phase_start_ms = tel.pos_time_ms
+        self.ramp_from = tel.pos
+        while self.phase != "land":
+            kind = self.pump(0.1)
+            now = time.monotonic()
+            self._check_autopilot_alive()
+            if tel.pos_wall is not None and now - tel.pos_wall > POSITION_LOST_S:
+                raise Aborted(f"position telemetry lost for more than {POSITION_LOST_S:g} s")
+            if not self.in_offboard():
+                raise Aborted(f"the autopilot left OFFBOARD (mode {tel.main_mode}/{tel.sub_mode}): not fighting for it")
+            if self.stop_requested:
+                raise Aborted("stopped by a signal")
+            if kind == "position":
+                self.on_position(now)
+            elif kind == "attitude" and self.args.setpoint != "attitude":
+                self.on_attitude()
+
+    def reference(self, t_ms):
+        """The position reference of the current phase, advancing phases on time."""
+        p0, v0, a0 = self.traj.at(0.0)
+        elapsed = (t_ms - self.phase_start_ms) / 1000.0
+        a = self.args
+        if self.phase in ("takeoff", "return"):
+            # smoothstep from where we were to the start point: no velocity step at either end
+            start, target = self.ramp_from, p0
+            duration = max(1.5 * math.dist(start, target) / a.transit_speed_m_s, 0.1)
+            s = min(elapsed / duration, 1.0)
+            blend = s * s * (3.0 - 2.0 * s)
+            rate = 6.0 * s * (1.0 - s) / duration
+            pos = tuple(s0 + (p1 - s0) * blend for s0, p1 in zip(start, target))
+            vel = tuple((p1 - s0) * rate for s0, p1 in zip(start, target))
+            acc = tuple((p1 - s0) * 6.0 * (1.0 - 2.0 * s) / duration ** 2 * (s < 1.0) for s0, p1 in zip(start, target))
+            if s >= 1.0:
+                self._next_phase(t_ms, "settle" if self.phase == "takeoff" else "land")
+            return Reference(pos, vel, acc, self.yaw_ref)
+        if self.phase == "settle":
+            # at least settle_s, then until within SETTLED_M of the start point for 1 s (at most 20 s)
+            err = math.dist(self.tel.pos, p0)
+            self.settled_since_ms = (self.settled_since_ms or t_ms) if err < SETTLED_M else None
+            settled = self.settled_since_ms is not None and t_ms - self.settled_since_ms >= 1000
+            if elapsed >= a.settle_s and (settled or elapsed >= SETTLE_MAX_S):
+                self._next_phase(t_ms, "track")
+                self.track_start_ms = t_ms
+            return Reference(p0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), self.yaw_ref)
+        # track
+        t = (t_ms - self.track_start_ms) / 1000.0
+        if t >= self.scenario.duration_s:
+            self.ramp_from = self.traj.at(self.scenario.duration_s)[0]
+            self._next_phase(t_ms, "return")
+        pos, vel, acc = self.traj.at(min(t, self.scenario.duration_s))
+        return Reference(pos, vel, acc, self.yaw_ref)
+
+    def _next_phase(self, t_ms, phase):
+        self.phase = phase
+        self.phase_start_ms = t_ms
+
+    def on_position(self, now):
+        tel = self.tel
+        t_ms = tel.pos_time_ms
+        breach = self.fence.breach(tel.pos)
+        if breach:
+            raise Aborted(breach)
+        phase = self.phase
+        ref = self.reference(t_ms)
+        target = self.ctrl.update_position(tel.pos, tel.vel, ref)
+        self.thrust_norm = self._thrust_norm(target.thrust_n)
+        if self.args.setpoint == "attitude":
+            q = frames.quat_enu_flu_to_ned_frd(frames.euler_to_quat(target.roll, target.pitch, target.yaw))
+            if not all(map(math.isfinite, q)):
+                raise Aborted("non-finite attitude setpoint (not sent)")
+            self.link.send_attitude(t_ms, q, self.thrust_norm)
+            self.latencies_ms.append((time.monotonic() - now) * 1000.0)
+        if self.arrivals:
+            self.intervals_ms.append((now - self.arrivals[-1][0]) * 1000.0)
+        self.arrivals.append((now, t_ms))
+        t_s = t_ms / 1000.0
+        row = (t_s, phase) + tel.pos + tel.vel + tel.att + ref.pos + (
+            target.roll, target.pitch, target.yaw, target.thrust_n, self.thrust_norm)
+        internals = self.ctrl.internals()
+        self.log.write(list(row) + [float(v) for v in internals.values()])
+        if phase == "track":
+            for i, a in enumerate("xyz"):
+                self.errors[a].append(ref.pos[i] - tel.pos[i])
+        if self.live:
+            self.live.update(self)
+
+    def on_attitude(self):
+        tel = self.tel
+        now = time.monotonic()
+        torque = self.ctrl.update_attitude(tel.att, tel.rate)
+        if self.args.setpoint == "torque":
+            norm = frames.flu_to_frd(*(max(-1.0, min(1.0, tq / tm)) for tq, tm in zip(torque, self.torque_max)))
+            if not all(map(math.isfinite, norm)):
+                raise Aborted("non-finite torque setpoint (not sent)")
+            self.link.send_torque(tel.att_time_ms * 1000, norm, self.thrust_norm)
+        else:
+            inertia = self.scenario.vehicle.inertia_kg_m2
+            rate_sp = [w + RATE_LOOP_TIME_CONSTANT_S * tq / i for w, tq, i in zip(tel.rate, torque, inertia)]
+            rate_sp = [max(-4.0, min(4.0, r)) for r in rate_sp]
+            rates_frd = frames.flu_to_frd(*rate_sp)
+            if not all(map(math.isfinite, rates_frd)):
+                raise Aborted("non-finite rate setpoint (not sent)")
+            self.link.send_rates(tel.att_time_ms, rates_frd, self.thrust_norm)
+        self.latencies_ms.append((time.monotonic() - now) * 1000.0)
+
+    def _thrust_norm(self, thrust_n):
+        """Newtons to PX4's normalized thrust through the hover thrust (MPC_THR_HOVER)."""
+        norm = thrust_n / (self.mass_kg * GRAVITY_M_S2) * self.hover_thrust
+        return min(max(norm, 0.0), 1.0) if math.isfinite(norm) else self.hover_thrust
+
+    # ------------------------------------------------------------------ the end
+
+    def land(self, timeout_s=90.0):
+        """PX4's land mode; wait for the disarm (PX4 disarms after landing), bounded."""
+        result = self.link.command(mav.MAV_CMD_NAV_LAND, (), on_message=self.tel.update)
+        if result != mav.MAV_RESULT_ACCEPTED:
+            raise LinkError(f"land refused (MAV_RESULT {result})")
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            kind = self.pump(0.1)
+            self._check_autopilot_alive()
+            if kind == "position":
+                self._log_passive("land")
+            if not self.tel.armed:
+                return
+            if self.stop_requested > 1:
+                raise Aborted("second signal: exiting at once")
+        raise LinkError(f"not disarmed {timeout_s:g} s after the land command")
+
+    def _log_passive(self, phase):
+        tel = self.tel
+        p0 = self.traj.at(0.0)[0]
+        row = (tel.pos_time_ms / 1000.0, phase) + tel.pos + tel.vel + tel.att + p0 + (
+            math.nan, math.nan, self.yaw_ref, math.nan, math.nan)
+        self.log.write(list(row) + [math.nan] * len(self.ctrl.internals()))
+
+    def hand_over(self, why):
+        """Stop sending setpoints and ask the autopilot to hold (or land if on no position)."""
+        try:
+            if self.tel.armed:
+                self.set_mode(PX4_AUTO, PX4_LOITER)
+        except LinkError:
+            pass
+
+    def stats(self):
+        def pct(values, q):
+            if not values:
+                return None
+            values = sorted(values)
+            return values[min(len(values) - 1, int(round(q / 100.0 * (len(values) - 1))))]
+        # rate by the autopilot's clock (what the loop runs on, at any --speed); jitter of
+        # the wall-clock arrivals around their median interval
+        span_s = (self.arrivals[-1][1] - self.arrivals[0][1]) / 1000.0 if len(self.arrivals) > 1 else 0.0
+        median = statistics.median(self.intervals_ms) if self.intervals_ms else 0.0
+        jitter = [abs(i - median) for i in self.intervals_ms]
+        out = {
+            "position_samples": len(self.arrivals),
+            "loop_rate_hz": (len(self.arrivals) - 1) / span_s if span_s > 0 else None,
+            "wall_interval_ms_median": median,
+            "jitter_ms_p50": pct(jitter, 50), "jitter_ms_p99": pct(jitter, 99),
+            "latency_ms_p50": pct(self.latencies_ms, 50), "latency_ms_p99": pct(self.latencies_ms, 99),
+            "setpoint_interface": self.args.setpoint,
+        }
+        if all(self.errors[a] for a in "xyz"):
+            out["track"] = {a: dict(zip(("e_max", "e_mse"), map(float, metrics.e_max_mse(self.errors[a]))))
+                            for a in "xyz"}
+        return out
+
+
+def fly(args, scenario, controller_cfg):
+    """Run the whole mission; returns the exit code. Everything logged is kept."""
+    log_path = Path(args.log) if args.log else None
+    link = Link(args.connect, signing_key=args.signing_key,
+                tlog_path=str(log_path.with_suffix(".tlog")) if log_path else None)
+    flight = None
+    writer = None
+    code = EXIT_FAILED
+
+    def on_signal(signum, frame):
+        if flight is None:
+            raise KeyboardInterrupt
+        flight.stop_requested += 1
+        if flight.stop_requested > 1:
+            raise KeyboardInterrupt
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        internals = make_controller(controller_cfg, scenario.vehicle, 0.02, 0.004)
+        internals.reset((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+        columns = list(LOG_COLUMNS) + list(internals.internals())
+        if log_path:
+            writer = CsvLogWriter(log_path, columns, {"controller": controller_cfg.name, "scenario": scenario.name,
+                                                      "source": "fly", "setpoint": args.setpoint})
+        else:
+            writer = _NullWriter()
+        flight = Flight(args, scenario, controller_cfg, link, writer)
+        flight.prepare()
+        if not flight.arm_into_offboard():
+            flight.set_mode(3)  # --no-arm: back to POSCTL, as we found it
+            print("offboard fly: rehearsal done (--no-arm): link, streams, checks and OFFBOARD all good")
+            return EXIT_COMPLETED
+        try:
+            flight.run()
+            flight.land()
+            code = EXIT_COMPLETED
+        except Aborted as exc:
+            print(f"offboard fly: aborted: {exc}", flush=True)
+            flight.hand_over(str(exc))
+            code = EXIT_ABORTED
+            if flight.stop_requested == 1 and flight.tel.armed:
+                try:
+                    flight.land()
+                except (LinkError, Aborted):
+                    pass
+        return code
+    except LinkError as exc:
+        print(f"offboard fly: failed: {exc}", flush=True)
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        print("offboard fly: interrupted twice, exiting at once", flush=True)
+        return EXIT_ABORTED
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        if writer is not None:
+            writer.close()
+        link.close()
+        if flight is not None and log_path:
+            stats = flight.stats()
+            log_path.with_suffix(".stats.json").write_text(json.dumps(stats, indent=2))
+            _print_stats(stats)
+
+
+def _print_stats(s):
+    def f(v, unit):
+        return "n/a" if v is None else f"{v:.3f}{unit}"
+    print(f"loop: {s['position_samples']} position samples at {f(s['loop_rate_hz'], ' Hz')}, "
+          f"jitter p50 {f(s['jitter_ms_p50'], ' ms')} p99 {f(s['jitter_ms_p99'], ' ms')}, "
+          f"telemetry-to-setpoint latency p50 {f(s['latency_ms_p50'], ' ms')} p99 {f(s['latency_ms_p99'], ' ms')}")
+    if "track" in s:
+        print("track: " + ", ".join(f"{a} e_max {v['e_max']:.4f} e_mse {v['e_mse']:.4f} m" for a, v in s["track"].items()))
+
+
+class _NullWriter:
+    def write(self, values):
+        pass
+
+    def close(self):
+        pass

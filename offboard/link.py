@@ -1,0 +1,178 @@
+"""The companion's MAVLink link (pymavlink), MAVLink 2 throughout.
+
+All I/O with the autopilot is here: connection, heartbeat, commands with acks and retries,
+stream requests, parameters, setpoint messages, and the .tlog of everything sent and
+received. Every wait is bounded and says what it waited for when it runs out.
+Frames: what goes in and out of this module is NED/FRD, as on the wire; the flight code
+converts with offboard.frames.
+"""
+import math
+import os
+import struct
+import time
+
+os.environ.setdefault("MAVLINK20", "1")  # before pymavlink is imported: thrust_body, signing
+from pymavlink import mavutil  # noqa: E402
+from pymavlink.dialects.v20 import common as mav  # noqa: E402
+
+COMPANION_SYSTEM_ID = 1
+COMPANION_COMPONENT_ID = mav.MAV_COMP_ID_ONBOARD_COMPUTER  # 191
+DEFAULT_URL = "udpin:0.0.0.0:14540"
+
+
+class LinkError(RuntimeError):
+    """The link failed (timeout, refusal); the message is one line."""
+
+
+class TlogWriter:
+    """A .tlog as QGC and mavlogdump read it: each message as a big-endian uint64 of
+    microseconds since the Unix epoch, then the packet. Flushed at least every second."""
+
+    def __init__(self, path):
+        self.file = open(path, "wb")
+        self.last_flush = time.monotonic()
+
+    def write(self, packet):
+        self.file.write(struct.pack(">Q", int(time.time() * 1e6) & ~3) + bytes(packet))
+        now = time.monotonic()
+        if now - self.last_flush >= 1.0:
+            self.file.flush()
+            self.last_flush = now
+
+    def close(self):
+        self.file.flush()
+        self.file.close()
+
+
+class Link:
+    def __init__(self, url=None, signing_key=None, tlog_path=None, baud=921600):
+        try:
+            self.conn = mavutil.mavlink_connection(url or DEFAULT_URL, source_system=COMPANION_SYSTEM_ID,
+                                                   source_component=COMPANION_COMPONENT_ID, baud=baud,
+                                                   dialect="common", autoreconnect=True)
+        except (OSError, ValueError) as exc:
+            raise LinkError(f"cannot open {url or DEFAULT_URL}: {exc}") from None
+        self.mav = self.conn.mav
+        self.mav.robust_parsing = True
+        self._writer = self.conn.write
+        self.mav.file = self  # every packet sent passes through write(), for the tlog
+        self.tlog = TlogWriter(tlog_path) if tlog_path else None
+        if signing_key is not None:
+            self.conn.setup_signing(signing_key, sign_outgoing=True, allow_unsigned_callback=lambda m, i: False)
+        self.target_system = 1
+        self.target_component = 1
+        self.last_heartbeat_sent = -math.inf
+
+    # ------------------------------------------------------------------ raw
+
+    def write(self, buf):
+        if self.tlog:
+            self.tlog.write(buf)
+        self._writer(buf)
+
+    def recv(self, timeout_s=0.0):
+        """The next message, or None after timeout_s. Malformed input is skipped."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                msg = self.conn.recv_msg()
+            except Exception:  # noqa: BLE001 - a bad packet must not stop the companion
+                msg = None
+            if msg is not None and msg.get_type() != "BAD_DATA":
+                if self.tlog:
+                    self.tlog.write(msg.get_msgbuf())
+                return msg
+            if msg is None:
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    return None
+                self.conn.select(min(remaining, 0.01))
+
+    def close(self):
+        if self.tlog:
+            self.tlog.close()
+            self.tlog = None
+        try:
+            self.conn.close()
+        except OSError:
+            pass
+
+    # ------------------------------------------------------------------ protocol
+
+    def heartbeat(self, now_s):
+        """HEARTBEAT as an onboard controller, at 1 Hz (call as often as you like)."""
+        if now_s - self.last_heartbeat_sent >= 1.0:
+            self.mav.heartbeat_send(mav.MAV_TYPE_ONBOARD_CONTROLLER, mav.MAV_AUTOPILOT_INVALID, 0, 0,
+                                    mav.MAV_STATE_ACTIVE)
+            self.last_heartbeat_sent = now_s
+
+    def wait_autopilot(self, timeout_s, on_message=None):
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            self.heartbeat(time.monotonic())
+            msg = self.recv(0.1)
+            if msg is None:
+                continue
+            if on_message:
+                on_message(msg)
+            if msg.get_type() == "HEARTBEAT" and msg.autopilot != mav.MAV_AUTOPILOT_INVALID:
+                self.target_system, self.target_component = msg.get_srcSystem(), msg.get_srcComponent()
+                return msg
+        raise LinkError(f"no autopilot heartbeat within {timeout_s:g} s")
+
+    def command(self, command, params=(), timeout_s=1.0, retries=3, on_message=None):
+        """COMMAND_LONG, resent until its COMMAND_ACK; returns MAV_RESULT. Other messages
+        that arrive meanwhile go to on_message."""
+        p = list(params) + [0.0] * (7 - len(params))
+        for attempt in range(retries):
+            self.mav.command_long_send(self.target_system, self.target_component, command, attempt, *p)
+            deadline = time.monotonic() + timeout_s
+            while time.monotonic() < deadline:
+                msg = self.recv(0.05)
+                if msg is None:
+                    continue
+                if msg.get_type() == "COMMAND_ACK" and msg.command == command:
+                    return msg.result
+                if on_message:
+                    on_message(msg)
+        raise LinkError(f"no COMMAND_ACK for command {command} after {retries} tries of {timeout_s:g} s")
+
+    def set_message_rate(self, name, rate_hz, on_message=None):
+        msg_id = getattr(mav, f"MAVLINK_MSG_ID_{name}")
+        result = self.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, (msg_id, 1e6 / rate_hz), on_message=on_message)
+        if result != mav.MAV_RESULT_ACCEPTED:
+            raise LinkError(f"the autopilot refused {name} at {rate_hz:g} Hz (MAV_RESULT {result})")
+
+    def read_param(self, name, timeout_s=2.0, retries=3, on_message=None):
+        """A parameter's value (int32 parameters decoded from their bit pattern, as PX4 sends
+        them), or raises LinkError."""
+        for _ in range(retries):
+            self.mav.param_request_read_send(self.target_system, self.target_component, name.encode(), -1)
+            deadline = time.monotonic() + timeout_s
+            while time.monotonic() < deadline:
+                msg = self.recv(0.05)
+                if msg is None:
+                    continue
+                if msg.get_type() == "PARAM_VALUE" and msg.param_id == name:
+                    if msg.param_type == mav.MAV_PARAM_TYPE_INT32:
+                        return struct.unpack("<i", struct.pack("<f", msg.param_value))[0]
+                    return msg.param_value
+                if on_message:
+                    on_message(msg)
+        raise LinkError(f"parameter {name} not read within {retries} tries")
+
+    # ------------------------------------------------------------------ setpoints
+
+    def send_attitude(self, time_boot_ms, q_ned_frd, thrust_norm, yaw_rate_frd=None):
+        mask = 0b00000011 | (0 if yaw_rate_frd is not None else 0b100)  # roll/pitch rates ignored
+        self.mav.set_attitude_target_send(time_boot_ms, self.target_system, self.target_component, mask,
+                                          list(q_ned_frd), 0.0, 0.0, yaw_rate_frd or 0.0, thrust_norm)
+
+    def send_rates(self, time_boot_ms, rates_frd, thrust_norm):
+        mask = 0b10000000  # attitude ignored: body rates and thrust
+        self.mav.set_attitude_target_send(time_boot_ms, self.target_system, self.target_component, mask,
+                                          [1.0, 0.0, 0.0, 0.0], rates_frd[0], rates_frd[1], rates_frd[2], thrust_norm)
+
+    def send_torque(self, time_usec, torque_frd_norm, thrust_norm):
+        controls = [torque_frd_norm[0], torque_frd_norm[1], torque_frd_norm[2], thrust_norm, 0.0, 0.0, 0.0, 0.0]
+        self.mav.set_actuator_control_target_send(time_usec, 0, self.target_system, self.target_component, controls)
