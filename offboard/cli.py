@@ -142,7 +142,7 @@ def cmd_fly(args):
 
 
 def cmd_report(args):
-    entries = []
+    entries, labels = [], []
     for path in args.logs:
         meta, columns, phases = read_csv_log(path)
         keep = np.ones(len(phases), dtype=bool)
@@ -160,10 +160,11 @@ def cmd_report(args):
         entry = _entry(path, meta.get("controller"), meta.get("scenario"), selected)
         entry["axes"] = metrics.axis_metrics(selected, truth=args.truth)
         entries.append(entry)
+        labels.append(f"{meta.get('controller', '?')} ({meta['source']})" if "source" in meta else meta.get("controller", "?"))
     if args.json:
         print(json.dumps({"logs": entries}))
     else:
-        print(metrics.format_table(entries))
+        print(metrics.format_table(entries, labels))
     return 0
 
 

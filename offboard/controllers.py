@@ -66,6 +66,7 @@ class LadrcPosition:
 
     def reset(self, pos, vel, acc_applied):
         self.z = [laws.leso_initial_state(pos[i], vel[i], acc_applied[i], self.b0[i]) for i in range(3)]
+        self.last_applied = acc_applied
 
     def command(self, pos, vel, ref):
         z, leso, wc, b0 = self.z, self.leso, self.omega_c, self.b0
@@ -80,6 +81,13 @@ class LadrcPosition:
         z, leso = self.z, self.leso
         for i in (0, 1, 2):
             z[i] = laws.leso_predict(z[i], acc_applied[i], leso[i])
+        self.last_applied = acc_applied
+
+    def coast(self, samples):
+        """Samples that never came (a lossy link): advance the observers without a
+        measurement, with the command still applied, so they keep the right time base."""
+        for _ in range(samples):
+            self.applied(self.last_applied)
 
     def internals(self):
         out = {}
@@ -128,6 +136,9 @@ class PidPosition:
 
     def applied(self, acc_applied):
         self.excess = [c - a for c, a in zip(self._commanded, acc_applied)]
+
+    def coast(self, samples):
+        pass  # no model to advance: the next sample's error carries what was missed
 
     def internals(self):
         return {f"pid_{a}_integral": v for a, v in zip(POSITION_AXES, self.integral)}
@@ -295,8 +306,11 @@ class CascadeController:
         self.attitude.reset(pos[0])
         self.target = AttitudeTarget(att[0], att[1], att[2], self.model.mass_kg * laws.GRAVITY_M_S2 + zero)
 
-    def update_position(self, pos, vel, ref):
+    def update_position(self, pos, vel, ref, missed=0):
+        """One position-loop sample; missed: samples lost since the previous one."""
         m = self.model
+        if missed:
+            self.position.coast(missed)
         ax, ay, az = self.position.command(pos, vel, ref)
         roll, pitch, thrust_n, axa, aya, aza = laws.thrust_attitude_from_acceleration(
             ax, ay, az, ref.yaw, m.mass_kg, m.thrust_min_n, m.thrust_max_n, self.tilt_max_rad)

@@ -32,8 +32,9 @@ POSITION_RATE_HZ = 50.0
 ATTITUDE_RATE_HZ = 250.0
 PX4_OFFBOARD, PX4_AUTO, PX4_LOITER = 6, 4, 3
 POSITION_LOST_S = 0.5
-AUTOPILOT_LOST_S = 1.0
+AUTOPILOT_LOST_S = 0.5
 SETTLED_M = 0.1
+GEOFENCE_ALT_MIN_M = 1.0  # once at the start point, below this is a breach
 SETTLE_MAX_S = 20.0
 RATE_LOOP_TIME_CONSTANT_S = 0.03  # rates interface: demand alpha becomes w_sp = w + tau alpha
 LOG_COLUMNS = ("t", "phase", "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw",
@@ -41,7 +42,12 @@ LOG_COLUMNS = ("t", "phase", "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "
 
 
 class Aborted(Exception):
-    """Hand the vehicle to the autopilot and exit 3; the message says why."""
+    """Hand the vehicle to the autopilot and exit 3; the message says why. land: ask the
+    autopilot to land too (geofence, signal), else it holds (PX4 decides from there)."""
+
+    def __init__(self, why, land=False):
+        super().__init__(why)
+        self.land = land
 
 
 class Telemetry:
@@ -57,6 +63,7 @@ class Telemetry:
         self.main_mode = self.sub_mode = None
         self.armed = False
         self.heartbeat_wall = None
+        self.any_wall = None
         self.landed_state = 0
         self.gps_fix = 0
         self.home = None
@@ -64,6 +71,8 @@ class Telemetry:
 
     def update(self, msg):
         kind = msg.get_type()
+        if msg.get_srcComponent() == 1:
+            self.any_wall = time.monotonic()
         if kind == "LOCAL_POSITION_NED":
             values = (msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz)
             if all(map(math.isfinite, values)):  # bad input never becomes a setpoint
@@ -99,12 +108,14 @@ class Geofence:
     def __init__(self, center_m, radius_m, alt_min_m, alt_max_m):
         self.center, self.radius, self.alt_min, self.alt_max = center_m, radius_m, alt_min_m, alt_max_m
 
-    def breach(self, pos):
+    def breach(self, pos, airborne):
         dx, dy = pos[0] - self.center[0], pos[1] - self.center[1]
         if math.hypot(dx, dy) > self.radius:
             return f"geofence: {math.hypot(dx, dy):.1f} m from the start, limit {self.radius:g} m"
         if pos[2] > self.alt_max:
             return f"geofence: altitude {pos[2]:.1f} m above {self.alt_max:g} m"
+        if airborne and pos[2] < self.alt_min:
+            return f"geofence: altitude {pos[2]:.1f} m below {self.alt_min:g} m"
         return None
 
 
@@ -130,6 +141,7 @@ class Flight:
         self.phase_start_ms = None
         self.track_start_ms = None
         self.settled_since_ms = None
+        self.last_pos_ms = None
         self.start_pos = None
         self.ramp_from = None
         self.thrust_norm = 0.0
@@ -139,7 +151,7 @@ class Flight:
         self.stop_requested = 0
         self.errors = {a: [] for a in ("x", "y", "z")}
         pos0, _, _ = self.traj.at(0.0)
-        self.fence = Geofence(pos0, args.geofence_radius_m, 0.0, args.geofence_alt_max_m)
+        self.fence = Geofence(pos0, args.geofence_radius_m, GEOFENCE_ALT_MIN_M, args.geofence_alt_max_m)
         self.live = live
 
     # ------------------------------------------------------------------ helpers
@@ -162,9 +174,14 @@ class Flight:
         raise LinkError(f"timed out after {timeout_s:g} s waiting for {what}")
 
     def _check_autopilot_alive(self):
-        hb = self.tel.heartbeat_wall
-        if hb is not None and time.monotonic() - hb > AUTOPILOT_LOST_S:
-            raise LinkError(f"autopilot heartbeat lost for more than {AUTOPILOT_LOST_S:g} s")
+        """Link or autopilot gone: nothing at all from it for AUTOPILOT_LOST_S (it streams at
+        50 Hz and more), or no heartbeat for three of its periods."""
+        now = time.monotonic()
+        last, hb = self.tel.any_wall, self.tel.heartbeat_wall
+        if last is not None and now - last > AUTOPILOT_LOST_S:
+            raise LinkError(f"autopilot lost: no message from it for {AUTOPILOT_LOST_S:g} s")
+        if hb is not None and now - hb > 3.0:
+            raise LinkError("autopilot heartbeat lost for more than 3 s")
 
     def in_offboard(self):
         return self.tel.main_mode == PX4_OFFBOARD
@@ -199,7 +216,8 @@ class Flight:
             if self.pump(0.05) == "position":
                 self._send_idle()
         for attempt in range(3):
-            result = self.set_mode(PX4_OFFBOARD)
+            result = self.link.command(mav.MAV_CMD_DO_SET_MODE, (mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, PX4_OFFBOARD, 0),
+                                       timeout_s=0.5, retries=4, on_message=self._keep_streaming)
             if result == mav.MAV_RESULT_ACCEPTED:
                 try:
                     self._stream_until(lambda: self.in_offboard(), 3.0, "the heartbeat to show OFFBOARD")
@@ -210,7 +228,8 @@ class Flight:
             raise LinkError("the autopilot did not enter OFFBOARD after 3 tries")
         if self.args.no_arm:
             return False
-        result = self.link.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, (1.0,), on_message=tel.update)
+        result = self.link.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, (1.0,), timeout_s=0.5, retries=4,
+                                   on_message=self._keep_streaming)
         if result != mav.MAV_RESULT_ACCEPTED:
             raise LinkError(f"arming refused (MAV_RESULT {result}): {' / '.join(tel.statustext[-2:])}")
         self._stream_until(lambda: tel.armed, 3.0, "the heartbeat to show armed")
@@ -224,6 +243,12 @@ class Flight:
             if predicate():
                 return
         raise LinkError(f"timed out after {timeout_s:g} s waiting for {what}")
+
+    def _keep_streaming(self, msg):
+        """While waiting for an ack before take-off: telemetry, and the setpoint stream kept
+        alive (PX4 drops OFFBOARD after 0.5 s without setpoints)."""
+        if self.tel.update(msg) == "position":
+            self._send_idle()
 
     def _send_idle(self):
         q = frames.quat_enu_flu_to_ned_frd(frames.euler_to_quat(0.0, 0.0, self.yaw_ref))
@@ -247,7 +272,7 @@ class Flight:
             if not self.in_offboard():
                 raise Aborted(f"the autopilot left OFFBOARD (mode {tel.main_mode}/{tel.sub_mode}): not fighting for it")
             if self.stop_requested:
-                raise Aborted("stopped by a signal")
+                raise Aborted("stopped by a signal: landing", land=True)
             if kind == "position":
                 self.on_position(now)
             elif kind == "attitude" and self.args.setpoint != "attitude":
@@ -295,12 +320,17 @@ class Flight:
     def on_position(self, now):
         tel = self.tel
         t_ms = tel.pos_time_ms
-        breach = self.fence.breach(tel.pos)
+        breach = self.fence.breach(tel.pos, airborne=self.phase in ("settle", "track", "return"))
         if breach:
-            raise Aborted(breach)
+            raise Aborted(breach, land=True)
+        if self.last_pos_ms is not None and t_ms <= self.last_pos_ms:
+            return  # a duplicate or out-of-order sample
+        period_ms = 1000.0 / POSITION_RATE_HZ
+        missed = 0 if self.last_pos_ms is None else min(max(round((t_ms - self.last_pos_ms) / period_ms) - 1, 0), 25)
+        self.last_pos_ms = t_ms
         phase = self.phase
         ref = self.reference(t_ms)
-        target = self.ctrl.update_position(tel.pos, tel.vel, ref)
+        target = self.ctrl.update_position(tel.pos, tel.vel, ref, missed=missed)
         self.thrust_norm = self._thrust_norm(target.thrust_n)
         if self.args.setpoint == "attitude":
             q = frames.quat_enu_flu_to_ned_frd(frames.euler_to_quat(target.roll, target.pitch, target.yaw))
@@ -373,10 +403,11 @@ class Flight:
         self.log.write(list(row) + [math.nan] * len(self.ctrl.internals()))
 
     def hand_over(self, why):
-        """Stop sending setpoints and ask the autopilot to hold (or land if on no position)."""
+        """Stop sending setpoints and ask the autopilot to hold; bounded to about a second."""
         try:
-            if self.tel.armed:
-                self.set_mode(PX4_AUTO, PX4_LOITER)
+            if self.tel.armed and self.tel.main_mode == PX4_OFFBOARD:
+                self.link.command(mav.MAV_CMD_DO_SET_MODE, (mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, PX4_AUTO, PX4_LOITER),
+                                  timeout_s=0.3, retries=3, on_message=self.tel.update)
         except LinkError:
             pass
 
@@ -444,11 +475,11 @@ def fly(args, scenario, controller_cfg):
             print(f"offboard fly: aborted: {exc}", flush=True)
             flight.hand_over(str(exc))
             code = EXIT_ABORTED
-            if flight.stop_requested == 1 and flight.tel.armed:
+            if exc.land and flight.tel.armed:
                 try:
                     flight.land()
-                except (LinkError, Aborted):
-                    pass
+                except (LinkError, Aborted) as exc2:
+                    print(f"offboard fly: landing not confirmed: {exc2}", flush=True)
         return code
     except LinkError as exc:
         print(f"offboard fly: failed: {exc}", flush=True)

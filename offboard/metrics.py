@@ -36,10 +36,11 @@ def axis_metrics(columns, truth=False):
     return out
 
 
-def format_table(entries):
+def format_table(entries, labels=None):
     """Text table: one block of e_max / e_mse columns per log entry (a dict as in the JSON)."""
+    labels = labels or [e["controller"] or "?" for e in entries]
     head = f"{'axis':<6}" + "".join(f"{'e_max':>10}{'e_mse':>10}  " for _ in entries)
-    names = f"{'':<6}" + "".join(f"{(e['controller'] or '?')[:20]:>20}  " for e in entries)
+    names = f"{'':<6}" + "".join(f"{label[:20]:>20}  " for label in labels)
     lines = [names, head]
     for axis in AXES:
         unit = "rad" if axis in ANGLE_AXES else "m"

@@ -58,7 +58,7 @@ def build_parser():
     p.add_argument("--speed", type=_positive, default=1.0, help="run K times faster than real time")
     p.add_argument("--signing-key", type=signing_key, metavar="HEX", help="MAVLink 2 signing: refuse unsigned commands and setpoints")
     p.add_argument("--loss", type=_percent, default=0.0, metavar="PCT", help="drop this percentage of packets each way")
-    p.add_argument("--latency-ms", type=_non_negative, default=0.0, metavar="MS", help="add this one-way latency")
+    p.add_argument("--latency-ms", type=_non_negative, default=0.0, metavar="MS", help="add this one-way latency (emulator time: at --speed K it is MS/K of wall time)")
     p.add_argument("--seed", type=int, help="reseed the scenario's random processes")
     return p
 

@@ -87,7 +87,7 @@ class Link:
     Writes go through here (set as the MAVLink object's file), so that every message, from
     any encoder, is subject to the same loss and delay."""
 
-    def __init__(self, url, loss_pct=0.0, latency_ms=0.0, seed=0):
+    def __init__(self, url, loss_pct=0.0, latency_ms=0.0, seed=0, speed=1.0):
         default = url is None
         self.conn = mavutil.mavlink_connection(url or DEFAULT_URL, source_system=SYSTEM_ID,
                                                source_component=COMPONENT_ID, dialect="common",
@@ -98,7 +98,8 @@ class Link:
         self.conn.mav.robust_parsing = True
         self.mav = self.conn.mav
         self.loss = loss_pct / 100.0
-        self.latency_s = latency_ms / 1000.0
+        self.speed = speed
+        self.latency_s = latency_ms / 1000.0 / speed  # added latency is emulator time: wall = / speed
         self.rng = random.Random(seed)
         self.out_queue = deque()
         self.in_queue = deque()
@@ -171,7 +172,7 @@ class Emulator:
         gps_dt = self.plant.gps.period_steps * PLANT_DT_S
         imu_dt = self.plant.imu.period_steps * PLANT_DT_S
         self.ap = Autopilot(scenario.vehicle, self.params, gps_dt, imu_dt)
-        self.link = Link(url, loss_pct, latency_ms, seed=scenario.wind.seed)
+        self.link = Link(url, loss_pct, latency_ms, seed=scenario.wind.seed, speed=speed)
         self.signing = signing_key is not None
         self.refused = 0
         self.refused_announced = 0
@@ -520,7 +521,7 @@ class Emulator:
         elif name == "SIM_LOSS_PCT":
             self.link.loss = v / 100.0
         elif name == "SIM_LATENCY_MS":
-            self.link.latency_s = v / 1000.0
+            self.link.latency_s = v / 1000.0 / self.speed
 
 
 def _param_name(raw):

@@ -1,0 +1,224 @@
+"""`offboard fly` against `sitl-plant` on loopback: the whole mission in each setpoint
+interface, and the faults it must survive. Both run at --speed 4 (the emulator's clock;
+the companion runs on the autopilot's timestamps); every wait is bounded, every process
+started is stopped.
+
+Bounds come from the in-process results (README, `tools/fair_compare.py compare`,
+ladrc-cism on paper-lissajous over seeds 1-10, measured e_mse / e_max: x 0.039 / 0.18,
+y 0.030 / 0.11, z 0.023 / 0.078 m): the MAVLink path may be a little worse (it climbs to
+the start and settles instead of starting in perfect hover; the link adds latency), so
+e_mse <= 1.6 x sim + 0.01 m and e_max <= 2 x sim + 0.05 m. Measured here: e.g. torque
+x 0.036 / 0.20, y 0.033 / 0.11, z 0.034 / 0.11 m.
+"""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, SitlProcess, _env, free_udp_port
+from offboard import metrics
+from offboard.logfile import read_csv_log
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil  # noqa: E402
+
+SPEED = "4"
+SIM = {"x": (0.039, 0.18), "y": (0.030, 0.11), "z": (0.023, 0.078)}  # e_mse, e_max
+BOUNDS = {a: (1.6 * mse + 0.01, 2.0 * emax + 0.05) for a, (mse, emax) in SIM.items()}
+FLIGHT_TIMEOUT_S = 120
+
+
+def start_fly(port, log, *extra):
+    return subprocess.Popen(
+        [sys.executable, "-m", "offboard.cli", "fly", "--controller", "ladrc-cism", "--scenario", "paper-lissajous",
+         "--connect", f"udpin:127.0.0.1:{port}", "--log", str(log), *map(str, extra)],
+        cwd=str(ROOT), env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def finish(proc, timeout_s=FLIGHT_TIMEOUT_S):
+    try:
+        out, err = proc.communicate(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, err = proc.communicate(timeout=10)
+        pytest.fail(f"offboard fly did not finish within {timeout_s} s:\n{out}\n{err}")
+    return proc.returncode, out, err
+
+
+def wait_for_phase(log, phase, timeout_s=60):
+    """Until the CSV log has a row of `phase` (the log is flushed every half second)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if log.exists() and f",{phase}," in log.read_text():
+            return
+        time.sleep(0.2)
+    pytest.fail(f"no '{phase}' row in {log} within {timeout_s} s")
+
+
+def track_metrics(log):
+    meta, columns, phases = read_csv_log(log)
+    keep = np.array([p == "track" for p in phases])
+    return metrics.axis_metrics({k: v[keep] for k, v in columns.items()}), phases
+
+
+@pytest.mark.parametrize("setpoint", ["attitude", "rates", "torque"])
+def test_full_mission_in_gusts(sitl, tmp_path, setpoint):
+    emulator = sitl("--scenario", "paper-lissajous", "--speed", SPEED)
+    log = tmp_path / "flight.csv"
+    code, out, err = finish(start_fly(emulator.port, log, "--setpoint", setpoint))
+    assert code == 0, out + err
+    m, phases = track_metrics(log)
+    for axis, (mse_bound, max_bound) in BOUNDS.items():
+        assert m[axis]["e_mse"] <= mse_bound, (axis, m[axis])
+        assert m[axis]["e_max"] <= max_bound, (axis, m[axis])
+    assert [p for i, p in enumerate(phases) if i == 0 or phases[i - 1] != p] == \
+        ["takeoff", "settle", "track", "return", "land"]
+    assert phases.count("track") == 1000  # 20 s at 50 Hz
+    stats = json.loads(log.with_suffix(".stats.json").read_text())
+    assert stats["loop_rate_hz"] == pytest.approx(50.0, rel=0.01)  # by the autopilot's clock
+    # the raw stream, both ways, readable by pymavlink as mavlogdump reads it
+    tlog = mavutil.mavlink_connection(str(log.with_suffix(".tlog")))
+    kinds = set()
+    while (msg := tlog.recv_match()) is not None:
+        kinds.add(msg.get_type())
+    sent = {"attitude": "SET_ATTITUDE_TARGET", "rates": "SET_ATTITUDE_TARGET", "torque": "SET_ACTUATOR_CONTROL_TARGET"}
+    assert {"HEARTBEAT", "LOCAL_POSITION_NED", "COMMAND_ACK", sent[setpoint]} <= kinds
+
+
+def test_ten_percent_loss_keeps_the_tracking(sitl, tmp_path):
+    """Lost position samples: the observers coast over them (measured x e_mse 0.068 m)."""
+    emulator = sitl("--scenario", "paper-lissajous", "--speed", SPEED, "--loss", "10")
+    log = tmp_path / "lossy.csv"
+    code, out, err = finish(start_fly(emulator.port, log, "--setpoint", "attitude"))
+    assert code == 0, out + err
+    m, _ = track_metrics(log)
+    for axis, (mse_bound, max_bound) in BOUNDS.items():
+        assert m[axis]["e_mse"] <= 1.5 * mse_bound and m[axis]["e_max"] <= 1.5 * max_bound, (axis, m[axis])
+
+
+def test_ten_percent_loss_and_30_ms_latency_still_complete(sitl, tmp_path):
+    """30 ms each way (emulator time) on top of the 0.1 s GPS delay: the mission completes,
+    but the tuned ladrc-cism position loop has little delay margin and oscillates (measured
+    x e_mse 0.6 m; in-process with a 0.16 s GPS delay 0.34 m, see the README)."""
+    emulator = sitl("--scenario", "paper-lissajous", "--speed", SPEED, "--loss", "10", "--latency-ms", "30")
+    log = tmp_path / "lossy-late.csv"
+    code, out, err = finish(start_fly(emulator.port, log, "--setpoint", "attitude"))
+    assert code == 0, out + err
+    m, phases = track_metrics(log)
+    assert phases.count("track") > 800  # lost samples are missing rows, not a shorter flight
+    for axis in "xyz":
+        assert m[axis]["e_max"] < 2.0, (axis, m[axis])
+
+
+def test_companion_killed_the_emulator_fails_safe_and_lands(sitl, tmp_path):
+    emulator = sitl("--scenario", "paper-lissajous", "--speed", SPEED)
+    log = tmp_path / "killed.csv"
+    fly = start_fly(emulator.port, log, "--setpoint", "attitude")
+    try:
+        wait_for_phase(log, "track")
+    finally:
+        fly.kill()
+        fly.communicate(timeout=10)
+    # listen where the companion was: the emulator keeps sending there
+    watcher = mavutil.mavlink_connection(emulator.url, source_system=255, source_component=190)
+    try:
+        modes, armed = [], True
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and armed:
+            hb = watcher.recv_match(type="HEARTBEAT", blocking=True, timeout=1)
+            if hb is None:
+                continue
+            mode = ((hb.custom_mode >> 16) & 0xFF, (hb.custom_mode >> 24) & 0xFF)
+            if not modes or modes[-1] != mode:
+                modes.append(mode)
+            armed = bool(hb.base_mode & 128)
+        assert not armed, f"still armed after 30 s; modes seen {modes}"
+        assert (4, 3) in modes and (4, 6) in modes, modes  # hold (AUTO.LOITER), then land (AUTO.LAND)
+    finally:
+        watcher.close()
+    _, _, phases = read_csv_log(log)  # what was logged before the kill is intact and readable
+    assert "track" in phases
+
+
+def test_emulator_killed_the_companion_notices_and_keeps_its_log(tmp_path):
+    port = free_udp_port()
+    emulator = SitlProcess(("--scenario", "paper-lissajous", "--speed", SPEED), port)
+    log = tmp_path / "orphan.csv"
+    fly = start_fly(port, log, "--setpoint", "attitude")
+    try:
+        wait_for_phase(log, "settle")
+        emulator.proc.kill()
+        killed_at = time.monotonic()
+        code, out, err = finish(fly, timeout_s=15)
+        noticed_s = time.monotonic() - killed_at
+    finally:
+        emulator.stop()
+        if fly.poll() is None:
+            fly.kill()
+    assert code == 1, out + err
+    assert "lost" in out, out
+    assert noticed_s < 3.0, noticed_s  # 1 s heartbeat timeout, plus exit and process start-up slack
+    meta, columns, phases = read_csv_log(log)
+    assert meta["source"] == "fly" and "settle" in phases
+
+
+def test_mode_taken_away_the_companion_stops_and_does_not_fight(tmp_path):
+    port = free_udp_port()
+    # the emulator as a UDP server, so that a second client (a "pilot's" GCS) can talk to it
+    emulator = subprocess.Popen([sys.executable, "-m", "sitl_plant.cli", "--mavlink", f"udpin:127.0.0.1:{port}",
+                                 "--speed", SPEED], cwd=str(ROOT), env=_env(),
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    log = tmp_path / "taken.csv"
+    fly = subprocess.Popen(
+        [sys.executable, "-m", "offboard.cli", "fly", "--controller", "ladrc-cism", "--scenario", "paper-lissajous",
+         "--connect", f"udpout:127.0.0.1:{port}", "--log", str(log)],
+        cwd=str(ROOT), env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    gcs = None
+    try:
+        wait_for_phase(log, "track")
+        gcs = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=255, source_component=190)
+        gcs.mav.heartbeat_send(6, 8, 0, 0, 0)  # GCS
+        gcs.mav.command_long_send(1, 1, 176, 0, 1, 4, 3, 0, 0, 0, 0)  # DO_SET_MODE AUTO.LOITER
+        code, out, err = finish(fly, timeout_s=20)
+        assert code == 3, out + err
+        assert "left OFFBOARD" in out, out
+        # and it does not try to take it back: the vehicle stays in hold
+        deadline = time.monotonic() + 3
+        while time.monotonic() < deadline:
+            hb = gcs.recv_match(type="HEARTBEAT", blocking=True, timeout=1)
+            if hb is not None and hb.get_srcComponent() == 1:
+                assert (hb.custom_mode >> 16) & 0xFF == 4, hb
+    finally:
+        if gcs is not None:
+            gcs.close()
+        for p in (fly, emulator):
+            if p.poll() is None:
+                p.send_signal(signal.SIGTERM)
+                try:
+                    p.communicate(timeout=10)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    p.communicate(timeout=5)
+
+
+KEY = "a1" * 32
+WRONG_KEY = "b2" * 32
+
+
+def test_signing_both_sides_and_a_wrong_key_is_refused(sitl, tmp_path):
+    emulator = sitl("--speed", SPEED, "--signing-key", KEY)
+    code, out, err = finish(start_fly(emulator.port, tmp_path / "signed.csv", "--no-arm", "--signing-key", KEY),
+                            timeout_s=60)
+    assert code == 0, out + err
+    assert "rehearsal done" in out
+    emulator.stop()
+    emulator = sitl("--speed", SPEED, "--signing-key", KEY)
+    code, out, err = finish(start_fly(emulator.port, tmp_path / "wrong.csv", "--no-arm", "--signing-key", WRONG_KEY),
+                            timeout_s=60)
+    assert code == 1, out + err
+    assert "heartbeat" in out or "COMMAND_ACK" in out, out
