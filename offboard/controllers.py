@@ -83,6 +83,10 @@ class LadrcPosition:
             z[i] = laws.leso_predict(z[i], acc_applied[i], leso[i])
         self.last_applied = acc_applied
 
+    def vertical_disturbance(self):
+        """The z observer's lumped disturbance estimate [m/s^2] (up positive)."""
+        return self.z[2][2]
+
     def coast(self, samples):
         """Samples that never came (a lossy link): advance the observers without a
         measurement, with the command still applied, so they keep the right time base."""
@@ -139,6 +143,10 @@ class PidPosition:
 
     def coast(self, samples):
         pass  # no model to advance: the next sample's error carries what was missed
+
+    def vertical_disturbance(self):
+        """What the z integrator cancels [m/s^2] (up positive): minus its contribution."""
+        return -self.gains[2]["ki_vel"] * self.integral[2]
 
     def internals(self):
         return {f"pid_{a}_integral": v for a, v in zip(POSITION_AXES, self.integral)}
@@ -337,6 +345,10 @@ class CascadeController:
         self.attitude.applied(limited)
         inertia = self.model.inertia_kg_m2
         return (inertia[0] * limited[0], inertia[1] * limited[1], inertia[2] * limited[2])
+
+    def vertical_disturbance(self):
+        """The position law's estimate of the unmodelled vertical acceleration [m/s^2]."""
+        return self.position.vertical_disturbance()
 
     def internals(self):
         out = self.position.internals()

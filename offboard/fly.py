@@ -36,9 +36,12 @@ AUTOPILOT_LOST_S = 0.5
 SETTLED_M = 0.1
 GEOFENCE_ALT_MIN_M = 1.0  # once at the start point, below this is a breach
 SETTLE_MAX_S = 20.0
-RATE_LOOP_TIME_CONSTANT_S = 0.03  # rates interface: demand alpha becomes w_sp = w + tau alpha
+RATE_LOOP_TIME_CONSTANT_S = 0.03
+HOVER_REFINE_TAU_S = 2.0
+HOVER_REFINE_MIN_ALT_M = 0.5  # on the ground the observer sees the ground, not the thrust  # rates interface: demand alpha becomes w_sp = w + tau alpha
 LOG_COLUMNS = ("t", "phase", "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw",
-               "x_ref", "y_ref", "z_ref", "roll_ref", "pitch_ref", "yaw_ref", "thrust_n", "thrust_norm")
+               "x_ref", "y_ref", "z_ref", "roll_ref", "pitch_ref", "yaw_ref", "thrust_n", "thrust_norm",
+               "thrust_scale")
 
 
 class Aborted(Exception):
@@ -145,6 +148,7 @@ class Flight:
         self.start_pos = None
         self.ramp_from = None
         self.thrust_norm = 0.0
+        self.thrust_scale = 1.0
         self.latencies_ms = []
         self.intervals_ms = []
         self.arrivals = []
@@ -331,6 +335,8 @@ class Flight:
         phase = self.phase
         ref = self.reference(t_ms)
         target = self.ctrl.update_position(tel.pos, tel.vel, ref, missed=missed)
+        if tel.pos[2] > HOVER_REFINE_MIN_ALT_M:
+            self._refine_thrust_scale((missed + 1) / POSITION_RATE_HZ)
         self.thrust_norm = self._thrust_norm(target.thrust_n)
         if self.args.setpoint == "attitude":
             q = frames.quat_enu_flu_to_ned_frd(frames.euler_to_quat(target.roll, target.pitch, target.yaw))
@@ -343,7 +349,7 @@ class Flight:
         self.arrivals.append((now, t_ms))
         t_s = t_ms / 1000.0
         row = (t_s, phase) + tel.pos + tel.vel + tel.att + ref.pos + (
-            target.roll, target.pitch, target.yaw, target.thrust_n, self.thrust_norm)
+            target.roll, target.pitch, target.yaw, target.thrust_n, self.thrust_norm, self.thrust_scale)
         internals = self.ctrl.internals()
         self.log.write(list(row) + [float(v) for v in internals.values()])
         if phase == "track":
@@ -372,9 +378,23 @@ class Flight:
         self.latencies_ms.append((time.monotonic() - now) * 1000.0)
 
     def _thrust_norm(self, thrust_n):
-        """Newtons to PX4's normalized thrust through the hover thrust (MPC_THR_HOVER)."""
-        norm = thrust_n / (self.mass_kg * GRAVITY_M_S2) * self.hover_thrust
+        """Newtons to PX4's normalized thrust: through the hover thrust (MPC_THR_HOVER), times
+        the scale refined in flight."""
+        norm = self.thrust_scale * thrust_n / (self.mass_kg * GRAVITY_M_S2) * self.hover_thrust
         return min(max(norm, 0.0), 1.0) if math.isfinite(norm) else self.hover_thrust
+
+    def _refine_thrust_scale(self, dt_s):
+        """Hover thrust refined from the observer (or integrator): if thrust t s (a + g)/g h
+        leaves an unmodelled vertical acceleration d = g (s r - 1) in hover (r: true over
+        assumed thrust per unit), then s / (1 + d / g) = 1 / r makes it right, vertically and,
+        as the whole thrust vector scales, horizontally. Low-passed (HOVER_REFINE_TAU_S) so
+        that the observer sees only a slow change, and bounded."""
+        d = self.ctrl.vertical_disturbance()
+        if not math.isfinite(d):
+            return
+        goal = self.thrust_scale / max(1.0 + d / GRAVITY_M_S2, 0.2)
+        self.thrust_scale += min(dt_s / HOVER_REFINE_TAU_S, 1.0) * (goal - self.thrust_scale)
+        self.thrust_scale = min(max(self.thrust_scale, 0.5), 2.0)
 
     # ------------------------------------------------------------------ the end
 
@@ -399,7 +419,7 @@ class Flight:
         tel = self.tel
         p0 = self.traj.at(0.0)[0]
         row = (tel.pos_time_ms / 1000.0, phase) + tel.pos + tel.vel + tel.att + p0 + (
-            math.nan, math.nan, self.yaw_ref, math.nan, math.nan)
+            math.nan, math.nan, self.yaw_ref, math.nan, math.nan, self.thrust_scale)
         self.log.write(list(row) + [math.nan] * len(self.ctrl.internals()))
 
     def hand_over(self, why):

@@ -222,3 +222,28 @@ def test_signing_both_sides_and_a_wrong_key_is_refused(sitl, tmp_path):
                             timeout_s=60)
     assert code == 1, out + err
     assert "heartbeat" in out or "COMMAND_ACK" in out, out
+
+
+@pytest.mark.parametrize("mass_ratio", [0.7, 1.3])
+def test_a_plant_30_percent_off_the_model_still_flies(sitl, tmp_path, mass_ratio):
+    """The plant is 30% lighter or heavier than the model the companion flies with (and the
+    emulator's MPC_THR_HOVER is the model's): the observer absorbs the mismatch and the hover
+    thrust is refined from it to the true ratio (measured x e_mse 0.040 / 0.044 m)."""
+    base = (ROOT / "configs" / "scenarios" / "paper-lissajous.yaml").read_text()
+    mass = round(1.515 * mass_ratio, 4)
+    scenario = tmp_path / f"mass-{mass_ratio}.yaml"
+    scenario.write_text(base.replace("plant_overrides: {}", f"plant_overrides: {{mass_kg: {mass}}}"))
+    emulator = sitl("--scenario", scenario, "--speed", SPEED)
+    log = tmp_path / "mismatch.csv"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "offboard.cli", "fly", "--controller", "ladrc-cism", "--scenario", str(scenario),
+         "--connect", f"udpin:127.0.0.1:{emulator.port}", "--log", str(log)],
+        cwd=str(ROOT), env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    code, out, err = finish(proc)
+    assert code == 0, out + err
+    m, phases = track_metrics(log)
+    for axis, (mse_bound, max_bound) in BOUNDS.items():
+        assert m[axis]["e_mse"] <= 1.5 * mse_bound and m[axis]["e_max"] <= 1.5 * max_bound, (axis, m[axis])
+    _, cols, _ = read_csv_log(log)
+    track = np.array([p == "track" for p in phases])
+    assert cols["thrust_scale"][track][-1] == pytest.approx(mass_ratio, rel=0.03)

@@ -10,7 +10,7 @@ sitl-plant --scenario paper-lissajous --speed "$SPEED" > runs/sitl-plant.out 2>&
 SITL_PID=$!
 trap 'kill "$SITL_PID" 2>/dev/null || true; wait "$SITL_PID" 2>/dev/null || true' EXIT
 status=0
-offboard fly --controller ladrc-cism --scenario paper-lissajous --setpoint torque \
+offboard fly --controller ladrc-cism --scenario paper-lissajous --setpoint attitude \
     --log runs/fly-paper-lissajous-ladrc-cism.csv || status=$?
 kill "$SITL_PID" 2>/dev/null || true
 wait "$SITL_PID" 2>/dev/null || true
