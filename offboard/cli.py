@@ -5,6 +5,7 @@ stderr naming what is wrong and exit code 2, never a traceback.
 """
 import argparse
 import json
+import math
 import sys
 
 import numpy as np
@@ -32,15 +33,15 @@ def _seed(text):
 
 def _positive(text):
     value = float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError("must be > 0")
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError("must be a finite number > 0")
     return value
 
 
 def _non_negative(text):
     value = float(text)
-    if not value >= 0:
-        raise argparse.ArgumentTypeError("must be >= 0")
+    if not (value >= 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError("must be a finite number >= 0")
     return value
 
 

@@ -6,6 +6,7 @@ received. Every wait is bounded and says what it waited for when it runs out.
 Frames: what goes in and out of this module is NED/FRD, as on the wire; the flight code
 converts with offboard.frames.
 """
+import collections
 import math
 import os
 import struct
@@ -18,6 +19,43 @@ from pymavlink.dialects.v20 import common as mav  # noqa: E402
 COMPANION_SYSTEM_ID = 1
 COMPANION_COMPONENT_ID = mav.MAV_COMP_ID_ONBOARD_COMPUTER  # 191
 DEFAULT_URL = "udpin:0.0.0.0:14540"
+
+
+def read_available(conn, limit=200):
+    """The messages that have arrived, without blocking; malformed input is dropped.
+
+    On UDP each datagram is parsed on its own and the parser reset after it, so that a
+    malformed datagram cannot swallow the valid ones after it (pymavlink's recv_msg treats
+    UDP as one byte stream); serial and TCP are byte streams and are read as such."""
+    out = []
+    if isinstance(conn, mavutil.mavudp):
+        mav_obj = conn.mav
+        for _ in range(limit):
+            try:
+                data = conn.recv()
+            except OSError:
+                break
+            if not data:
+                break
+            try:
+                msgs = mav_obj.parse_buffer(data) or []
+            except Exception:  # noqa: BLE001 - whatever the bytes, the link goes on
+                msgs = []
+            mav_obj.buf = bytearray()
+            mav_obj.buf_index = 0
+            mav_obj.expected_length = mav.HEADER_LEN_V1 + 2
+            out.extend(m for m in msgs if m.get_type() != "BAD_DATA")
+        return out
+    for _ in range(limit):
+        try:
+            msg = conn.recv_msg()
+        except Exception:  # noqa: BLE001
+            continue
+        if msg is None:
+            break
+        if msg.get_type() != "BAD_DATA":
+            out.append(msg)
+    return out
 
 
 class LinkError(RuntimeError):
@@ -59,6 +97,7 @@ class Link:
         self.tlog = TlogWriter(tlog_path) if tlog_path else None
         if signing_key is not None:
             self.conn.setup_signing(signing_key, sign_outgoing=True, allow_unsigned_callback=lambda m, i: False)
+        self._pending = collections.deque()
         self.target_system = 1
         self.target_component = 1
         self.last_heartbeat_sent = -math.inf
@@ -74,19 +113,17 @@ class Link:
         """The next message, or None after timeout_s. Malformed input is skipped."""
         deadline = time.monotonic() + timeout_s
         while True:
-            try:
-                msg = self.conn.recv_msg()
-            except Exception:  # noqa: BLE001 - a bad packet must not stop the companion
-                msg = None
-            if msg is not None and msg.get_type() != "BAD_DATA":
+            if not self._pending:
+                self._pending.extend(read_available(self.conn))
+            if self._pending:
+                msg = self._pending.popleft()
                 if self.tlog:
                     self.tlog.write(msg.get_msgbuf())
                 return msg
-            if msg is None:
-                remaining = deadline - time.monotonic()
-                if remaining <= 0:
-                    return None
-                self.conn.select(min(remaining, 0.01))
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                return None
+            self.conn.select(min(remaining, 0.01))
 
     def close(self):
         if self.tlog:

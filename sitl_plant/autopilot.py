@@ -124,6 +124,11 @@ class Autopilot:
     # ------------------------------------------------------------------ inputs
 
     def on_setpoint(self, sp):
+        """A new offboard setpoint; one with a non-finite field is dropped (no signal)."""
+        values = [sp.roll, sp.pitch, sp.thrust_norm, sp.yaw_rate_ff, *sp.rates, *sp.torque_norm,
+                  *(sp.pos or ()), *(sp.vel or ())] + ([sp.yaw] if sp.yaw is not None else [])
+        if not all(map(math.isfinite, values)):
+            return
         t = sp.t_s
         if t - self.last_setpoint_s >= OFFBOARD_STREAM_TIMEOUT_S:
             self.stream_start_s = t
@@ -200,7 +205,8 @@ class Autopilot:
             if sp.kind == "torque":
                 torque = tuple(n * tm for n, tm in zip(sp.torque_norm, self.torque_max))
             elif sp.kind == "rates":
-                torque = self.ctrl.update_rates(sp.rates, rate)
+                lim = self.ctrl.attitude.rate_max  # as PX4's MC_*RATE_MAX
+                torque = self.ctrl.update_rates(tuple(min(max(r, -lim), lim) for r in sp.rates), rate)
             else:
                 self.ctrl.set_target(AttitudeTarget(sp.roll, sp.pitch, sp.yaw, thrust_n))
                 rate_sp = list(self.ctrl.attitude.rate_setpoint(att, self.ctrl.target))
@@ -219,6 +225,7 @@ class Autopilot:
         self.motor_cmd = physics.mix(thrust_n, torque[0], torque[1], torque[2], m)
         if not all(map(math.isfinite, self.motor_cmd)):
             self.motor_cmd = idle  # never let a NaN reach the motors
+            self._controller_fresh = True  # and start the loops again from the state
         return self.motor_cmd
 
     # ------------------------------------------------------------------ time
@@ -257,6 +264,7 @@ class Autopilot:
     def _offboard_lost(self, t):
         action = self.params["COM_OBL_RC_ACT"]
         if action in (6, 7):
+            self.say(SEVERITY_CRITICAL, "Failsafe: no offboard signal")
             self._disarm("failsafe: offboard lost")
             return
         if action == 4:

@@ -4,6 +4,7 @@ Bad input gets one line naming what is wrong and exit code 2; SIGINT or SIGTERM 
 cleanly (exit 0).
 """
 import argparse
+import math
 import signal
 import sys
 
@@ -20,22 +21,22 @@ class _Parser(argparse.ArgumentParser):
 
 def _positive(text):
     value = float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError("must be > 0")
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError("must be a finite number > 0")
     return value
 
 
 def _percent(text):
     value = float(text)
-    if not 0.0 <= value <= 100.0:
+    if not 0.0 <= value <= 100.0:  # NaN fails this too
         raise argparse.ArgumentTypeError("must be within 0-100")
     return value
 
 
 def _non_negative(text):
     value = float(text)
-    if not value >= 0:
-        raise argparse.ArgumentTypeError("must be >= 0")
+    if not (value >= 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError("must be a finite number >= 0")
     return value
 
 

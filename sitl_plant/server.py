@@ -9,7 +9,6 @@ import dataclasses
 import math
 import os
 import random
-import struct
 import time
 from collections import deque
 
@@ -18,6 +17,7 @@ from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as mav  # noqa: E402
 
 from offboard import frames  # noqa: E402
+from offboard.link import read_available  # noqa: E402
 from sitl_plant import autopilot as ap_mod  # noqa: E402
 from sitl_plant import physics, px4  # noqa: E402
 from sitl_plant.autopilot import Autopilot, Setpoint  # noqa: E402
@@ -128,22 +128,13 @@ class Link:
 
     def receive(self):
         """Messages that arrived (and whose added latency has passed); never raises."""
-        out = []
-        for _ in range(200):
-            try:
-                msg = self.conn.recv_msg()
-            except Exception:  # noqa: BLE001 - a malformed packet must never stop the emulator
-                self.errors += 1
-                continue
-            if msg is None:
-                break
-            if msg.get_type() == "BAD_DATA":
-                continue
+        now = time.monotonic()
+        for msg in read_available(self.conn):
             if self.loss and self.rng.random() < self.loss:
                 self.dropped_in += 1
                 continue
-            self.in_queue.append((time.monotonic() + self.latency_s, msg))
-        now = time.monotonic()
+            self.in_queue.append((now + self.latency_s, msg))
+        out = []
         while self.in_queue and self.in_queue[0][0] <= now:
             out.append(self.in_queue.popleft()[1])
         return out
@@ -376,8 +367,8 @@ class Emulator:
             return
         try:
             handler(msg)
-        except (ValueError, TypeError, OverflowError, struct.error):
-            self.link.errors += 1  # a well-formed message with values we cannot use
+        except Exception:  # noqa: BLE001 - a message we cannot use must never stop the emulator
+            self.link.errors += 1
 
     def ack(self, msg, command, result):
         self.link.mav.command_ack_send(command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent())
@@ -391,6 +382,12 @@ class Emulator:
                                         msg.x, msg.y, msg.z))
 
     def command(self, msg, cmd, p):
+        try:
+            self._command(msg, cmd, p)
+        except (ValueError, OverflowError):  # e.g. int(nan) where a mode or an id is due
+            self.ack(msg, cmd, ap_mod.MAV_RESULT_DENIED)
+
+    def _command(self, msg, cmd, p):
         a, t = self.ap, self.t_s
         if cmd == mav.MAV_CMD_COMPONENT_ARM_DISARM:
             result = a.arm_disarm(t, p[0] > 0.5, force=int(p[1]) == ap_mod.FORCE_DISARM_MAGIC)
@@ -437,8 +434,11 @@ class Emulator:
         mask = msg.type_mask
         if mask & 64:  # thrust ignored: PX4 does not count it as an offboard signal
             return
-        if mask & 32:  # thrust_body: normalized, along FRD -z
-            thrust = -msg.thrust_body[2]
+        if mask & 32:  # thrust_body: normalized, along FRD -z (a MAVLink extension field)
+            body = getattr(msg, "thrust_body", None)
+            if body is None:
+                return
+            thrust = -body[2]
         else:
             thrust = msg.thrust
         values = list(msg.q) + [msg.body_roll_rate, msg.body_pitch_rate, msg.body_yaw_rate, thrust]
