@@ -7,7 +7,6 @@ for the tuner, their own gains.
 """
 import numpy as np
 
-from offboard import ops
 from offboard.config import PLANT_RATE_HZ
 from offboard.controllers import Reference, make_controller
 from offboard.trajectory import Trajectory
@@ -81,7 +80,7 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
     ctrl.reset((x[physics.PX], x[physics.PY], x[physics.PZ]), (like, like, like), att0)
 
     steps = int(round(duration_s * PLANT_RATE_HZ))
-    gps_period, imu_period = gps.period_steps, imu.period_steps
+    gps_period = gps.period_steps
     rows = steps // gps_period + 1
     cols = {c: np.empty((rows, n) if batch else rows) for c in LOG_COLUMNS if c != "phase"}
     internals = {}

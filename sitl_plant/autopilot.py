@@ -15,7 +15,6 @@ pitch) and k_m w_max^2 (yaw).
 """
 import math
 
-from offboard import ops
 from offboard.config import load_controller
 from offboard.controllers import AttitudeTarget, Reference, make_controller
 from offboard.laws import GRAVITY_M_S2
@@ -26,8 +25,7 @@ MAV_RESULT_ACCEPTED, MAV_RESULT_TEMPORARILY_REJECTED, MAV_RESULT_DENIED, MAV_RES
 SEVERITY_CRITICAL, SEVERITY_WARNING, SEVERITY_NOTICE, SEVERITY_INFO = 2, 4, 5, 6
 LANDED_ON_GROUND, LANDED_IN_AIR, LANDED_TAKEOFF, LANDED_LANDING = 1, 2, 3, 4
 
-OFFBOARD_STREAM_TIMEOUT_S = 0.5   # PX4: a setpoint older than this is no signal
-OFFBOARD_STREAM_WARMUP_S = 1.0    # setpoints must have been streaming this long to enter OFFBOARD
+OFFBOARD_STREAM_TIMEOUT_S = 0.5   # PX4: a setpoint older than this is no signal (the 2 Hz proof of life)
 FAILSAFE_HOLD_BEFORE_LAND_S = 5.0
 FORCE_DISARM_MAGIC = 21196
 HOLD_MODES = ("POSCTL", "AUTO.LOITER")
@@ -95,9 +93,13 @@ class Autopilot:
         return LANDED_IN_AIR
 
     def stream_ok(self, t):
-        """Setpoints with thrust streaming at > 2 Hz (no gap over 0.5 s) for about a second."""
+        """The offboard signal: a setpoint with thrust in the last 0.5 s, from a stream with no
+        gap over 0.5 s that has lasted SIM_OF_WARMUP_T. PX4's firmware (its offboard check)
+        wants only a recent setpoint, so the default warm-up is 0 and MAVSDK's offboard.start()
+        right after the first setpoint works as on PX4; its user guide speaks of a second of
+        streaming: SIM_OF_WARMUP_T = 1 enforces that."""
         return (self.stream_start_s is not None and t - self.last_setpoint_s < OFFBOARD_STREAM_TIMEOUT_S
-                and t - self.stream_start_s >= OFFBOARD_STREAM_WARMUP_S)
+                and t - self.stream_start_s >= self.params["SIM_OF_WARMUP_T"] - 1e-9)
 
     def _set_mode(self, mode, t, why=""):
         if mode == self.mode:

@@ -89,6 +89,8 @@ def param_table(hover_thrust, scenario):
         Param("MAV_1_MODE", INT32, 2, 0, 13, "TELEM2 MAVLink mode: 0 normal, 2 onboard"),
         Param("MAV_1_RATE", INT32, 0, 0, 1000000, "TELEM2 max data rate [B/s], 0 = half the baud rate"),
         Param("MAV_SYS_ID", INT32, 1, 1, 250, "system id"),
+        Param("SIM_OF_WARMUP_T", REAL32, 0.0, 0.0, 10.0,
+              "emulator: setpoints must stream this long before OFFBOARD (0: a recent one, as PX4's firmware)"),
         Param("SIM_WIND_GUST", REAL32, w.gust_max_m_s, 0.0, 30.0, "emulator: gust bound [m/s]"),
         Param("SIM_WIND_N", REAL32, w.mean_m_s[1], -30.0, 30.0, "emulator: mean wind toward north [m/s]"),
         Param("SIM_WIND_E", REAL32, w.mean_m_s[0], -30.0, 30.0, "emulator: mean wind toward east [m/s]"),

@@ -390,7 +390,8 @@ class Emulator:
     def _command(self, msg, cmd, p):
         a, t = self.ap, self.t_s
         if cmd == mav.MAV_CMD_COMPONENT_ARM_DISARM:
-            result = a.arm_disarm(t, p[0] > 0.5, force=int(p[1]) == ap_mod.FORCE_DISARM_MAGIC)
+            # param2 is NaN from MAVSDK: compare as PX4 does, as a float (NaN is never equal)
+            result = a.arm_disarm(t, p[0] > 0.5, force=p[1] == float(ap_mod.FORCE_DISARM_MAGIC))
         elif cmd == mav.MAV_CMD_DO_SET_MODE:
             result = a.request_mode(t, px4.mode_from_custom(p[1], p[2])) if int(p[0]) & 1 else \
                 ap_mod.MAV_RESULT_UNSUPPORTED

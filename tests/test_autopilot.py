@@ -148,6 +148,7 @@ def test_arming_denied_after_gps_lost():
 @pytest.mark.parametrize("stream_s,expected", [(0.9, DENIED), (1.1, ACCEPTED)])
 def test_arming_in_offboard_needs_one_second_of_setpoints(stream_s, expected):
     sim = Sim()
+    sim.emu.params.values["SIM_OF_WARMUP_T"] = 1.0  # PX4's user guide: a second of streaming
     sim.run(1.0)
     assert sim.set_mode("OFFBOARD") == ACCEPTED  # disarmed: the mode may be selected
     assert sim.command(ARM, 1) == DENIED          # no setpoints at all
@@ -159,6 +160,7 @@ def test_arming_in_offboard_needs_one_second_of_setpoints(stream_s, expected):
 @pytest.mark.parametrize("stream_s,expected", [(0.9, TEMPORARILY_REJECTED), (1.1, ACCEPTED)])
 def test_switching_to_offboard_while_armed_needs_one_second_of_setpoints(stream_s, expected):
     sim = Sim()
+    sim.emu.params.values["SIM_OF_WARMUP_T"] = 1.0
     sim.run(1.0)
     assert sim.command(ARM, 1) == ACCEPTED        # in POSCTL
     assert sim.set_mode("OFFBOARD") == TEMPORARILY_REJECTED
@@ -167,8 +169,20 @@ def test_switching_to_offboard_while_armed_needs_one_second_of_setpoints(stream_
     assert sim.ap.mode == ("OFFBOARD" if expected == ACCEPTED else "POSCTL")
 
 
+def test_by_default_a_recent_setpoint_is_enough_as_on_px4():
+    """PX4's firmware wants a setpoint from the last 0.5 s, no minimum streaming time
+    (MAVSDK's offboard.start() right after its first setpoint relies on it)."""
+    sim = Sim()
+    sim.run(1.0)
+    assert sim.command(ARM, 1) == ACCEPTED
+    assert sim.set_mode("OFFBOARD") == TEMPORARILY_REJECTED  # nothing streamed yet
+    sim.stream_for(0.05)
+    assert sim.set_mode("OFFBOARD") == ACCEPTED
+
+
 def test_a_gap_of_half_a_second_restarts_the_warmup():
     sim = Sim()
+    sim.emu.params.values["SIM_OF_WARMUP_T"] = 1.0
     sim.run(1.0)
     assert sim.command(ARM, 1) == ACCEPTED
     sim.stream_for(0.6)

@@ -224,8 +224,12 @@ def test_offboard_refused_without_prior_setpoints(sitl, client):
 
 @pytest.mark.parametrize("rate_hz,expected", [(5.0, ACCEPTED), (1.5, TEMPORARILY_REJECTED)])
 def test_offboard_needs_a_stream_faster_than_2_hz(sitl, client, rate_hz, expected):
+    """With the user guide's one second of streaming asked for (SIM_OF_WARMUP_T = 1), a
+    stream with gaps over 0.5 s never qualifies."""
     speed = STREAM_SPEED
     c = client(sitl("--speed", speed, "--loss", "0"))
+    pv = c.set_param("SIM_OF_WARMUP_T", 1.0, mav.MAV_PARAM_TYPE_REAL32)
+    assert pv is not None and pv.param_value == pytest.approx(1.0)
     c.pump_emu(1.0)
     assert c.result(ARM, 1) == ACCEPTED
     stream = lambda: c.attitude_setpoint(0.4)  # noqa: E731
@@ -360,13 +364,20 @@ def test_command_ack_is_addressed_back_to_the_sender(sitl, client, sysid, compid
     (mav.MAV_CMD_DO_SET_MODE, (1, math.nan, 0)),
     (mav.MAV_CMD_REQUEST_MESSAGE, (math.nan,)),
     (SET_INTERVAL, (math.inf, 10000)),
-    (ARM, (1, math.nan)),
-], ids=["do_set_mode", "request_message", "set_message_interval", "arm"])
+], ids=["do_set_mode", "request_message", "set_message_interval"])
 def test_command_with_non_numeric_parameter_is_still_acked(sitl, client, cmd, params):
     c = client(sitl("--speed", "5", "--loss", "0"))
     ack = c.command(cmd, *params, timeout_s=ACK_TIMEOUT_S)
     assert ack is not None, "no COMMAND_ACK"
     assert ack.result != ACCEPTED
+
+
+def test_arm_with_nan_in_the_unused_parameters_is_accepted(sitl, client):
+    """MAVSDK sends ARM with params 2-7 NaN; PX4 reads param2 == 21196 as a float compare."""
+    c = client(sitl("--speed", "5", "--loss", "0"))
+    c.pump_emu(1.0)  # GPS fix
+    ack = c.command(ARM, 1, math.nan, math.nan, math.nan, math.nan, math.nan, math.nan, timeout_s=ACK_TIMEOUT_S)
+    assert ack is not None and ack.result == ACCEPTED
 
 
 # ----------------------------------------------------------------------------- parameters
