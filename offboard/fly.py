@@ -60,6 +60,7 @@ class Telemetry:
         self.pos = self.vel = None
         self.pos_time_ms = None
         self.pos_wall = None
+        self.rx_wall = None
         self.att = (0.0, 0.0, 0.0)
         self.rate = (0.0, 0.0, 0.0)
         self.att_time_ms = None
@@ -83,6 +84,7 @@ class Telemetry:
                 self.vel = frames.ned_to_enu(msg.vx, msg.vy, msg.vz)
                 self.pos_time_ms = msg.time_boot_ms
                 self.pos_wall = time.monotonic()
+                self.rx_wall = getattr(msg, "rx_wall", self.pos_wall)
                 return "position"
         elif kind == "ATTITUDE":
             values = (msg.roll, msg.pitch, msg.yaw, msg.rollspeed, msg.pitchspeed, msg.yawspeed)
@@ -90,6 +92,7 @@ class Telemetry:
                 self.att = frames.euler_ned_frd_to_enu_flu(msg.roll, msg.pitch, msg.yaw)
                 self.rate = frames.frd_to_flu(msg.rollspeed, msg.pitchspeed, msg.yawspeed)
                 self.att_time_ms = msg.time_boot_ms
+                self.rx_wall = getattr(msg, "rx_wall", time.monotonic())
                 return "attitude"
         elif kind == "HEARTBEAT" and msg.get_srcComponent() == 1 and msg.autopilot != mav.MAV_AUTOPILOT_INVALID:
             self.main_mode = (msg.custom_mode >> 16) & 0xFF
@@ -150,6 +153,8 @@ class Flight:
         self.thrust_norm = 0.0
         self.thrust_scale = 1.0
         self.latencies_ms = []
+        self.setpoints_sent = 0
+        self.attitude_samples = 0
         self.intervals_ms = []
         self.arrivals = []
         self.stop_requested = 0
@@ -343,7 +348,8 @@ class Flight:
             if not all(map(math.isfinite, q)):
                 raise Aborted("non-finite attitude setpoint (not sent)")
             self.link.send_attitude(t_ms, q, self.thrust_norm)
-            self.latencies_ms.append((time.monotonic() - now) * 1000.0)
+            self.setpoints_sent += 1
+            self.latencies_ms.append((time.monotonic() - tel.rx_wall) * 1000.0)
         if self.arrivals:
             self.intervals_ms.append((now - self.arrivals[-1][0]) * 1000.0)
         self.arrivals.append((now, t_ms))
@@ -360,7 +366,7 @@ class Flight:
 
     def on_attitude(self):
         tel = self.tel
-        now = time.monotonic()
+        self.attitude_samples += 1
         torque = self.ctrl.update_attitude(tel.att, tel.rate)
         if self.args.setpoint == "torque":
             norm = frames.flu_to_frd(*(max(-1.0, min(1.0, tq / tm)) for tq, tm in zip(torque, self.torque_max)))
@@ -375,7 +381,8 @@ class Flight:
             if not all(map(math.isfinite, rates_frd)):
                 raise Aborted("non-finite rate setpoint (not sent)")
             self.link.send_rates(tel.att_time_ms, rates_frd, self.thrust_norm)
-        self.latencies_ms.append((time.monotonic() - now) * 1000.0)
+        self.setpoints_sent += 1
+        self.latencies_ms.append((time.monotonic() - tel.rx_wall) * 1000.0)
 
     def _thrust_norm(self, thrust_n):
         """Newtons to PX4's normalized thrust: through the hover thrust (MPC_THR_HOVER), times
@@ -449,6 +456,10 @@ class Flight:
             "jitter_ms_p50": pct(jitter, 50), "jitter_ms_p99": pct(jitter, 99),
             "latency_ms_p50": pct(self.latencies_ms, 50), "latency_ms_p99": pct(self.latencies_ms, 99),
             "setpoint_interface": self.args.setpoint,
+            "setpoints_sent": self.setpoints_sent,
+            # the loop's own rate against the rate of the telemetry it runs on
+            "setpoints_per_sample": self.setpoints_sent / max(
+                self.attitude_samples if self.args.setpoint != "attitude" else len(self.arrivals), 1),
         }
         if all(self.errors[a] for a in "xyz"):
             out["track"] = {a: dict(zip(("e_max", "e_mse"), map(float, metrics.e_max_mse(self.errors[a]))))

@@ -114,7 +114,10 @@ class Link:
         deadline = time.monotonic() + timeout_s
         while True:
             if not self._pending:
-                self._pending.extend(read_available(self.conn))
+                rx_wall = time.monotonic()
+                for msg in read_available(self.conn):
+                    msg.rx_wall = rx_wall  # when it came off the socket, for latency figures
+                    self._pending.append(msg)
             if self._pending:
                 msg = self._pending.popleft()
                 if self.tlog:

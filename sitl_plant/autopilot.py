@@ -138,8 +138,15 @@ class Autopilot:
         self.setpoint = sp
 
     def on_gps(self, t, pos, vel, valid=True):
-        self.gps_ok = valid
+        was_ok, self.gps_ok = self.gps_ok, valid
         if not valid:
+            if was_ok and self.armed and not self.landed and self.mode != "OFFBOARD":
+                # no position: PX4 lands without it; here, level and a little under the hover thrust
+                self.say(SEVERITY_CRITICAL, "Failsafe: no position, descending")
+                self._set_mode("AUTO.LAND", t, "failsafe: no position")
+                self._controller_fresh = False
+                hover_n = self.model.mass_kg * GRAVITY_M_S2
+                self.ctrl.set_target(AttitudeTarget(0.0, 0.0, self.att[2], 0.9 * hover_n))
             return
         self.pos, self.vel = pos, vel
         if self.landed and self.armed and pos[2] > 0.3:

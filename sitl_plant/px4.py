@@ -102,6 +102,27 @@ def param_table(hover_thrust, scenario):
     ]
 
 
+# The onboard cascade's gains under PX4's names: name -> (loop, axes, field). Units are the
+# project's pid law's: the rate gains act on angular acceleration [rad/s^2 per rad/s], not on
+# PX4's normalized torque, so their values are not PX4's.
+GAIN_PARAMS = {
+    "MC_ROLL_P": ("attitude", ("roll",), "kp_att"), "MC_PITCH_P": ("attitude", ("pitch",), "kp_att"),
+    "MC_YAW_P": ("attitude", ("yaw",), "kp_att"),
+    **{f"MC_{axis.upper()}RATE_{k}": ("attitude", (axis,), f"k{k.lower()}_rate")
+       for axis in ("roll", "pitch", "yaw") for k in ("P", "I", "D")},
+    "MPC_XY_P": ("position", ("x", "y"), "kp_pos"), "MPC_Z_P": ("position", ("z",), "kp_pos"),
+    **{f"MPC_{name}_VEL_{k}_ACC": ("position", axes, f"k{k.lower()}_vel")
+       for name, axes in (("XY", ("x", "y")), ("Z", ("z",))) for k in ("P", "I", "D")},
+}
+
+
+def gain_param_table(controller_cfg):
+    """Parameters for the onboard controller's gains, with their current values."""
+    return [Param(name, REAL32, float(getattr(controller_cfg, loop)[axes[0]][field]), 0.0, 1000.0,
+                  f"onboard {loop} gain {field} ({'/'.join(axes)}), the pid law's units")
+            for name, (loop, axes, field) in GAIN_PARAMS.items()]
+
+
 def encode_value(kind, value):
     """PARAM_VALUE's float field: INT32 as its bit pattern (PX4's bytewise encoding)."""
     if kind == INT32:

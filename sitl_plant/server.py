@@ -157,12 +157,14 @@ class Emulator:
             x0[i] = 0.0
         self.plant = Plant(scenario, plant_model, scenario.wind.seed, PLANT_DT_S, x0, ground=True)
         model = vehicle_model(scenario.vehicle)
-        self.params = px4.Params(px4.param_table(model.hover_thrust_n / model.thrust_max_n, scenario))
-        self.params.values["SIM_LOSS_PCT"] = float(loss_pct)
-        self.params.values["SIM_LATENCY_MS"] = float(latency_ms)
         gps_dt = self.plant.gps.period_steps * PLANT_DT_S
         imu_dt = self.plant.imu.period_steps * PLANT_DT_S
+        self.params = px4.Params(px4.param_table(model.hover_thrust_n / model.thrust_max_n, scenario))
         self.ap = Autopilot(scenario.vehicle, self.params, gps_dt, imu_dt)
+        self.params = px4.Params(self.params.table + px4.gain_param_table(self.ap.ctrl.cfg))
+        self.ap.params = self.params
+        self.params.values["SIM_LOSS_PCT"] = float(loss_pct)
+        self.params.values["SIM_LATENCY_MS"] = float(latency_ms)
         self.link = Link(url, loss_pct, latency_ms, seed=scenario.wind.seed, speed=speed)
         self.signing = signing_key is not None
         self.refused = 0
@@ -208,7 +210,8 @@ class Emulator:
                 if self.gps_valid:
                     self.est_pos, self.est_vel = pos, vel
                 a.on_gps(t, pos, vel, valid=self.gps_valid)
-                fresh = SAMPLE_STREAMS["gps"]
+                # no fix: no position estimate to publish (PX4 stops it), only the GPS status
+                fresh = SAMPLE_STREAMS["gps"] if self.gps_valid else ("GPS_RAW_INT",)
             self.att, self.rate = p.imu.sample(p.x)
             self._update_specific_force()
             a.on_imu(t, self.att, self.rate)
@@ -511,6 +514,10 @@ class Emulator:
     def apply_param(self, name):
         v = self.params[name]
         plant = self.plant
+        if name in px4.GAIN_PARAMS:  # the laws hold these dicts: the change is live
+            loop, axes, field = px4.GAIN_PARAMS[name]
+            for axis in axes:
+                getattr(self.ap.ctrl.cfg, loop)[axis][field] = v
         if name == "SIM_WIND_GUST":
             plant.wind.gust_max = v
         elif name in ("SIM_WIND_N", "SIM_WIND_E"):

@@ -169,10 +169,7 @@ def test_emulator_killed_the_companion_notices_and_keeps_its_log(tmp_path):
 
 def test_mode_taken_away_the_companion_stops_and_does_not_fight(tmp_path):
     port = free_udp_port()
-    # the emulator as a UDP server, so that a second client (a "pilot's" GCS) can talk to it
-    emulator = subprocess.Popen([sys.executable, "-m", "sitl_plant.cli", "--mavlink", f"udpin:127.0.0.1:{port}",
-                                 "--speed", SPEED], cwd=str(ROOT), env=_env(),
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    emulator = _udp_server_emulator(port)
     log = tmp_path / "taken.csv"
     fly = subprocess.Popen(
         [sys.executable, "-m", "offboard.cli", "fly", "--controller", "ladrc-cism", "--scenario", "paper-lissajous",
@@ -196,14 +193,7 @@ def test_mode_taken_away_the_companion_stops_and_does_not_fight(tmp_path):
     finally:
         if gcs is not None:
             gcs.close()
-        for p in (fly, emulator):
-            if p.poll() is None:
-                p.send_signal(signal.SIGTERM)
-                try:
-                    p.communicate(timeout=10)
-                except subprocess.TimeoutExpired:
-                    p.kill()
-                    p.communicate(timeout=5)
+        _stop(fly, emulator)
 
 
 KEY = "a1" * 32
@@ -247,3 +237,68 @@ def test_a_plant_30_percent_off_the_model_still_flies(sitl, tmp_path, mass_ratio
     _, cols, _ = read_csv_log(log)
     track = np.array([p == "track" for p in phases])
     assert cols["thrust_scale"][track][-1] == pytest.approx(mass_ratio, rel=0.03)
+
+
+def _udp_server_emulator(port, *args):
+    """sitl-plant as a UDP server, so that a second client (a pilot's GCS) can talk to it too."""
+    return subprocess.Popen([sys.executable, "-m", "sitl_plant.cli", "--mavlink", f"udpin:127.0.0.1:{port}",
+                             "--speed", SPEED, *map(str, args)], cwd=str(ROOT), env=_env(),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _stop(*procs):
+    for p in procs:
+        if p is not None and p.poll() is None:
+            p.send_signal(signal.SIGTERM)
+            try:
+                p.communicate(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.communicate(timeout=5)
+
+
+def test_sigint_lands_and_disarms_before_exit(sitl, tmp_path):
+    emulator = sitl("--scenario", "paper-lissajous", "--speed", SPEED)
+    log = tmp_path / "interrupted.csv"
+    fly = start_fly(emulator.port, log)
+    wait_for_phase(log, "track")
+    fly.send_signal(signal.SIGINT)
+    code, out, err = finish(fly, timeout_s=60)
+    assert code == 3, out + err
+    assert "stopped by a signal" in out and "landing not confirmed" not in out, out
+    _, cols, phases = read_csv_log(log)
+    assert phases[-1] == "land" and cols["z"][-1] < 0.3  # it came down before it exited
+
+
+def test_geofence_breach_aborts_to_land(sitl, tmp_path):
+    emulator = sitl("--scenario", "paper-lissajous", "--speed", SPEED)
+    log = tmp_path / "fenced.csv"
+    # the Lissajous swings 1 m from its start point: a 0.5 m fence is breached while tracking
+    code, out, err = finish(start_fly(emulator.port, log, "--geofence-radius-m", "0.5"), timeout_s=90)
+    assert code == 3, out + err
+    assert "geofence" in out, out
+    _, cols, phases = read_csv_log(log)
+    assert "track" in phases and phases[-1] == "land" and cols["z"][-1] < 0.3
+
+
+def test_position_lost_stops_the_stream_and_hands_over(tmp_path):
+    port = free_udp_port()
+    emulator = _udp_server_emulator(port, "--scenario", "paper-lissajous")
+    log = tmp_path / "blind.csv"
+    fly = subprocess.Popen(
+        [sys.executable, "-m", "offboard.cli", "fly", "--controller", "ladrc-cism", "--scenario", "paper-lissajous",
+         "--connect", f"udpout:127.0.0.1:{port}", "--log", str(log)],
+        cwd=str(ROOT), env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    gcs = None
+    try:
+        wait_for_phase(log, "track")
+        gcs = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=255, source_component=190)
+        gcs.mav.heartbeat_send(6, 8, 0, 0, 0)
+        gcs.mav.param_set_send(1, 1, b"SIM_GPS_BLOCK", 1.401298464324817e-45, 6)  # int32 1 as its bit pattern
+        code, out, err = finish(fly, timeout_s=20)
+        assert code == 3, out + err
+        assert "position telemetry lost" in out, out
+    finally:
+        if gcs is not None:
+            gcs.close()
+        _stop(fly, emulator)
