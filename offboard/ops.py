@@ -5,85 +5,95 @@ are either Python floats or numpy arrays of shape (N,). Plain float arithmetic i
 twenty times faster than numpy on a single value, and numpy is what makes a batch of
 thousands of vehicles fast, so the laws pick their math functions by the type of their
 input through this module instead of being written twice.
+
+The dispatch is `type(x) is ndarray` (not isinstance): it halves the cost of each call on
+the float path, which a one-vehicle controller step makes some forty of. numpy scalars
+(np.float64) take the math path, which accepts them.
 """
 import math
 
 import numpy as np
 
+_ND = np.ndarray
+_sin, _cos, _tan, _tanh, _sqrt, _exp, _atan2, _asin = (math.sin, math.cos, math.tan, math.tanh, math.sqrt,
+                                                       math.exp, math.atan2, math.asin)
+_nsin, _ncos, _ntan, _ntanh, _nsqrt, _nexp, _natan2, _nasin = (np.sin, np.cos, np.tan, np.tanh, np.sqrt,
+                                                               np.exp, np.arctan2, np.arcsin)
+_nmax, _nmin, _nclip, _nwhere, _nfinite = np.maximum, np.minimum, np.clip, np.where, np.isfinite
+_TWO_PI = 2.0 * math.pi
+
 
 def is_batch(x):
-    return isinstance(x, np.ndarray)
+    return type(x) is _ND
 
 
 def sin(x):
-    return np.sin(x) if isinstance(x, np.ndarray) else math.sin(x)
+    return _nsin(x) if type(x) is _ND else _sin(x)
 
 
 def cos(x):
-    return np.cos(x) if isinstance(x, np.ndarray) else math.cos(x)
+    return _ncos(x) if type(x) is _ND else _cos(x)
 
 
 def tan(x):
-    return np.tan(x) if isinstance(x, np.ndarray) else math.tan(x)
+    return _ntan(x) if type(x) is _ND else _tan(x)
 
 
 def tanh(x):
-    return np.tanh(x) if isinstance(x, np.ndarray) else math.tanh(x)
+    return _ntanh(x) if type(x) is _ND else _tanh(x)
 
 
 def sqrt(x):
-    return np.sqrt(x) if isinstance(x, np.ndarray) else math.sqrt(x)
+    return _nsqrt(x) if type(x) is _ND else _sqrt(x)
 
 
 def exp(x):
-    return np.exp(x) if isinstance(x, np.ndarray) else math.exp(x)
+    return _nexp(x) if type(x) is _ND else _exp(x)
 
 
 def atan2(y, x):
-    if isinstance(y, np.ndarray) or isinstance(x, np.ndarray):
-        return np.arctan2(y, x)
-    return math.atan2(y, x)
+    if type(y) is _ND or type(x) is _ND:
+        return _natan2(y, x)
+    return _atan2(y, x)
 
 
 def asin_clamped(x):
     """asin with its argument clamped to [-1, 1] (rounding can push |x| just past 1)."""
-    if isinstance(x, np.ndarray):
-        return np.arcsin(np.clip(x, -1.0, 1.0))
-    return math.asin(min(1.0, max(-1.0, x)))
+    if type(x) is _ND:
+        return _nasin(_nclip(x, -1.0, 1.0))
+    return _asin(1.0 if x > 1.0 else -1.0 if x < -1.0 else x)
 
 
 def maximum(a, b):
-    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
-        return np.maximum(a, b)
+    if type(a) is _ND or type(b) is _ND:
+        return _nmax(a, b)
     return a if a > b else b
 
 
 def minimum(a, b):
-    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
-        return np.minimum(a, b)
+    if type(a) is _ND or type(b) is _ND:
+        return _nmin(a, b)
     return a if a < b else b
 
 
 def clip(x, lo, hi):
     """Clamp x to [lo, hi]; lo, hi may be floats or arrays."""
-    if isinstance(x, np.ndarray) or isinstance(lo, np.ndarray) or isinstance(hi, np.ndarray):
-        return np.minimum(np.maximum(x, lo), hi)
+    if type(x) is _ND or type(lo) is _ND or type(hi) is _ND:
+        return _nmin(_nmax(x, lo), hi)
     return lo if x < lo else hi if x > hi else x
 
 
 def where(cond, a, b):
-    if isinstance(cond, np.ndarray):
-        return np.where(cond, a, b)
+    if type(cond) is _ND:
+        return _nwhere(cond, a, b)
     return a if cond else b
 
 
 def wrap_pi(angle):
     """Wrap an angle to [-pi, pi)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+    return (angle + math.pi) % _TWO_PI - math.pi
 
 
 def finite(x):
     """True where x is finite (elementwise for arrays)."""
-    if isinstance(x, np.ndarray):
-        return np.isfinite(x)
-    return math.isfinite(x)
+    return _nfinite(x) if type(x) is _ND else math.isfinite(x)
