@@ -89,6 +89,7 @@ def build_parser():
     r.add_argument("--truth", action="store_true", help="score the true position (sim logs)")
     r.add_argument("--from", dest="t_from", type=float, help="start of the scored window [s]")
     r.add_argument("--to", dest="t_to", type=float, help="end of the scored window [s]")
+    r.add_argument("--plot", metavar="DIR", help="write figures (PNG) of the scored window here")
     return p
 
 
@@ -143,7 +144,7 @@ def cmd_fly(args):
 
 
 def cmd_report(args):
-    entries, labels = [], []
+    entries, labels, windows = [], [], []
     for path in args.logs:
         meta, columns, phases = read_csv_log(path)
         keep = np.ones(len(phases), dtype=bool)
@@ -157,15 +158,25 @@ def cmd_report(args):
             raise LogError(f"{path}: no samples in the selected phase/window")
         if args.truth and "x_true" not in columns:
             raise LogError(f"{path}: --truth needs x_true, y_true, z_true (a sim log)")
-        selected = {k: v[keep] for k, v in columns.items()}
+        selected = metrics.scorable_rows({k: v[keep] for k, v in columns.items()})
+        if not len(selected["t"]):
+            raise LogError(f"{path}: no sample with a reference in the selected phase/window")
         entry = _entry(path, meta.get("controller"), meta.get("scenario"), selected)
         entry["axes"] = metrics.axis_metrics(selected, truth=args.truth)
         entries.append(entry)
+        windows.append(selected)
         labels.append(f"{meta.get('controller', '?')} ({meta['source']})" if "source" in meta else meta.get("controller", "?"))
     if args.json:
         print(json.dumps({"logs": entries}))
     else:
         print(metrics.format_table(entries, labels))
+    if args.plot:
+        from offboard.figures import plot_logs
+        try:
+            written = plot_logs(list(zip(labels, windows)), args.plot)
+        except RuntimeError as exc:
+            raise LogError(str(exc)) from None
+        print(f"figures: {len(written)} PNG in {args.plot}", file=sys.stderr if args.json else sys.stdout)
     return 0
 
 

@@ -24,6 +24,15 @@ def e_max_mse(err):
     return np.max(np.abs(err), axis=0), np.sqrt(np.mean(err * err, axis=0))
 
 
+def scorable_rows(columns):
+    """The rows where every axis has a finite measurement and reference (fly logs carry no
+    reference while the autopilot lands the vehicle)."""
+    keep = np.ones(len(columns["t"]), dtype=bool)
+    for axis in AXES:
+        keep &= np.isfinite(columns[axis]) & np.isfinite(columns[f"{axis}_ref"])
+    return {k: v[keep] for k, v in columns.items()}
+
+
 def axis_metrics(columns, truth=False):
     """{axis: {"e_max": .., "e_mse": ..}} from log columns (arrays by name)."""
     out = {}

@@ -419,3 +419,14 @@ def test_bad_unknown_subcommand(run_offboard):
     proc = run_offboard("hover")
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert len(proc.stderr.splitlines()) == 1
+
+
+def test_report_plot_writes_the_papers_figures(run_offboard, sim_log, tmp_path):
+    pytest.importorskip("matplotlib")
+    out = tmp_path / "figures"
+    proc = run_offboard("report", sim_log, sim_log, "--plot", out)
+    assert proc.returncode == 0, proc.stderr
+    names = {p.name for p in out.glob("*.png")}
+    assert names == {"trajectory_3d.png", "x.png", "y.png", "z.png", "roll.png", "pitch.png", "yaw.png",
+                     "tracking_error.png"}
+    assert all((out / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and (out / n).stat().st_size > 10_000 for n in names)

@@ -3,7 +3,7 @@
 # fly the paper's Lissajous with ladrc-cism over MAVLink; stop the emulator; report, side by
 # side with the same flight in one process (offboard sim).
 set -euo pipefail
-source "$(dirname "${BASH_SOURCE[0]}")/setup.sh"
+source "$(dirname "${BASH_SOURCE[0]}")/setup.sh" plot
 mkdir -p runs
 SPEED="${SPEED:-4}"   # the emulator's clock runs this many times faster than real time
 sitl-plant --scenario paper-lissajous --speed "$SPEED" > runs/sitl-plant.out 2>&1 &
@@ -18,5 +18,5 @@ trap - EXIT
 offboard sim --controller ladrc-cism --scenario paper-lissajous --log runs/sim-paper-lissajous-ladrc-cism.csv > /dev/null
 echo
 echo "Report (eq. 46, tracking phase), MAVLink flight | the same flight in one process:"
-offboard report runs/fly-paper-lissajous-ladrc-cism.csv runs/sim-paper-lissajous-ladrc-cism.csv
+offboard report runs/fly-paper-lissajous-ladrc-cism.csv runs/sim-paper-lissajous-ladrc-cism.csv --plot runs/figures
 exit "$status"

@@ -1,0 +1,78 @@
+"""Figures of flight logs (PNG), as the paper's Figs. 10-16: the 3D trajectory against the
+reference, x, y, z and roll, pitch, yaw against time with their references, and the
+tracking error against time. Several logs are overlaid for a comparison.
+
+matplotlib is imported here only (the Agg backend: no display needed), so the flight code
+does not depend on it.
+"""
+from pathlib import Path
+
+import numpy as np
+
+AXES = (("x", "m"), ("y", "m"), ("z", "m"), ("roll", "rad"), ("pitch", "rad"), ("yaw", "rad"))
+
+
+def _pyplot():
+    try:
+        import matplotlib
+    except ImportError:
+        raise RuntimeError("figures need matplotlib: pip install '.[plot]'") from None
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def plot_logs(logs, out_dir):
+    """logs: [(label, columns)] with the columns of the scored window. Returns the paths."""
+    plt = _pyplot()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+
+    fig = plt.figure(figsize=(7, 6))
+    ax = fig.add_subplot(projection="3d")
+    label, cols = logs[0]
+    ax.plot(cols["x_ref"], cols["y_ref"], cols["z_ref"], "k--", linewidth=1.2, label="reference")
+    for label, cols in logs:
+        ax.plot(cols["x"], cols["y"], cols["z"], linewidth=1.0, label=label)
+    z = np.concatenate([cols["z_ref"]] + [c["z"] for _, c in logs])
+    mid, half = 0.5 * (np.max(z) + np.min(z)), max(0.5 * (np.max(z) - np.min(z)), 1.0)
+    ax.set_zlim(mid - half, mid + half)  # at least 2 m tall: noise should look like noise
+    ax.set_xlabel("x east [m]")
+    ax.set_ylabel("y north [m]")
+    ax.set_zlabel("z up [m]")
+    ax.set_title("3D trajectory (as the paper's Fig. 10)")
+    ax.legend(loc="upper left", fontsize=8)
+    written.append(_save(fig, out / "trajectory_3d.png", plt))
+
+    for axis, unit in AXES:
+        fig, ax = plt.subplots(figsize=(8, 3.2))
+        t0 = logs[0][1]["t"][0]
+        ax.plot(logs[0][1]["t"] - t0, logs[0][1][f"{axis}_ref"], "k--", linewidth=1.2, label="reference")
+        for label, cols in logs:
+            ax.plot(cols["t"] - cols["t"][0], cols[axis], linewidth=1.0, label=label)
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel(f"{axis} [{unit}]")
+        ax.set_title(f"{axis} against its reference")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+        written.append(_save(fig, out / f"{axis}.png", plt))
+
+    fig, axes = plt.subplots(3, 1, figsize=(8, 6.5), sharex=True)
+    for ax, (axis, unit) in zip(axes, AXES[:3]):
+        for label, cols in logs:
+            ax.plot(cols["t"] - cols["t"][0], cols[f"{axis}_ref"] - cols[axis], linewidth=1.0, label=label)
+        ax.set_ylabel(f"e_{axis} [{unit}]")
+        ax.grid(True, alpha=0.3)
+    axes[0].set_title("tracking error, reference minus measured (eq. 46's l_i)")
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    written.append(_save(fig, out / "tracking_error.png", plt))
+    return written
+
+
+def _save(fig, path, plt):
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
