@@ -1,86 +1,45 @@
-"""The `offboard` command: sim, report (fly and tune come with their issues).
+"""The `offboard` command: sim, fly, report (tune, sweep and check come with their issues).
 
 Bad input (unknown controller, malformed or incomplete YAML, a bad log) gets one line on
 stderr naming what is wrong and exit code 2, never a traceback.
 """
-import argparse
 import json
-import math
 import sys
 
 import numpy as np
 
 from offboard import metrics
+from offboard.arguments import EXIT_BAD_INPUT, OneLineParser, non_negative, positive, seed, signing_key
 from offboard.config import ConfigError, load_controller, load_scenario
 from offboard.logfile import LogError, read_csv_log, write_sim_log
 
-EXIT_BAD_INPUT = 2
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):
-        # one line, not argparse's usage block
-        sys.stderr.write(f"{self.prog}: error: {message}\n")
-        sys.exit(EXIT_BAD_INPUT)
-
-
-def _seed(text):
-    value = int(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError("must be a non-negative integer")
-    return value
-
-
-def _positive(text):
-    value = float(text)
-    if not (value > 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError("must be a finite number > 0")
-    return value
-
-
-def _non_negative(text):
-    value = float(text)
-    if not (value >= 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError("must be a finite number >= 0")
-    return value
-
-
-def _signing_key(text):
-    try:
-        key = bytes.fromhex(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError("must be 64 hex digits") from None
-    if len(key) != 32:
-        raise argparse.ArgumentTypeError(f"must be 64 hex digits (32 bytes), got {len(key)} bytes")
-    return key
-
 
 def build_parser():
-    p = _Parser(prog="offboard", description="LADRC-CISM offboard companion controller for PX4")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p = OneLineParser(prog="offboard", description="LADRC-CISM offboard companion controller for PX4")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
 
     s = sub.add_parser("sim", help="fly a scenario in one process (no MAVLink) and score it")
     s.add_argument("--controller", required=True, help="ladrc-cism | ladrc | pid, or a controller YAML path")
     s.add_argument("--scenario", required=True, help="a name in configs/scenarios/ or a YAML path")
     s.add_argument("--log", help="write the CSV log here")
     s.add_argument("--json", action="store_true", help="print the report as JSON")
-    s.add_argument("--seed", type=_seed, help="reseed every random process of the scenario")
+    s.add_argument("--seed", type=seed, help="reseed every random process of the scenario")
 
     f = sub.add_parser("fly", help="fly the scenario's mission offboard over MAVLink (PX4 or sitl-plant)")
     f.add_argument("--controller", required=True, help="ladrc-cism | ladrc | pid, or a controller YAML path")
     f.add_argument("--scenario", required=True, help="the trajectory to fly and the vehicle model")
-    f.add_argument("--connect", metavar="URL", help="pymavlink connection string (default udpin:0.0.0.0:14540; "
-                   "serial: /dev/ttyAMA0,921600)")
+    f.add_argument("--connect", metavar="URL", help="pymavlink connection string (default udpin:0.0.0.0:14540); "
+                   "serial as DEVICE,BAUD, e.g. /dev/ttyAMA0,921600")
     f.add_argument("--setpoint", choices=("attitude", "rates", "torque"), default="attitude",
                    help="attitude: SET_ATTITUDE_TARGET attitude+thrust; rates: body rates+thrust (CISM on the "
                         "companion); torque: SET_ACTUATOR_CONTROL_TARGET (PX4 <= 1.13, sitl-plant)")
     f.add_argument("--log", help="CSV log; PATH.tlog and PATH.stats.json are written beside it")
-    f.add_argument("--signing-key", type=_signing_key, metavar="HEX", help="MAVLink 2 signing key, 64 hex digits")
+    f.add_argument("--signing-key", type=signing_key, metavar="HEX", help="MAVLink 2 signing key, 64 hex digits")
     f.add_argument("--no-arm", action="store_true", help="rehearse everything short of arming")
-    f.add_argument("--geofence-radius-m", type=_positive, default=10.0, help="abort beyond this distance from the start point")
-    f.add_argument("--geofence-alt-max-m", type=_positive, default=30.0, help="abort above this altitude")
-    f.add_argument("--settle-s", type=_non_negative, default=3.0, help="hold at the start point before tracking")
-    f.add_argument("--transit-speed-m-s", type=_positive, default=1.0, help="climb and return speed")
+    f.add_argument("--geofence-radius-m", type=positive, default=10.0, help="abort beyond this distance from the start point")
+    f.add_argument("--geofence-alt-max-m", type=positive, default=30.0, help="abort above this altitude")
+    f.add_argument("--settle-s", type=non_negative, default=3.0, help="hold at the start point before tracking")
+    f.add_argument("--transit-speed-m-s", type=positive, default=1.0, help="climb and return speed")
 
     r = sub.add_parser("report", help="e_max / e_mse of eq. (46) from flight logs")
     r.add_argument("logs", nargs="+", metavar="LOG")

@@ -128,7 +128,7 @@ class Geofence:
 class Flight:
     """The mission: phases, references, setpoints, log. The module around the laws."""
 
-    def __init__(self, args, scenario, controller_cfg, link, log_writer, live=None):
+    def __init__(self, args, scenario, controller_cfg, link, log_writer):
         self.args = args
         self.scenario = scenario
         self.cfg = controller_cfg
@@ -161,12 +161,11 @@ class Flight:
         self.errors = {a: [] for a in ("x", "y", "z")}
         pos0, _, _ = self.traj.at(0.0)
         self.fence = Geofence(pos0, args.geofence_radius_m, GEOFENCE_ALT_MIN_M, args.geofence_alt_max_m)
-        self.live = live
 
     # ------------------------------------------------------------------ helpers
 
     def pump(self, timeout_s):
-        """Receive one message (bounded); update telemetry; run the loops it triggers."""
+        """Receive one message (bounded) and update the telemetry; returns what it was."""
         self.link.heartbeat(time.monotonic())
         msg = self.link.recv(timeout_s)
         if msg is None:
@@ -361,8 +360,6 @@ class Flight:
         if phase == "track":
             for i, a in enumerate("xyz"):
                 self.errors[a].append(ref.pos[i] - tel.pos[i])
-        if self.live:
-            self.live.update(self)
 
     def on_attitude(self):
         tel = self.tel
@@ -429,7 +426,7 @@ class Flight:
             math.nan, math.nan, self.yaw_ref, math.nan, math.nan, self.thrust_scale)
         self.log.write(list(row) + [math.nan] * len(self.ctrl.internals()))
 
-    def hand_over(self, why):
+    def hand_over(self):
         """Stop sending setpoints and ask the autopilot to hold; bounded to about a second."""
         try:
             if self.tel.armed and self.tel.main_mode == PX4_OFFBOARD:
@@ -484,15 +481,13 @@ def fly(args, scenario, controller_cfg):
             raise KeyboardInterrupt
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        internals = make_controller(controller_cfg, scenario.vehicle, 0.02, 0.004)
-        internals.reset((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
-        columns = list(LOG_COLUMNS) + list(internals.internals())
-        if log_path:
-            writer = CsvLogWriter(log_path, columns, {"controller": controller_cfg.name, "scenario": scenario.name,
-                                                      "source": "fly", "setpoint": args.setpoint})
-        else:
-            writer = _NullWriter()
-        flight = Flight(args, scenario, controller_cfg, link, writer)
+        flight = Flight(args, scenario, controller_cfg, link, _NullWriter())
+        if log_path:  # the laws' internals (observer states, surfaces) follow DESIGN.md's columns
+            flight.ctrl.reset((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+            columns = list(LOG_COLUMNS) + list(flight.ctrl.internals())
+            writer = flight.log = CsvLogWriter(log_path, columns, {
+                "controller": controller_cfg.name, "scenario": scenario.name, "source": "fly",
+                "setpoint": args.setpoint})
         flight.prepare()
         if not flight.arm_into_offboard():
             flight.set_mode(3)  # --no-arm: back to POSCTL, as we found it
@@ -504,7 +499,7 @@ def fly(args, scenario, controller_cfg):
             code = EXIT_COMPLETED
         except Aborted as exc:
             print(f"offboard fly: aborted: {exc}", flush=True)
-            flight.hand_over(str(exc))
+            flight.hand_over()
             code = EXIT_ABORTED
             if exc.land and flight.tel.armed:
                 try:

@@ -21,6 +21,19 @@ COMPANION_COMPONENT_ID = mav.MAV_COMP_ID_ONBOARD_COMPUTER  # 191
 DEFAULT_URL = "udpin:0.0.0.0:14540"
 
 
+def open_connection(url, source_system, source_component, baud=921600):
+    """A pymavlink connection: udpin:/udpout:/tcp:/tcpin: strings as pymavlink takes them, and
+    serial as DEVICE or DEVICE,BAUD (MAVProxy's form, e.g. /dev/ttyAMA0,921600)."""
+    if "," in url and not url.split(":", 1)[0] in ("udp", "udpin", "udpout", "udpbcast", "tcp", "tcpin"):
+        url, baud_text = url.rsplit(",", 1)
+        try:
+            baud = int(baud_text)
+        except ValueError:
+            raise ValueError(f"bad baud rate '{baud_text}' in the serial connection string") from None
+    return mavutil.mavlink_connection(url, source_system=source_system, source_component=source_component,
+                                      baud=baud, dialect="common", autoreconnect=True)
+
+
 def read_available(conn, limit=200):
     """The messages that have arrived, without blocking; malformed input is dropped.
 
@@ -85,9 +98,7 @@ class TlogWriter:
 class Link:
     def __init__(self, url=None, signing_key=None, tlog_path=None, baud=921600):
         try:
-            self.conn = mavutil.mavlink_connection(url or DEFAULT_URL, source_system=COMPANION_SYSTEM_ID,
-                                                   source_component=COMPANION_COMPONENT_ID, baud=baud,
-                                                   dialect="common", autoreconnect=True)
+            self.conn = open_connection(url or DEFAULT_URL, COMPANION_SYSTEM_ID, COMPANION_COMPONENT_ID, baud)
         except (OSError, ValueError) as exc:
             raise LinkError(f"cannot open {url or DEFAULT_URL}: {exc}") from None
         self.mav = self.conn.mav

@@ -3,64 +3,22 @@
 Bad input gets one line naming what is wrong and exit code 2; SIGINT or SIGTERM end it
 cleanly (exit 0).
 """
-import argparse
-import math
 import signal
 import sys
 
+from offboard.arguments import EXIT_BAD_INPUT, OneLineParser, non_negative, percent, positive, seed, signing_key
 from offboard.config import ConfigError, load_scenario
 
-EXIT_BAD_INPUT = 2
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):
-        sys.stderr.write(f"{self.prog}: error: {message}\n")
-        sys.exit(EXIT_BAD_INPUT)
-
-
-def _positive(text):
-    value = float(text)
-    if not (value > 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError("must be a finite number > 0")
-    return value
-
-
-def _percent(text):
-    value = float(text)
-    if not 0.0 <= value <= 100.0:  # NaN fails this too
-        raise argparse.ArgumentTypeError("must be within 0-100")
-    return value
-
-
-def _non_negative(text):
-    value = float(text)
-    if not (value >= 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError("must be a finite number >= 0")
-    return value
-
-
-def signing_key(text):
-    """A MAVLink 2 signing key: 64 hex digits (32 bytes)."""
-    try:
-        key = bytes.fromhex(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError("must be 64 hex digits") from None
-    if len(key) != 32:
-        raise argparse.ArgumentTypeError(f"must be 64 hex digits (32 bytes), got {len(key)} bytes")
-    return key
-
-
 def build_parser():
-    p = _Parser(prog="sitl-plant", description="MAVLink PX4 stand-in: X450 physics, wind, GPS at 50 Hz")
+    p = OneLineParser(prog="sitl-plant", description="MAVLink PX4 stand-in: X450 physics, wind, GPS at 50 Hz")
     p.add_argument("--scenario", default="paper-lissajous", help="wind, GPS and plant settings (name or YAML path)")
     p.add_argument("--mavlink", metavar="URL",
                    help="pymavlink connection string (default: udp from 127.0.0.1:14580 to 127.0.0.1:14540, as PX4 SITL)")
-    p.add_argument("--speed", type=_positive, default=1.0, help="run K times faster than real time")
+    p.add_argument("--speed", type=positive, default=1.0, help="run K times faster than real time")
     p.add_argument("--signing-key", type=signing_key, metavar="HEX", help="MAVLink 2 signing: refuse unsigned commands and setpoints")
-    p.add_argument("--loss", type=_percent, default=0.0, metavar="PCT", help="drop this percentage of packets each way")
-    p.add_argument("--latency-ms", type=_non_negative, default=0.0, metavar="MS", help="add this one-way latency (emulator time: at --speed K it is MS/K of wall time)")
-    p.add_argument("--seed", type=int, help="reseed the scenario's random processes")
+    p.add_argument("--loss", type=percent, default=0.0, metavar="PCT", help="drop this percentage of packets each way")
+    p.add_argument("--latency-ms", type=non_negative, default=0.0, metavar="MS", help="add this one-way latency (emulator time: at --speed K it is MS/K of wall time)")
+    p.add_argument("--seed", type=seed, help="reseed the scenario's random processes")
     return p
 
 

@@ -13,11 +13,10 @@ import time
 from collections import deque
 
 os.environ.setdefault("MAVLINK20", "1")  # before pymavlink is imported: MAVLink 2 throughout
-from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as mav  # noqa: E402
 
 from offboard import frames  # noqa: E402
-from offboard.link import read_available  # noqa: E402
+from offboard.link import open_connection, read_available  # noqa: E402
 from sitl_plant import autopilot as ap_mod  # noqa: E402
 from sitl_plant import physics, px4  # noqa: E402
 from sitl_plant.autopilot import Autopilot, Setpoint  # noqa: E402
@@ -59,6 +58,14 @@ SENSORS = (mav.MAV_SYS_STATUS_SENSOR_3D_GYRO | mav.MAV_SYS_STATUS_SENSOR_3D_ACCE
 UNSIGNED_ALLOWED = {mav.MAVLINK_MSG_ID_HEARTBEAT, mav.MAVLINK_MSG_ID_RADIO_STATUS}
 
 
+def free_udp_port():
+    """A UDP port on 127.0.0.1 that nothing is bound to now (for tests and tools)."""
+    import socket
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
 class Battery:
     """3S 2200 mAh LiPo (the paper's): voltage linear in charge used, current from thrust."""
     CAPACITY_MAH = 2200.0
@@ -89,9 +96,7 @@ class Link:
 
     def __init__(self, url, loss_pct=0.0, latency_ms=0.0, seed=0, speed=1.0):
         default = url is None
-        self.conn = mavutil.mavlink_connection(url or DEFAULT_URL, source_system=SYSTEM_ID,
-                                               source_component=COMPONENT_ID, dialect="common",
-                                               autoreconnect=True)
+        self.conn = open_connection(url or DEFAULT_URL, SYSTEM_ID, COMPONENT_ID)
         if default:  # like PX4 SITL: from 14580 to 14540, so MAVSDK's udpin://:14540 answers here
             self.conn.port.bind(("127.0.0.1", DEFAULT_SOURCE_PORT))
         self.conn.mav.file = self

@@ -39,12 +39,7 @@ def run_offboard():
 
 # ----------------------------------------------------------------------------- sitl-plant
 
-def free_udp_port():
-    """A UDP port on 127.0.0.1 that nothing is bound to right now."""
-    import socket
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from sitl_plant.server import free_udp_port  # noqa: E402  (imported by tests from here)
 
 
 class SitlProcess:

@@ -33,10 +33,10 @@ BOUNDS = {a: (1.6 * mse + 0.01, 2.0 * emax + 0.05) for a, (mse, emax) in SIM.ite
 FLIGHT_TIMEOUT_S = 120
 
 
-def start_fly(port, log, *extra):
+def start_fly(port, log, *extra, scenario="paper-lissajous", connect="udpin"):
     return subprocess.Popen(
-        [sys.executable, "-m", "offboard.cli", "fly", "--controller", "ladrc-cism", "--scenario", "paper-lissajous",
-         "--connect", f"udpin:127.0.0.1:{port}", "--log", str(log), *map(str, extra)],
+        [sys.executable, "-m", "offboard.cli", "fly", "--controller", "ladrc-cism", "--scenario", str(scenario),
+         "--connect", f"{connect}:127.0.0.1:{port}", "--log", str(log), *map(str, extra)],
         cwd=str(ROOT), env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -171,10 +171,7 @@ def test_mode_taken_away_the_companion_stops_and_does_not_fight(tmp_path):
     port = free_udp_port()
     emulator = _udp_server_emulator(port)
     log = tmp_path / "taken.csv"
-    fly = subprocess.Popen(
-        [sys.executable, "-m", "offboard.cli", "fly", "--controller", "ladrc-cism", "--scenario", "paper-lissajous",
-         "--connect", f"udpout:127.0.0.1:{port}", "--log", str(log)],
-        cwd=str(ROOT), env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    fly = start_fly(port, log, connect="udpout")
     gcs = None
     try:
         wait_for_phase(log, "track")
@@ -225,11 +222,7 @@ def test_a_plant_30_percent_off_the_model_still_flies(sitl, tmp_path, mass_ratio
     scenario.write_text(base.replace("plant_overrides: {}", f"plant_overrides: {{mass_kg: {mass}}}"))
     emulator = sitl("--scenario", scenario, "--speed", SPEED)
     log = tmp_path / "mismatch.csv"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "offboard.cli", "fly", "--controller", "ladrc-cism", "--scenario", str(scenario),
-         "--connect", f"udpin:127.0.0.1:{emulator.port}", "--log", str(log)],
-        cwd=str(ROOT), env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    code, out, err = finish(proc)
+    code, out, err = finish(start_fly(emulator.port, log, scenario=scenario))
     assert code == 0, out + err
     m, phases = track_metrics(log)
     for axis, (mse_bound, max_bound) in BOUNDS.items():
@@ -285,10 +278,7 @@ def test_position_lost_stops_the_stream_and_hands_over(tmp_path):
     port = free_udp_port()
     emulator = _udp_server_emulator(port, "--scenario", "paper-lissajous")
     log = tmp_path / "blind.csv"
-    fly = subprocess.Popen(
-        [sys.executable, "-m", "offboard.cli", "fly", "--controller", "ladrc-cism", "--scenario", "paper-lissajous",
-         "--connect", f"udpout:127.0.0.1:{port}", "--log", str(log)],
-        cwd=str(ROOT), env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    fly = start_fly(port, log, connect="udpout")
     gcs = None
     try:
         wait_for_phase(log, "track")
@@ -298,6 +288,36 @@ def test_position_lost_stops_the_stream_and_hands_over(tmp_path):
         code, out, err = finish(fly, timeout_s=20)
         assert code == 3, out + err
         assert "position telemetry lost" in out, out
+    finally:
+        if gcs is not None:
+            gcs.close()
+        _stop(fly, emulator)
+
+
+def test_an_airframe_with_another_hover_thrust_setting_still_flies(tmp_path):
+    """The autopilot says MPC_THR_HOVER = 0.5 (PX4's default) while this airframe hovers at
+    0.393: the companion believes it, and the refinement finds the truth (scale 0.786)."""
+    port = free_udp_port()
+    emulator = _udp_server_emulator(port, "--scenario", "paper-lissajous")
+    gcs = fly = None
+    try:
+        gcs = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=255, source_component=190)
+        deadline = time.monotonic() + 10
+        echoed = None
+        while echoed is None and time.monotonic() < deadline:
+            gcs.mav.heartbeat_send(6, 8, 0, 0, 0)
+            gcs.mav.param_set_send(1, 1, b"MPC_THR_HOVER", 0.5, 9)
+            echoed = gcs.recv_match(type="PARAM_VALUE", blocking=True, timeout=0.5)
+        assert echoed is not None and echoed.param_value == pytest.approx(0.5)
+        log = tmp_path / "other-airframe.csv"
+        code, out, err = finish(start_fly(port, log, connect="udpout"))
+        assert code == 0, out + err
+        m, phases = track_metrics(log)
+        for axis, (mse_bound, max_bound) in BOUNDS.items():
+            assert m[axis]["e_mse"] <= 1.5 * mse_bound and m[axis]["e_max"] <= 1.5 * max_bound, (axis, m[axis])
+        _, cols, _ = read_csv_log(log)
+        track = np.array([p == "track" for p in phases])
+        assert cols["thrust_scale"][track][-1] == pytest.approx(0.393 / 0.5, rel=0.03)
     finally:
         if gcs is not None:
             gcs.close()

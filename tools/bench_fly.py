@@ -10,7 +10,6 @@ against the telemetry it runs on, and the companion's peak RSS.
 """
 import argparse
 import json
-import socket
 import subprocess
 import sys
 import tempfile
@@ -18,12 +17,10 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
 
+from sitl_plant.server import free_udp_port  # noqa: E402
 
-def free_port():
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def peak_rss_mb(pid):
@@ -41,7 +38,7 @@ def main():
     ap.add_argument("--setpoint", choices=("attitude", "rates", "torque"), default="torque")
     ap.add_argument("--speed", type=float, default=1.0)
     args = ap.parse_args()
-    port = free_port()
+    port = free_udp_port()
     out = Path(tempfile.mkdtemp()) / "bench.csv"
     sitl = subprocess.Popen([sys.executable, "-m", "sitl_plant.cli", "--speed", str(args.speed),
                              "--mavlink", f"udpout:127.0.0.1:{port}"], cwd=ROOT,

@@ -9,6 +9,7 @@ N=1024, and batch closed-loop vehicle-steps per second at N=30 and N=1024 (compi
 physics when numba is installed, and the pure-numpy path for comparison).
 """
 import argparse
+import importlib.util
 import statistics
 import sys
 import time
@@ -53,11 +54,7 @@ def main():
     args = ap.parse_args()
     sc = load_scenario("paper-lissajous")
     cfg = load_controller("ladrc-cism")
-    try:
-        import numba  # noqa: F401
-        have_numba = True
-    except ImportError:
-        have_numba = False
+    have_numba = importlib.util.find_spec("numba") is not None
 
     wall = median_time(lambda: simulate(sc, cfg), args.repeats)
     print(f"sim paper-lissajous 20 s (20,000 plant steps), one vehicle: median {wall:.3f} s wall (target < 1 s)")

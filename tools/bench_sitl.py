@@ -11,7 +11,6 @@ Loopback only; every process started is stopped.
 """
 import argparse
 import os
-import socket
 import subprocess
 import sys
 import time
@@ -21,12 +20,10 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
 
+from sitl_plant.server import free_udp_port  # noqa: E402
 
-def free_port():
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def cpu_seconds(pid):
@@ -42,7 +39,7 @@ def peak_rss_mb(pid):
 
 
 def run(speed, seconds):
-    port = free_port()
+    port = free_udp_port()
     proc = subprocess.Popen([sys.executable, "-m", "sitl_plant.cli", "--mavlink", f"udpout:127.0.0.1:{port}",
                              "--speed", str(speed)], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255, source_component=190)

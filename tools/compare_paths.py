@@ -8,7 +8,6 @@ phase, as the controller received the position.
 Loopback only, a free port per flight, every process stopped.
 """
 import argparse
-import socket
 import subprocess
 import sys
 import time
@@ -21,12 +20,8 @@ sys.path.insert(0, str(ROOT))
 
 from offboard import metrics  # noqa: E402
 from offboard.logfile import read_csv_log  # noqa: E402
+from sitl_plant.server import free_udp_port  # noqa: E402
 
-
-def free_port():
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def track_metrics(path):
@@ -36,7 +31,7 @@ def track_metrics(path):
 
 
 def fly(controller, scenario, setpoint, speed, log):
-    port = free_port()
+    port = free_udp_port()
     sitl = subprocess.Popen([sys.executable, "-m", "sitl_plant.cli", "--scenario", scenario, "--speed", str(speed),
                              "--mavlink", f"udpout:127.0.0.1:{port}"], cwd=ROOT,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
