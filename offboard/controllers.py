@@ -17,6 +17,7 @@ from offboard import laws, ops
 from offboard.config import ATTITUDE_AXES, POSITION_AXES
 
 YAW = 2
+_ZERO3 = (0.0, 0.0, 0.0)
 
 
 class ModelKnowledge:
@@ -69,18 +70,21 @@ class LadrcPosition:
         self.last_applied = acc_applied
 
     def command(self, pos, vel, ref):
-        z, leso, wc, b0 = self.z, self.leso, self.omega_c, self.b0
-        ref_dot, ref_ddot = (ref.vel, ref.acc) if self.feedforward else ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
-        acc = [0.0, 0.0, 0.0]
-        for i in (0, 1, 2):
-            z[i] = zi = laws.leso_correct(z[i], pos[i], leso[i])
-            acc[i] = laws.ladrc_command(zi, ref.pos[i], ref_dot[i], ref_ddot[i], wc[i], b0[i])
-        return acc
+        # the three channels written out (not looped): this runs on every position sample
+        z, leso, wc, b0, r = self.z, self.leso, self.omega_c, self.b0, ref.pos
+        rd, rdd = (ref.vel, ref.acc) if self.feedforward else (_ZERO3, _ZERO3)
+        correct, command = laws.leso_correct, laws.ladrc_command
+        zx = z[0] = correct(z[0], pos[0], leso[0])
+        zy = z[1] = correct(z[1], pos[1], leso[1])
+        zz = z[2] = correct(z[2], pos[2], leso[2])
+        return (command(zx, r[0], rd[0], rdd[0], wc[0], b0[0]), command(zy, r[1], rd[1], rdd[1], wc[1], b0[1]),
+                command(zz, r[2], rd[2], rdd[2], wc[2], b0[2]))
 
     def applied(self, acc_applied):
-        z, leso = self.z, self.leso
-        for i in (0, 1, 2):
-            z[i] = laws.leso_predict(z[i], acc_applied[i], leso[i])
+        z, leso, predict = self.z, self.leso, laws.leso_predict
+        z[0] = predict(z[0], acc_applied[0], leso[0])
+        z[1] = predict(z[1], acc_applied[1], leso[1])
+        z[2] = predict(z[2], acc_applied[2], leso[2])
         self.last_applied = acc_applied
 
     def vertical_disturbance(self):
@@ -175,11 +179,11 @@ class CismAttitude:
 
     def command(self, att, rate, target):
         e, e_dot = _errors(att, rate, target)
-        sigma, surface, coeffs = self.sigma, self.surface, self.coeffs
-        out = [0.0, 0.0, 0.0]
-        for i in (0, 1, 2):
-            out[i], sigma[i], surface[i] = laws.cism_command(sigma[i], e[i], e_dot[i], 0.0, coeffs[i])
-        return out
+        sigma, surface, c, law = self.sigma, self.surface, self.coeffs, laws.cism_command
+        ax, sigma[0], surface[0] = law(sigma[0], e[0], e_dot[0], 0.0, c[0])
+        ay, sigma[1], surface[1] = law(sigma[1], e[1], e_dot[1], 0.0, c[1])
+        az, sigma[2], surface[2] = law(sigma[2], e[2], e_dot[2], 0.0, c[2])
+        return ax, ay, az
 
     def applied(self, accel_applied):
         pass  # the conditional integrator needs no knowledge of saturation
@@ -313,6 +317,7 @@ class CascadeController:
         self.position.reset(pos, vel, (zero, zero, zero))
         self.attitude.reset(pos[0])
         self.target = AttitudeTarget(att[0], att[1], att[2], self.model.mass_kg * laws.GRAVITY_M_S2 + zero)
+        self._position_target = AttitudeTarget(att[0], att[1], att[2], self.target.thrust_n)
 
     def update_position(self, pos, vel, ref, missed=0):
         """One position-loop sample; missed: samples lost since the previous one."""
@@ -323,8 +328,10 @@ class CascadeController:
         roll, pitch, thrust_n, axa, aya, aza = laws.thrust_attitude_from_acceleration(
             ax, ay, az, ref.yaw, m.mass_kg, m.thrust_min_n, m.thrust_max_n, self.tilt_max_rad)
         self.position.applied((axa, aya, aza))
-        self.target = AttitudeTarget(roll, pitch, ref.yaw, thrust_n)
-        return self.target
+        t = self._position_target  # one object, refilled: this runs on every position sample
+        t.roll, t.pitch, t.yaw, t.thrust_n = roll, pitch, ref.yaw, thrust_n
+        self.target = t
+        return t
 
     def update_attitude(self, att, rate):
         """Attitude loop towards the last target (from update_position or set_target)."""
@@ -340,11 +347,12 @@ class CascadeController:
 
     def _torque(self, accel):
         ax, ay, az = accel
-        lim = self.ang_accel_max
-        limited = (ops.clip(ax, -lim[0], lim[0]), ops.clip(ay, -lim[1], lim[1]), ops.clip(az, -lim[2], lim[2]))
+        lx, ly, lz = self.ang_accel_max
+        clip = ops.clip
+        limited = (clip(ax, -lx, lx), clip(ay, -ly, ly), clip(az, -lz, lz))
         self.attitude.applied(limited)
-        inertia = self.model.inertia_kg_m2
-        return (inertia[0] * limited[0], inertia[1] * limited[1], inertia[2] * limited[2])
+        ix, iy, iz = self.model.inertia_kg_m2
+        return (ix * limited[0], iy * limited[1], iz * limited[2])
 
     def vertical_disturbance(self):
         """The position law's estimate of the unmodelled vertical acceleration [m/s^2]."""

@@ -97,11 +97,11 @@ def cism_command(sigma, err, err_dot, ref_ddot, c):
     Demand, eq. (44) divided by the inertia: r'' + k0^2 sigma - k0 mu tanh(s/mu) - k1 e' + v,
     v = -k tanh(s/mu) (eq. 33). This gives s' = -k tanh(s/mu) on the model (eq. 34).
     """
-    k0 = c.k0
-    s = k0 * sigma + c.k1 * err + err_dot
-    sat = ops.tanh(s / c.mu)
-    accel = ref_ddot + k0 * k0 * sigma - k0 * c.mu * sat - c.k1 * err_dot - c.k * sat
-    sigma_next = c.decay * sigma + c.gain * c.mu * sat
+    k0, k1, mu = c.k0, c.k1, c.mu
+    s = k0 * sigma + k1 * err + err_dot
+    sat = ops.tanh(s / mu)
+    accel = ref_ddot + k0 * k0 * sigma - k0 * mu * sat - k1 * err_dot - c.k * sat
+    sigma_next = c.decay * sigma + c.gain * mu * sat
     return accel, sigma_next, s
 
 
