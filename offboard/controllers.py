@@ -298,6 +298,7 @@ class CascadeController:
         self.model = ModelKnowledge(vehicle)
         lim = cfg.limits
         self.tilt_max_rad = lim.tilt_max_rad
+        self.tan_tilt_max = ops.tan(lim.tilt_max_rad)
         self.ang_accel_max = lim.ang_accel_max_rad_s2
         ff = cfg.reference_feedforward
         if cfg.name == "pid":
@@ -326,7 +327,7 @@ class CascadeController:
             self.position.coast(missed)
         ax, ay, az = self.position.command(pos, vel, ref)
         roll, pitch, thrust_n, axa, aya, aza = laws.thrust_attitude_from_acceleration(
-            ax, ay, az, ref.yaw, m.mass_kg, m.thrust_min_n, m.thrust_max_n, self.tilt_max_rad)
+            ax, ay, az, ref.yaw, m.mass_kg, m.thrust_min_n, m.thrust_max_n, self.tilt_max_rad, self.tan_tilt_max)
         self.position.applied((axa, aya, aza))
         t = self._position_target  # one object, refilled: this runs on every position sample
         t.roll, t.pitch, t.yaw, t.thrust_n = roll, pitch, ref.yaw, thrust_n

@@ -123,25 +123,28 @@ def pid_command(integral, err, err_dot, kp, ki, kd, dt_s, saturation_excess, ant
 # Desired acceleration and yaw -> collective thrust and roll/pitch references
 # --------------------------------------------------------------------------------------
 
-def thrust_attitude_from_acceleration(ax, ay, az, yaw, mass_kg, thrust_min_n, thrust_max_n, tilt_max_rad):
+def thrust_attitude_from_acceleration(ax, ay, az, yaw, mass_kg, thrust_min_n, thrust_max_n, tilt_max_rad,
+                                      tan_tilt_max=None):
     """Exact inversion of m p'' = R T e3 - m g e3 (eq. 2), not the small-angle eq. (7).
 
     Limits as PX4 prioritises them: the vertical thrust component is kept within
     [thrust_min, thrust_max] first, then the horizontal component is shortened to respect
     the tilt limit and the total thrust limit. Returns (roll, pitch, thrust_n, ax_applied,
     ay_applied, az_applied): the last three are what the limited thrust vector produces,
-    for the observers (feed them the command actually applied).
+    for the observers (feed them the command actually applied). tan_tilt_max: tan of the
+    limit, if the caller keeps it (it is constant in flight).
     """
     fx = mass_kg * ax
     fy = mass_kg * ay
     fz = ops.clip(mass_kg * (az + GRAVITY_M_S2), thrust_min_n, thrust_max_n)
-    f_xy = ops.sqrt(fx * fx + fy * fy)
-    f_xy_max = ops.minimum(fz * ops.tan(tilt_max_rad),
-                           ops.sqrt(ops.maximum(thrust_max_n * thrust_max_n - fz * fz, 0.0)))
-    scale = ops.minimum(1.0, f_xy_max / ops.maximum(f_xy, 1e-9))
+    f_xy2 = fx * fx + fy * fy
+    tan_tilt = ops.tan(tilt_max_rad) if tan_tilt_max is None else tan_tilt_max
+    # fz <= thrust_max after the clip, so the square root's argument is never negative
+    f_xy_max = ops.minimum(fz * tan_tilt, ops.sqrt(thrust_max_n * thrust_max_n - fz * fz))
+    scale = ops.minimum(1.0, f_xy_max / ops.maximum(ops.sqrt(f_xy2), 1e-9))
     fx = fx * scale
     fy = fy * scale
-    thrust_n = ops.sqrt(fx * fx + fy * fy + fz * fz)
+    thrust_n = ops.sqrt(f_xy2 * (scale * scale) + fz * fz)
     roll, pitch = roll_pitch_from_thrust_direction(fx, fy, fz, yaw)
     inv_m = 1.0 / mass_kg
     return roll, pitch, thrust_n, fx * inv_m, fy * inv_m, fz * inv_m - GRAVITY_M_S2
