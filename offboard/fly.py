@@ -191,6 +191,16 @@ class Flight:
         if hb is not None and now - hb > 3.0:
             raise LinkError("autopilot heartbeat lost for more than 3 s")
 
+    def _position_lost(self, now):
+        """No position sample for POSITION_LOST_S by the autopilot's clock (read off its
+        attitude stream, so that it holds at any emulator speed), or of wall time."""
+        tel = self.tel
+        if tel.pos_wall is None:
+            return False
+        if tel.att_time_ms is not None and tel.att_time_ms - tel.pos_time_ms > POSITION_LOST_S * 1000.0:
+            return True
+        return now - tel.pos_wall > POSITION_LOST_S
+
     def in_offboard(self):
         return self.tel.main_mode == PX4_OFFBOARD
 
@@ -275,7 +285,7 @@ class Flight:
             kind = self.pump(0.1)
             now = time.monotonic()
             self._check_autopilot_alive()
-            if tel.pos_wall is not None and now - tel.pos_wall > POSITION_LOST_S:
+            if self._position_lost(now):
                 raise Aborted(f"position telemetry lost for more than {POSITION_LOST_S:g} s")
             if not self.in_offboard():
                 raise Aborted(f"the autopilot left OFFBOARD (mode {tel.main_mode}/{tel.sub_mode}): not fighting for it")
