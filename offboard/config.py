@@ -20,14 +20,20 @@ class ConfigError(ValueError):
 
 # ----------------------------------------------------------------------------- helpers
 
+def read_text_file(path, error, not_text):
+    """A UTF-8 file's text, or `error` (an exception class) with one line naming the file:
+    unreadable, or binary (then the line says `not_text`)."""
+    try:
+        return path.read_bytes().decode("utf-8")
+    except OSError as exc:
+        raise error(f"{path}: cannot read: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise error(f"{path}: {not_text}") from None
+
+
 def _read_yaml(path):
     path = Path(path)
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read: {exc.strerror}") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"{path}: not a text (UTF-8) YAML file") from None
+    text = read_text_file(path, ConfigError, "not a text (UTF-8) YAML file")
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:

@@ -159,8 +159,8 @@ class Flight:
         self.arrivals = []
         self.stop_requested = 0
         self.errors = {a: [] for a in ("x", "y", "z")}
-        pos0, _, _ = self.traj.at(0.0)
-        self.fence = Geofence(pos0, args.geofence_radius_m, GEOFENCE_ALT_MIN_M, args.geofence_alt_max_m)
+        self.start_point = self.traj.at(0.0)[0]  # where the mission climbs to and returns to
+        self.fence = Geofence(self.start_point, args.geofence_radius_m, GEOFENCE_ALT_MIN_M, args.geofence_alt_max_m)
 
     # ------------------------------------------------------------------ helpers
 
@@ -298,7 +298,7 @@ class Flight:
 
     def reference(self, t_ms):
         """The position reference of the current phase, advancing phases on time."""
-        p0, v0, a0 = self.traj.at(0.0)
+        p0 = self.start_point
         elapsed = (t_ms - self.phase_start_ms) / 1000.0
         a = self.args
         if self.phase in ("takeoff", "return"):
@@ -431,8 +431,7 @@ class Flight:
 
     def _log_passive(self, phase):
         tel = self.tel
-        p0 = self.traj.at(0.0)[0]
-        row = (tel.pos_time_ms / 1000.0, phase) + tel.pos + tel.vel + tel.att + p0 + (
+        row = (tel.pos_time_ms / 1000.0, phase) + tel.pos + tel.vel + tel.att + self.start_point + (
             math.nan, math.nan, self.yaw_ref, math.nan, math.nan, self.thrust_scale)
         self.log.write(list(row) + [math.nan] * len(self.ctrl.internals()))
 

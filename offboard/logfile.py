@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
+from offboard.config import read_text_file
+
 REQUIRED_COLUMNS = ("t", "phase", "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw",
                     "x_ref", "y_ref", "z_ref", "roll_ref", "pitch_ref", "yaw_ref", "thrust_n")
 
@@ -66,12 +68,7 @@ def write_sim_log(path, result, meta):
 def read_csv_log(path):
     """(meta dict, {column: numpy array}, phase list). Raises LogError with one clear line."""
     path = Path(path)
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except OSError as exc:
-        raise LogError(f"{path}: cannot read: {exc.strerror}") from None
-    except UnicodeDecodeError:
-        raise LogError(f"{path}: not a CSV log (binary data; .tlog and .ulg are not read yet)") from None
+    text = read_text_file(path, LogError, "not a CSV log (binary data; .tlog and .ulg are not read yet)")
     if text and not text.endswith("\n"):
         raise LogError(f"{path}: line {text.count(chr(10)) + 1} is incomplete (truncated log)")
     lines = text.splitlines()

@@ -138,9 +138,16 @@ def decode_value(kind, field):
 
 class Params:
     def __init__(self, table):
-        self.table = table
+        self.table = list(table)
         self.index = {p.name: i for i, p in enumerate(table)}
         self.values = {p.name: p.default for p in table}
+
+    def extend(self, table):
+        """More parameters, at the end of the list (indices of the others unchanged)."""
+        for p in table:
+            self.index[p.name] = len(self.table)
+            self.table.append(p)
+            self.values[p.name] = p.default
 
     def __getitem__(self, name):
         return self.values[name]

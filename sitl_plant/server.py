@@ -166,8 +166,7 @@ class Emulator:
         imu_dt = self.plant.imu.period_steps * PLANT_DT_S
         self.params = px4.Params(px4.param_table(model.hover_thrust_n / model.thrust_max_n, scenario))
         self.ap = Autopilot(scenario.vehicle, self.params, gps_dt, imu_dt)
-        self.params = px4.Params(self.params.table + px4.gain_param_table(self.ap.ctrl.cfg))
-        self.ap.params = self.params
+        self.params.extend(px4.gain_param_table(self.ap.ctrl.cfg))  # the onboard gains, by PX4's names
         self.params.values["SIM_LOSS_PCT"] = float(loss_pct)
         self.params.values["SIM_LATENCY_MS"] = float(latency_ms)
         self.link = Link(url, loss_pct, latency_ms, seed=scenario.wind.seed, speed=speed)
