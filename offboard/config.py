@@ -11,6 +11,8 @@ from typing import Tuple
 
 import yaml
 
+from offboard.laws import CISM_RHO, cism_switching_gain
+
 CONFIG_ROOT = Path(os.environ.get("OFFBOARD_CONFIGS", Path(__file__).resolve().parent.parent / "configs"))
 
 
@@ -218,6 +220,7 @@ class TrajectoryConfig:
     phase_rad: Tuple[float, float, float]
     yaw_rad: float
     step_time_s: float
+    attitude_step_rad: object = None  # (roll, pitch, yaw): `sim` flies the attitude loop alone (Fig. 5)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -311,6 +314,15 @@ def _tuning(r, path):
 
 
 @dataclasses.dataclass(frozen=True)
+class EstimatorConfig:
+    """What the companion is told of its position measurements (the plant's truth is in
+    `environment`): the delay it compensates. A raw GPS is as late as its receiver
+    (environment.gps.delay_s, the default); PX4's EKF2 output is already predicted to now
+    (0 on a real PX4)."""
+    position_delay_s: float
+
+
+@dataclasses.dataclass(frozen=True)
 class ScenarioConfig:
     name: str
     path: str
@@ -323,6 +335,7 @@ class ScenarioConfig:
     vehicle: VehicleConfig          # the model the controller knows
     plant: VehicleConfig            # the vehicle that flies (model + plant_overrides)
     tuning: TuningConfig
+    estimator: EstimatorConfig
 
     def with_seed(self, seed):
         return dataclasses.replace(self, wind=dataclasses.replace(self.wind, seed=int(seed)))
@@ -343,6 +356,7 @@ def load_scenario(name_or_path):
         phase_rad=t.vector("phase_rad", default=(0.0, 0.0, 0.0)),
         yaw_rad=t.number("yaw_rad", default=0.0),
         step_time_s=t.number("step_time_s", default=1.0, lo=0.0),
+        attitude_step_rad=t.vector("attitude_step_rad") if t.has("attitude_step_rad") else None,
     )
     t.done()
 
@@ -385,6 +399,9 @@ def load_scenario(name_or_path):
         raise ConfigError(f"{path}: 'plant_overrides' must be a mapping")
     plant = apply_overrides(vehicle, overrides, path)
     tuning = _tuning(r, path)
+    e = r.sub("estimator", {})
+    estimator = EstimatorConfig(position_delay_s=e.number("position_delay_s", default=gps.delay_s, lo=0.0, hi=2.0))
+    e.done()
     r.done()
     for key, rate in (("gps", gps.rate_hz), ("imu", imu.rate_hz)):
         steps = PLANT_RATE_HZ / rate
@@ -392,7 +409,7 @@ def load_scenario(name_or_path):
             raise ConfigError(f"{path}: 'environment.{key}.rate_hz' must divide {PLANT_RATE_HZ:g} Hz (the plant rate)")
     return ScenarioConfig(name=path.stem, path=str(path), duration_s=duration, trajectory=traj,
                           wind=wind, gps=gps, imu=imu, lumped=lumped, vehicle=vehicle, plant=plant,
-                          tuning=tuning)
+                          tuning=tuning, estimator=estimator)
 
 
 def _is_path(value):
@@ -457,9 +474,21 @@ def _gains(r, axes, fields):
     for axis in axes:
         a = r.sub(axis)
         out[axis] = {f: (a.positive(f) if kind == "positive" else a.number(f, lo=0.0)) for f, kind in fields.items()}
+        if fields is CISM_FIELDS and a.has("disturbance_bound_rad_s2"):
+            _check_eq39(a, out[axis])
         a.done()
     r.done()
     return out
+
+
+def _check_eq39(r, gains):
+    """A CISM axis that states its lumped-disturbance bound must have k >= rho + bound (eq. 39)."""
+    bound = r.number("disturbance_bound_rad_s2", lo=0.0)
+    least = cism_switching_gain(bound)
+    if gains["k"] < least - 1e-9:
+        raise ConfigError(f"{r.path}: '{r._key('k')}' = {gains['k']:g} is below eq. (39)'s rho + max|Delta| = "
+                          f"{CISM_RHO:g} + {bound:g} for the stated 'disturbance_bound_rad_s2'")
+    gains["disturbance_bound_rad_s2"] = bound
 
 
 def load_controller(name_or_path):

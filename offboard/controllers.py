@@ -17,6 +17,7 @@ to its laws as `m`.
 """
 from offboard import laws, ops
 from offboard.config import ATTITUDE_AXES, POSITION_AXES
+from offboard.prediction import AccelerationHistory
 
 YAW = 2
 _ZERO3 = (0.0, 0.0, 0.0)
@@ -55,54 +56,59 @@ class AttitudeTarget:
 class LadrcPosition:
     """Three LESO + LADRC channels (x, y, z), output: desired acceleration (m/s^2) per axis.
 
+    The observers run at the measurements' own times tau (sample time less the known
+    measurement delay), with gains for each interval, and their estimate is predicted to
+    now with the applied accelerations (offboard.prediction) before the law acts on it.
     The acceleration is turned into thrust and attitude by the exact conversion, whose
-    limited result is fed back to the observers as the command applied.
+    limited result is what the history records as applied.
     """
     m = ops  # the math functions; CascadeController.reset picks them for its values
 
-    def __init__(self, gains, dt_s, feedforward):
+    def __init__(self, gains, feedforward):
         self.gains = [gains[a] for a in POSITION_AXES]
-        self.leso = [laws.LesoCoefficients(g["omega_o_rad_s"], g["b0"], dt_s) for g in self.gains]
+        self.omega_o = [g["omega_o_rad_s"] for g in self.gains]
         self.omega_c = [g["omega_c_rad_s"] for g in self.gains]
         self.b0 = [g["b0"] for g in self.gains]
         self.feedforward = feedforward
-        self.z = None
+        self.z = self.z_now = None
+        self._gains_dt = None
 
     def reset(self, pos, vel, acc_applied):
         self.z = [laws.leso_initial_state(pos[i], vel[i], acc_applied[i], self.b0[i]) for i in range(3)]
-        self.last_applied = acc_applied
+        self.z_now = list(self.z)
 
-    def command(self, pos, vel, ref):
-        # the three channels written out (not looped): this runs on every position sample
-        z, leso, wc, b0, r = self.z, self.leso, self.omega_c, self.b0, ref.pos
+    def _gains_for(self, dt_s):
+        if dt_s != self._gains_dt:  # the interval rarely changes: form the gains once per value
+            m = self.m
+            self._gains = [laws.leso_gains(w, dt_s, m) for w in self.omega_o]
+            self._gains_dt = dt_s
+        return self._gains
+
+    def command(self, pos, vel, ref, dt_meas_s, delayed, horizon_s, now):
+        """delayed, now: the history's increments (dv, dp) over the last measurement
+        interval dt_meas_s and over the horizon from this measurement's time to now."""
+        z, b0, wc, r = self.z, self.b0, self.omega_c, ref.pos
         rd, rdd = (ref.vel, ref.acc) if self.feedforward else (_ZERO3, _ZERO3)
-        correct, command = laws.leso_correct, laws.ladrc_command
-        zx = z[0] = correct(z[0], pos[0], leso[0])
-        zy = z[1] = correct(z[1], pos[1], leso[1])
-        zz = z[2] = correct(z[2], pos[2], leso[2])
-        return (command(zx, r[0], rd[0], rdd[0], wc[0], b0[0]), command(zy, r[1], rd[1], rdd[1], wc[1], b0[1]),
-                command(zz, r[2], rd[2], rdd[2], wc[2], b0[2]))
+        gains = self._gains_for(dt_meas_s)
+        advance, correct, command = laws.leso_advance, laws.leso_correct_with, laws.ladrc_command
+        dv, dp = delayed
+        out = []
+        for i in range(3):  # eq. (13): predict to this measurement's time, correct; then to now
+            zi = z[i] = correct(advance(z[i], dt_meas_s, dv[i], dp[i], b0[i]), pos[i], gains[i])
+            zn = self.z_now[i] = advance(zi, horizon_s, now[0][i], now[1][i], b0[i]) if horizon_s else zi
+            out.append(command(zn, r[i], rd[i], rdd[i], wc[i], b0[i]))
+        return out
 
     def applied(self, acc_applied):
-        z, leso, predict = self.z, self.leso, laws.leso_predict
-        z[0] = predict(z[0], acc_applied[0], leso[0])
-        z[1] = predict(z[1], acc_applied[1], leso[1])
-        z[2] = predict(z[2], acc_applied[2], leso[2])
-        self.last_applied = acc_applied
+        pass  # the history keeps what was applied
 
-    def vertical_disturbance(self):
-        """The z observer's lumped disturbance estimate [m/s^2] (up positive)."""
-        return self.z[2][2]
-
-    def coast(self, samples):
-        """Samples that never came (a lossy link): advance the observers without a
-        measurement, with the command still applied, so they keep the right time base."""
-        for _ in range(samples):
-            self.applied(self.last_applied)
+    def disturbance(self):
+        """The observers' lumped disturbance estimates [m/s^2] per axis (ENU)."""
+        return (self.z[0][2], self.z[1][2], self.z[2][2])
 
     def internals(self):
         out = {}
-        for axis, (z1, z2, z3) in zip(POSITION_AXES, self.z):
+        for axis, (z1, z2, z3) in zip(POSITION_AXES, self.z_now):
             out[f"leso_{axis}_z1"], out[f"leso_{axis}_z2"], out[f"leso_{axis}_disturbance"] = z1, z2, z3
         return out
 
@@ -112,17 +118,20 @@ class PidPosition:
 
     Tracking anti-windup on every axis (PX4 uses it horizontally, citing Rundqwist 1990),
     the derivative on the measured velocity, low-passed (PX4 uses the estimator's
-    acceleration).
+    acceleration). Its state estimate gets the same delay compensation as the LADRC's
+    observers: the measured position and velocity are predicted from their time to now with
+    the applied accelerations plus the integrator's disturbance estimate, as PX4's EKF2
+    predicts its delayed GPS fusion to now for PX4's own PID.
     """
     m = ops
 
-    def __init__(self, gains, dt_s, feedforward, speed_max_m_s, d_cutoff_hz=5.0):
+    def __init__(self, gains, feedforward, speed_max_m_s, d_cutoff_hz=5.0):
         self.gains = [gains[a] for a in POSITION_AXES]
-        self.dt_s = dt_s
         self.feedforward = feedforward
         self.speed_max = speed_max_m_s
-        self.d_alpha = 1.0 - ops.exp(-2.0 * 3.141592653589793 * d_cutoff_hz * dt_s)
+        self.d_cutoff_hz = d_cutoff_hz
         self.integral = self.vel_prev = self.accel_est = self.excess = None
+        self._alpha_dt = None
 
     def reset(self, pos, vel, acc_applied):
         zero = 0.0 * pos[0]
@@ -130,18 +139,27 @@ class PidPosition:
         self.vel_prev = list(vel)
         self.accel_est = [zero, zero, zero]
         self.excess = [zero, zero, zero]
+        self.pos_now, self.vel_now = tuple(pos), tuple(vel)
 
-    def command(self, pos, vel, ref):
+    def command(self, pos, vel, ref, dt_meas_s, delayed, horizon_s, now):
+        if dt_meas_s != self._alpha_dt:
+            self.d_alpha = 1.0 - self.m.exp(-2.0 * 3.141592653589793 * self.d_cutoff_hz * dt_meas_s)
+            self._alpha_dt = dt_meas_s
+        if horizon_s:
+            (dv, dp), d, h = now, self.disturbance(), horizon_s
+            pos = tuple(pos[i] + h * vel[i] + 0.5 * h * h * d[i] + dp[i] for i in range(3))
+            vel = tuple(vel[i] + h * d[i] + dv[i] for i in range(3))
+        self.pos_now, self.vel_now = pos, vel
         acc = []
         for i in range(3):
             g = self.gains[i]
             ff_vel, ff_acc = (ref.vel[i], ref.acc[i]) if self.feedforward else (0.0, 0.0)
             vel_sp = self.m.clip(g["kp_pos"] * (ref.pos[i] - pos[i]) + ff_vel, -self.speed_max, self.speed_max)
-            self.accel_est[i] = self.accel_est[i] + self.d_alpha * ((vel[i] - self.vel_prev[i]) / self.dt_s - self.accel_est[i])
+            self.accel_est[i] = self.accel_est[i] + self.d_alpha * ((vel[i] - self.vel_prev[i]) / dt_meas_s - self.accel_est[i])
             self.vel_prev[i] = vel[i]
             out, self.integral[i] = laws.pid_command(
                 self.integral[i], vel_sp - vel[i], -self.accel_est[i], g["kp_vel"], g["ki_vel"], g["kd_vel"],
-                self.dt_s, self.excess[i], 2.0 / g["kp_vel"])
+                dt_meas_s, self.excess[i], 2.0 / g["kp_vel"])
             acc.append(out + ff_acc)
         self._commanded = acc
         return acc
@@ -149,12 +167,9 @@ class PidPosition:
     def applied(self, acc_applied):
         self.excess = [c - a for c, a in zip(self._commanded, acc_applied)]
 
-    def coast(self, samples):
-        pass  # no model to advance: the next sample's error carries what was missed
-
-    def vertical_disturbance(self):
-        """What the z integrator cancels [m/s^2] (up positive): minus its contribution."""
-        return -self.gains[2]["ki_vel"] * self.integral[2]
+    def disturbance(self):
+        """What the integrators cancel [m/s^2] per axis (ENU): minus their contribution."""
+        return tuple(-g["ki_vel"] * i for g, i in zip(self.gains, self.integral))
 
     def internals(self):
         return {f"pid_{a}_integral": v for a, v in zip(POSITION_AXES, self.integral)}
@@ -199,7 +214,15 @@ class CismAttitude:
         out = {}
         for axis, sig, s in zip(ATTITUDE_AXES, self.sigma, self.surface):
             out[f"cism_{axis}_sigma"], out[f"cism_{axis}_surface"] = sig, s
+        out["cism_in_layer"] = self.in_layer()
         return out
+
+    def in_layer(self):
+        """1 while |s| < mu on any attitude axis (tanh(s/mu) near linear there, eq. 31 an
+        integrator, eq. 32), else 0: all three axes sliding."""
+        s, c = self.surface, self.coeffs
+        inside = (abs(s[0]) < c[0].mu) | (abs(s[1]) < c[1].mu) | (abs(s[2]) < c[2].mu)
+        return self.m.where(inside, 1.0, 0.0)
 
 
 class LadrcAttitude:
@@ -300,10 +323,29 @@ class PidAttitude:
 
 # ----------------------------------------------------------------------------- the cascade
 
-class CascadeController:
-    """Position law -> exact thrust/attitude conversion -> attitude law -> torque."""
+# PX4 clamps its loops' dt from timestamps likewise (constrain(dt, 0.002, 0.04) at 250 Hz):
+# a duplicate or a late sample cannot make the observers or integrators jump. 5-100 Hz
+# position rates and a few lost samples fit inside.
+POSITION_DT_MIN_S, POSITION_DT_MAX_S = 0.002, 0.5
+THRUST_SCALE_TAU_S = 2.0          # the hover-thrust refinement is slow beside the observers
+THRUST_SCALE_BOUNDS = (0.5, 2.0)  # a plant from half to twice the model's thrust per unit
 
-    def __init__(self, cfg, vehicle, position_dt_s, attitude_dt_s):
+
+class CascadeController:
+    """Position law -> exact thrust/attitude conversion -> attitude law -> torque.
+
+    The position loop runs on each sample's own time t_s [s]: its interval comes from the
+    timestamps (clamped), the measurement is taken as made measurement_delay_s earlier, and
+    the laws' estimates are predicted to now with the applied accelerations
+    (offboard.prediction): the position loop's commands, replaced from each attitude
+    sample's time on by what the measured attitude makes of the commanded thrust
+    (attitude_aided). The hover thrust is refined in flight (adapt_thrust): the thrust per
+    unit of the model's, scaled so that the vertical disturbance estimate goes to zero, so
+    that a plant heavier or lighter than the model, or a thrust curve off its model, ends up
+    with the right thrust gain.
+    """
+
+    def __init__(self, cfg, vehicle, position_dt_s, attitude_dt_s, measurement_delay_s=0.0, attitude_aided=True):
         self.name = cfg.name
         self.cfg = cfg
         self.model = ModelKnowledge(vehicle)
@@ -311,12 +353,16 @@ class CascadeController:
         self.tilt_max_rad = lim.tilt_max_rad
         self.tan_tilt_max = ops.tan(lim.tilt_max_rad)
         self.ang_accel_max = lim.ang_accel_max_rad_s2
+        self.position_dt_s = position_dt_s  # the interval assumed before the first two samples
+        self.measurement_delay_s = measurement_delay_s
+        self.attitude_aided = attitude_aided
+        self.adapt_thrust = True            # fly turns it off on the ground (the ground is no disturbance)
         ff = cfg.reference_feedforward
         if cfg.name == "pid":
-            self.position = PidPosition(cfg.position, position_dt_s, ff, lim.speed_max_m_s)
+            self.position = PidPosition(cfg.position, ff, lim.speed_max_m_s)
             self.attitude = PidAttitude(cfg.attitude, attitude_dt_s, lim.rate_max_rad_s)
         else:
-            self.position = LadrcPosition(cfg.position, position_dt_s, ff)
+            self.position = LadrcPosition(cfg.position, ff)
             if cfg.name == "ladrc-cism":
                 self.attitude = CismAttitude(cfg.attitude, attitude_dt_s)
             else:
@@ -331,27 +377,79 @@ class CascadeController:
         zero = 0.0 * pos[0]
         self.position.reset(pos, vel, (zero, zero, zero))
         self.attitude.reset(pos[0])
+        self.thrust_scale = 1.0 + zero
         self.target = AttitudeTarget(att[0], att[1], att[2], self.model.mass_kg * laws.GRAVITY_M_S2 + zero)
         self._position_target = AttitudeTarget(att[0], att[1], att[2], self.target.thrust_n)
         self.accel_demand = (zero, zero, zero)  # the position law's last output [m/s^2]
+        self.history = None                     # started at the first position sample
+        self.t_s = None
 
-    def update_position(self, pos, vel, ref, missed=0):
-        """One position-loop sample; missed: samples lost since the previous one."""
+    def update_position(self, pos, vel, ref, t_s=None):
+        """One position-loop sample of time t_s [s] (the autopilot's clock; None: one nominal
+        interval after the last)."""
         m = self.model
-        if missed:
-            self.position.coast(missed)
-        ax, ay, az = self.accel_demand = self.position.command(pos, vel, ref)
+        mm = self.m
+        delay = self.measurement_delay_s
+        if self.t_s is None:
+            t_prev = (0.0 if t_s is None else t_s) - self.position_dt_s
+            self.history = AccelerationHistory(t_prev - delay, self.accel_demand)
+        else:
+            t_prev = self.t_s
+        if t_s is None:
+            t_s = t_prev + self.position_dt_s
+        dt = t_s - t_prev
+        dt = POSITION_DT_MIN_S if dt < POSITION_DT_MIN_S else POSITION_DT_MAX_S if dt > POSITION_DT_MAX_S else dt
+        self.t_s = t_s
+        tau = t_s - delay  # when this sample was measured
+        hist = self.history
+        delayed = hist.increments(tau - dt, tau)
+        now = hist.increments(tau, t_s) if delay else None
+        ax, ay, az = self.accel_demand = self.position.command(pos, vel, ref, dt, delayed, delay, now)
+        if self.adapt_thrust:
+            self._refine_thrust_scale(dt)
+        mass = m.mass_kg * self.thrust_scale
         roll, pitch, thrust_n, axa, aya, aza = laws.thrust_attitude_from_acceleration(
-            ax, ay, az, ref.yaw, m.mass_kg, m.thrust_min_n, m.thrust_max_n, self.tilt_max_rad, self.tan_tilt_max,
-            self.m)
-        self.position.applied((axa, aya, aza))
+            ax, ay, az, ref.yaw, mass, m.thrust_min_n, m.thrust_max_n, self.tilt_max_rad, self.tan_tilt_max, mm)
+        applied = (axa, aya, aza)
+        self.position.applied(applied)
+        hist.record(t_s, applied)
         t = self._position_target  # one object, refilled: this runs on every position sample
         t.roll, t.pitch, t.yaw, t.thrust_n = roll, pitch, ref.yaw, thrust_n
         self.target = t
         return t
 
-    def update_attitude(self, att, rate):
-        """Attitude loop towards the last target (from update_position or set_target)."""
+    def _refine_thrust_scale(self, dt_s):
+        """If thrust T s (a + g)/g leaves an unmodelled vertical acceleration d = g (s r - 1) in
+        hover (r: true over assumed thrust per unit), then s / (1 + d / g) = 1 / r makes it
+        right, vertically and, as the whole thrust vector scales, horizontally. Low-passed
+        (THRUST_SCALE_TAU_S) so that the observer sees only a slow change, and bounded."""
+        mm = self.m
+        d = self.position.disturbance()[2]
+        s = self.thrust_scale
+        goal = s / mm.maximum(1.0 + d / laws.GRAVITY_M_S2, 0.2)
+        s = s + min(dt_s / THRUST_SCALE_TAU_S, 1.0) * (goal - s)
+        s = mm.clip(s, THRUST_SCALE_BOUNDS[0], THRUST_SCALE_BOUNDS[1])
+        # a non-finite estimate (a diverged batch member) leaves the scale where it was
+        self.thrust_scale = mm.where(mm.finite(s), s, self.thrust_scale)
+
+    def observe_attitude(self, att, t_s):
+        """An attitude sample of time t_s: from then on the applied acceleration is what the
+        commanded thrust makes along the measured body z axis (the position loop's own
+        command stands until then)."""
+        if self.history is None or not self.attitude_aided:
+            return
+        mm = self.m
+        cr, sr, cp, sp = mm.cos(att[0]), mm.sin(att[0]), mm.cos(att[1]), mm.sin(att[1])
+        cy, sy = mm.cos(att[2]), mm.sin(att[2])
+        a = self.target.thrust_n / (self.model.mass_kg * self.thrust_scale)
+        self.history.record(t_s, (a * (cr * sp * cy + sr * sy), a * (cr * sp * sy - sr * cy),
+                                  a * cr * cp - laws.GRAVITY_M_S2))
+
+    def update_attitude(self, att, rate, t_s=None):
+        """Attitude loop towards the last target (from update_position or set_target); t_s:
+        the sample's time, for the position loop's history (attitude_aided)."""
+        if t_s is not None:
+            self.observe_attitude(att, t_s)
         return self._torque(self.attitude.command(att, rate, self.target))
 
     def set_target(self, target):
@@ -373,13 +471,14 @@ class CascadeController:
 
     def vertical_disturbance(self):
         """The position law's estimate of the unmodelled vertical acceleration [m/s^2]."""
-        return self.position.vertical_disturbance()
+        return self.position.disturbance()[2]
 
     def internals(self):
         out = self.position.internals()
         out.update(self.attitude.internals())
+        out["thrust_scale"] = self.thrust_scale
         return out
 
 
-def make_controller(cfg, vehicle, position_dt_s, attitude_dt_s):
-    return CascadeController(cfg, vehicle, position_dt_s, attitude_dt_s)
+def make_controller(cfg, vehicle, position_dt_s, attitude_dt_s, measurement_delay_s=0.0, attitude_aided=True):
+    return CascadeController(cfg, vehicle, position_dt_s, attitude_dt_s, measurement_delay_s, attitude_aided)

@@ -36,11 +36,9 @@ SETTLED_M = 0.1
 GEOFENCE_ALT_MIN_M = 1.0  # once at the start point, below this is a breach
 SETTLE_MAX_S = 20.0
 RATE_LOOP_TIME_CONSTANT_S = 0.03  # rates interface: demand alpha becomes w_sp = w + tau alpha
-HOVER_REFINE_TAU_S = 2.0
 HOVER_REFINE_MIN_ALT_M = 0.5  # on the ground the observer sees the ground, not the thrust
 LOG_COLUMNS = ("t", "phase", "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw",
-               "x_ref", "y_ref", "z_ref", "roll_ref", "pitch_ref", "yaw_ref", "thrust_n", "thrust_norm",
-               "thrust_scale")
+               "x_ref", "y_ref", "z_ref", "roll_ref", "pitch_ref", "yaw_ref", "thrust_n", "thrust_norm")
 
 
 def stream_rates(setpoint):
@@ -148,7 +146,8 @@ class Flight:
         self.mass_kg = v.mass_kg
         self.torque_max = (math.sqrt(0.5) * v.thrust_coeff * v.arm_length_m * v.motor_max_rad_s ** 2,) * 2 + (
             v.moment_coeff * v.motor_max_rad_s ** 2,)
-        self.ctrl = make_controller(controller_cfg, v, 1.0 / POSITION_RATE_HZ, 1.0 / ATTITUDE_RATE_HZ)
+        self.ctrl = make_controller(controller_cfg, v, 1.0 / POSITION_RATE_HZ, 1.0 / ATTITUDE_RATE_HZ,
+                                    scenario.estimator.position_delay_s)
         self.hover_thrust = None
         self.phase = "takeoff"
         self.phase_start_ms = None
@@ -158,7 +157,6 @@ class Flight:
         self.start_pos = None
         self.ramp_from = None
         self.thrust_norm = 0.0
-        self.thrust_scale = 1.0
         self.latencies_ms = []
         self.setpoints_sent = 0
         self.attitude_samples = 0
@@ -302,8 +300,11 @@ class Flight:
                 raise Aborted("stopped by a signal: landing", land=True)
             if kind == "position":
                 self.on_position(now)
-            elif kind == "attitude" and self.args.setpoint != "attitude":
-                self.on_attitude()
+            elif kind == "attitude":
+                if self.args.setpoint == "attitude":  # the autopilot flies it; the history hears it
+                    self.ctrl.observe_attitude(tel.att, tel.att_time_ms / 1000.0)
+                else:
+                    self.on_attitude()
             if self.display is not None:
                 self.display.update(self, now)
 
@@ -355,14 +356,11 @@ class Flight:
             raise Aborted(breach, land=True)
         if self.last_pos_ms is not None and t_ms <= self.last_pos_ms:
             return  # a duplicate or out-of-order sample
-        period_ms = 1000.0 / POSITION_RATE_HZ
-        missed = 0 if self.last_pos_ms is None else min(max(round((t_ms - self.last_pos_ms) / period_ms) - 1, 0), 25)
         self.last_pos_ms = t_ms
         phase = self.phase
         ref = self.reference(t_ms)
-        target = self.ctrl.update_position(tel.pos, tel.vel, ref, missed=missed)
-        if tel.pos[2] > HOVER_REFINE_MIN_ALT_M:
-            self._refine_thrust_scale((missed + 1) / POSITION_RATE_HZ)
+        self.ctrl.adapt_thrust = tel.pos[2] > HOVER_REFINE_MIN_ALT_M
+        target = self.ctrl.update_position(tel.pos, tel.vel, ref, t_ms / 1000.0)  # dt from the timestamps
         self.thrust_norm = self._thrust_norm(target.thrust_n)
         if self.args.setpoint == "attitude":
             q = frames.quat_enu_flu_to_ned_frd(frames.euler_to_quat(target.roll, target.pitch, target.yaw))
@@ -377,7 +375,7 @@ class Flight:
         self._send_references(t_ms, ref, target)
         t_s = t_ms / 1000.0
         row = (t_s, phase) + tel.pos + tel.vel + tel.att + ref.pos + (
-            target.roll, target.pitch, target.yaw, target.thrust_n, self.thrust_norm, self.thrust_scale)
+            target.roll, target.pitch, target.yaw, target.thrust_n, self.thrust_norm)
         internals = self.ctrl.internals()
         self.log.write(list(row) + [float(v) for v in internals.values()])
         self.error_now_m = math.dist(ref.pos, tel.pos)
@@ -398,7 +396,7 @@ class Flight:
     def on_attitude(self):
         tel = self.tel
         self.attitude_samples += 1
-        torque = self.ctrl.update_attitude(tel.att, tel.rate)
+        torque = self.ctrl.update_attitude(tel.att, tel.rate, tel.att_time_ms / 1000.0)
         if self.args.setpoint == "torque":
             norm = frames.flu_to_frd(*(max(-1.0, min(1.0, tq / tm)) for tq, tm in zip(torque, self.torque_max)))
             if not all(map(math.isfinite, norm)):
@@ -416,23 +414,10 @@ class Flight:
         self.latencies_ms.append((time.monotonic() - tel.rx_wall) * 1000.0)
 
     def _thrust_norm(self, thrust_n):
-        """Newtons to PX4's normalized thrust: through the hover thrust (MPC_THR_HOVER), times
-        the scale refined in flight."""
-        norm = self.thrust_scale * thrust_n / (self.mass_kg * GRAVITY_M_S2) * self.hover_thrust
+        """Newtons to PX4's normalized thrust through the hover thrust (MPC_THR_HOVER); the
+        controller's thrust already carries its in-flight refinement (thrust_scale)."""
+        norm = thrust_n / (self.mass_kg * GRAVITY_M_S2) * self.hover_thrust
         return min(max(norm, 0.0), 1.0) if math.isfinite(norm) else self.hover_thrust
-
-    def _refine_thrust_scale(self, dt_s):
-        """Hover thrust refined from the observer (or integrator): if thrust t s (a + g)/g h
-        leaves an unmodelled vertical acceleration d = g (s r - 1) in hover (r: true over
-        assumed thrust per unit), then s / (1 + d / g) = 1 / r makes it right, vertically and,
-        as the whole thrust vector scales, horizontally. Low-passed (HOVER_REFINE_TAU_S) so
-        that the observer sees only a slow change, and bounded."""
-        d = self.ctrl.vertical_disturbance()
-        if not math.isfinite(d):
-            return
-        goal = self.thrust_scale / max(1.0 + d / GRAVITY_M_S2, 0.2)
-        self.thrust_scale += min(dt_s / HOVER_REFINE_TAU_S, 1.0) * (goal - self.thrust_scale)
-        self.thrust_scale = min(max(self.thrust_scale, 0.5), 2.0)
 
     # ------------------------------------------------------------------ the end
 
@@ -459,7 +444,7 @@ class Flight:
     def _log_passive(self, phase):
         tel = self.tel
         row = (tel.pos_time_ms / 1000.0, phase) + tel.pos + tel.vel + tel.att + self.start_point + (
-            math.nan, math.nan, self.yaw_ref, math.nan, math.nan, self.thrust_scale)
+            math.nan, math.nan, self.yaw_ref, math.nan, math.nan)
         self.log.write(list(row) + [math.nan] * len(self.ctrl.internals()))
 
     def hand_over(self):

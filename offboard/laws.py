@@ -63,6 +63,32 @@ def leso_predict(z, u_applied, c):
     return (z1 + c.dt_s * z2 + c.half_dt2 * acc, z2 + c.dt_s * acc, z3)
 
 
+def leso_gains(omega_o_rad_s, dt_s, m=ops):
+    """The gains (l1, l2, l3) of LesoCoefficients for a sample interval dt_s that changes
+    from sample to sample (a position loop on the measurements' own timestamps)."""
+    beta = m.exp(-omega_o_rad_s * dt_s)
+    one_minus = 1.0 - beta
+    return 1.0 - beta * beta * beta, 1.5 * one_minus * one_minus * (1.0 + beta) / dt_s, \
+        one_minus * one_minus * one_minus / (dt_s * dt_s)
+
+
+def leso_correct_with(z, y, gains):
+    """leso_correct with gains from leso_gains."""
+    z1, z2, z3 = z
+    l1, l2, l3 = gains
+    err = y - z1
+    return (z1 + l1 * err, z2 + l2 * err, z3 + l3 * err)
+
+
+def leso_advance(z, h_s, dv, dp, b0):
+    """Time update over h_s for any applied command u(t) over the span, given by its
+    increments (dv, dp) as offboard.prediction gives them (v and p of a double integrator
+    driven by u alone, from rest): eq. (10) integrated exactly with z3 held,
+    z1' = z2, z2' = z3 + b0 u."""
+    z1, z2, z3 = z
+    return (z1 + h_s * z2 + 0.5 * h_s * h_s * z3 + b0 * dp, z2 + h_s * z3 + b0 * dv, z3)
+
+
 def ladrc_command(z, ref, ref_dot, ref_ddot, omega_c_rad_s, b0):
     """LADRC control law, eqs. (17), (20), (22).
 
@@ -92,6 +118,18 @@ class CismCoefficients:
         self.inv_mu = 1.0 / mu
         self.sat_gain = k0 * mu + k      # k0 mu tanh(s/mu) + k tanh(s/mu), eqs. (44) and (33)
         self.sigma_gain = self.gain * mu
+
+
+CISM_RHO = 1.5  # eq. (39)'s margin rho, the paper's value
+
+
+def cism_switching_gain(disturbance_bound, rho=CISM_RHO):
+    """Eq. (39): the least switching gain k = rho + max|Delta| for a lumped disturbance
+    |Delta| <= disturbance_bound [rad/s^2] (the angular acceleration the model leaves out).
+    Then V = s^2/2 has V' = s (Delta - k tanh(s/mu)) (eqs. 34-37), and where |s| is well
+    outside the layer (tanh -> +-1) V' <= (|Delta| - k) |s| <= -rho |s| (eq. 38): s reaches
+    the layer in a finite time; at rest inside it, s = mu atanh(Delta / k) (eq. 34)."""
+    return rho + disturbance_bound
 
 
 def cism_command(sigma, err, err_dot, ref_ddot, c, m=ops):

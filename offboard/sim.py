@@ -55,10 +55,13 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
     compiled: step a batch's physics with numba when it is installed (same source).
     attitude_step_rad: (roll, pitch, yaw): fly the attitude loop alone, towards these
     references from the trajectory's step_time_s on (level before), the collective thrust
-    held at the model's hover thrust (the tuner's first stage, Section 5.1).
+    held at the model's hover thrust (the tuner's first stage, Section 5.1, and Fig. 5);
+    None: the scenario trajectory's attitude_step_rad, if it has one.
     log_effort: integrate the squared torque and acceleration demand (eq. 45's effort term;
     off by default: it is the tuner's, and it costs every attitude step).
     """
+    if attitude_step_rad is None:
+        attitude_step_rad = scenario.trajectory.attitude_step_rad
     batch = seeds is not None and not isinstance(seeds, (int, np.integer))
     if seeds is None:
         seeds = scenario.wind.seed
@@ -81,8 +84,8 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
     plant = Plant(scenario, plant_model, seeds, PLANT_DT_S, x, compiled=compiled)
     gps, imu = plant.gps, plant.imu
 
-    ctrl = make_controller(controller_cfg, scenario.vehicle,
-                           gps.period_steps * PLANT_DT_S, imu.period_steps * PLANT_DT_S)
+    ctrl = make_controller(controller_cfg, scenario.vehicle, gps.period_steps * PLANT_DT_S,
+                           imu.period_steps * PLANT_DT_S, scenario.estimator.position_delay_s)
     att0 = physics.euler_from_state(x)
     ctrl.reset((x[physics.PX], x[physics.PY], x[physics.PZ]), (like, like, like), att0)
 
@@ -101,35 +104,37 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
     attitude_dt_s = imu.period_steps * PLANT_DT_S
     torque_sq = accel_sq = 0.0 * like
     for i in range(steps + 1):
+        if plant.gps_due():  # the position loop on each GPS sample, at any rate (not only on IMU steps)
+            pos, vel = gps.sample()
+            t = plant.t_s
+            rp, rv, ra = traj.at(t)
+            if attitude_step_rad is None:
+                target = ctrl.update_position(pos, vel, Reference(rp, rv, ra, yaw0), t)
+                if log_effort:
+                    ax, ay, az = ctrl.accel_demand
+                    accel_sq = accel_sq + (ax * ax + ay * ay + az * az) * (gps_period * PLANT_DT_S)
+            else:
+                target = stepped if t >= step_time_s - 1e-9 else hover
+                ctrl.set_target(target)
+            values = (t, pos[0], pos[1], pos[2], vel[0], vel[1], vel[2]) + tuple(att) + (
+                rp[0], rp[1], rp[2], target.roll, target.pitch, target.yaw, target.thrust_n,
+                x[physics.PX], x[physics.PY], x[physics.PZ]) + physics.euler_from_state(x) + plant.wind.value
+            for name, value in zip(cols, values):
+                cols[name][row] = value
+            if log_internals:
+                for name, value in ctrl.internals().items():
+                    internals.setdefault(name, np.empty((rows, n) if batch else rows))[row] = value
+            row += 1
+            if i == steps:
+                break
         if plant.imu_due():
-            if plant.gps_due():
-                pos, vel = gps.sample()
-                t = plant.t_s
-                rp, rv, ra = traj.at(t)
-                if attitude_step_rad is None:
-                    target = ctrl.update_position(pos, vel, Reference(rp, rv, ra, yaw0))
-                    if log_effort:
-                        ax, ay, az = ctrl.accel_demand
-                        accel_sq = accel_sq + (ax * ax + ay * ay + az * az) * (gps_period * PLANT_DT_S)
-                else:
-                    target = stepped if t >= step_time_s - 1e-9 else hover
-                    ctrl.set_target(target)
-                values = (t, pos[0], pos[1], pos[2], vel[0], vel[1], vel[2]) + tuple(att) + (
-                    rp[0], rp[1], rp[2], target.roll, target.pitch, target.yaw, target.thrust_n,
-                    x[physics.PX], x[physics.PY], x[physics.PZ]) + physics.euler_from_state(x) + plant.wind.value
-                for name, value in zip(cols, values):
-                    cols[name][row] = value
-                if log_internals:
-                    for name, value in ctrl.internals().items():
-                        internals.setdefault(name, np.empty((rows, n) if batch else rows))[row] = value
-                row += 1
-                if i == steps:
-                    break
             att, rate = imu.sample(x)
-            torque = ctrl.update_attitude(att, rate)
+            torque = ctrl.update_attitude(att, rate, plant.t_s)
             if log_effort:
                 torque_sq = torque_sq + (torque[0] * torque[0] + torque[1] * torque[1] + torque[2] * torque[2]) * attitude_dt_s
             motor_cmd = physics.mix(ctrl.target.thrust_n, torque[0], torque[1], torque[2], autopilot_mixer_model)
+        elif i == steps:
+            break
         plant.advance(motor_cmd)
     return SimResult({k: v[:row] for k, v in cols.items()}, {k: v[:row] for k, v in internals.items()},
                      controller_cfg.name, scenario.name, seeds,

@@ -48,12 +48,14 @@ class Setpoint:
 
 
 class Autopilot:
-    def __init__(self, vehicle_cfg, params, gps_dt_s, imu_dt_s, controller="pid"):
+    def __init__(self, vehicle_cfg, params, gps_dt_s, imu_dt_s, controller="pid", gps_delay_s=0.0):
         from offboard.sim import vehicle_model
         self.model = vehicle_model(vehicle_cfg)
         self.params = params
         self.gps_dt_s, self.imu_dt_s = gps_dt_s, imu_dt_s
-        self.ctrl = make_controller(load_controller(controller), vehicle_cfg, gps_dt_s, imu_dt_s)
+        # PX4's EKF2 fuses the GPS at its delay and predicts to now for its own controllers:
+        # the onboard cascade compensates the same known delay (EKF2_GPS_DELAY)
+        self.ctrl = make_controller(load_controller(controller), vehicle_cfg, gps_dt_s, imu_dt_s, gps_delay_s)
         m = self.model
         self.thrust_max_n = m.thrust_max_n
         self.torque_max = (m.lever * m.speed2_max, m.lever * m.speed2_max, m.moment_coeff * m.speed2_max)
@@ -160,7 +162,8 @@ class Autopilot:
             if self._controller_fresh:
                 self.ctrl.reset(pos, vel, self.att)
                 self._controller_fresh = False
-            self.ctrl.update_position(pos, vel, ref)
+            self.ctrl.adapt_thrust = not self.landed  # as PX4's hover thrust estimator, in the air only
+            self.ctrl.update_position(pos, vel, ref, t)
             # the autopilot's thrust demand, normalized with MPC_THR_HOVER (see module doc)
             target = self.ctrl.target
             thrust_norm = target.thrust_n / (self.model.mass_kg * GRAVITY_M_S2) * self.params["MPC_THR_HOVER"]
@@ -229,7 +232,7 @@ class Autopilot:
             self.motor_cmd = idle if self.landed else self.motor_cmd
             return self.motor_cmd
         else:
-            torque = self.ctrl.update_attitude(att, rate)
+            torque = self.ctrl.update_attitude(att, rate, t)
             thrust_n = self.ctrl.target.thrust_n
         self.motor_cmd = physics.mix(thrust_n, torque[0], torque[1], torque[2], m)
         if not all(map(math.isfinite, self.motor_cmd)):

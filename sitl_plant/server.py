@@ -227,7 +227,7 @@ class Emulator:
         gps_dt = self.plant.gps.period_steps * PLANT_DT_S
         imu_dt = self.plant.imu.period_steps * PLANT_DT_S
         self.params = px4.Params(px4.param_table(model.hover_thrust_n / model.thrust_max_n, scenario))
-        self.ap = Autopilot(scenario.vehicle, self.params, gps_dt, imu_dt)
+        self.ap = Autopilot(scenario.vehicle, self.params, gps_dt, imu_dt, gps_delay_s=scenario.gps.delay_s)
         self.params.extend(px4.gain_param_table(self.ap.ctrl.cfg))  # the onboard gains, by PX4's names
         self.params.values["SIM_LOSS_PCT"] = float(loss_pct)
         self.params.values["SIM_LATENCY_MS"] = float(latency_ms)
@@ -273,15 +273,15 @@ class Emulator:
         p, a = self.plant, self.ap
         t = p.t_s
         fresh = ()
+        if p.gps_due():  # at any GPS rate, not only on IMU steps
+            pos, vel = p.gps.sample()
+            self.gps_valid = self.params["SIM_GPS_BLOCK"] == 0
+            if self.gps_valid:
+                self.est_pos, self.est_vel = pos, vel
+            a.on_gps(t, pos, vel, valid=self.gps_valid)
+            # no fix: no position estimate to publish (PX4 stops it), only the GPS status
+            fresh = SAMPLE_STREAMS["gps"] if self.gps_valid else ("GPS_RAW_INT",)
         if p.imu_due():
-            if p.gps_due():
-                pos, vel = p.gps.sample()
-                self.gps_valid = self.params["SIM_GPS_BLOCK"] == 0
-                if self.gps_valid:
-                    self.est_pos, self.est_vel = pos, vel
-                a.on_gps(t, pos, vel, valid=self.gps_valid)
-                # no fix: no position estimate to publish (PX4 stops it), only the GPS status
-                fresh = SAMPLE_STREAMS["gps"] if self.gps_valid else ("GPS_RAW_INT",)
             self.att, self.rate = p.imu.sample(p.x)
             self._update_specific_force()
             a.on_imu(t, self.att, self.rate)

@@ -25,26 +25,27 @@ CONTROLLERS = ("ladrc-cism", "ladrc", "pid")
 TRACKING_E_MSE_XY_M = 0.2
 TRACKING_E_MAX_XY_M = 0.5
 
-# Bounds on the true e_mse / e_max, about 2x the larger of what calm and gusty measured
-# (seed 1; measured values e_max / e_mse in the comments), and all below the tracking limits.
+# Bounds on the true e_mse / e_max, 2x the larger of what calm and gusty measured, rounded
+# up (seed 1; measured values e_max / e_mse in the comments, with the GPS delay compensated
+# and the hover thrust refined in flight), and all below the tracking limits.
 BOUNDS = {
     "ladrc-cism": {
-        # calm   x .109/.040  y .059/.019  z .028/.010  roll .095/.027  pitch .181/.029  yaw .007/.0012
-        # gusty  x .112/.044  y .068/.026  z .048/.013  roll .094/.027  pitch .181/.029  yaw .007/.0013
-        "e_mse": {"x": 0.09, "y": 0.052, "z": 0.026, "roll": 0.055, "pitch": 0.06, "yaw": 0.0026},
-        "e_max": {"x": 0.23, "y": 0.14, "z": 0.096, "roll": 0.19, "pitch": 0.36, "yaw": 0.014},
+        # calm   x .111/.0251  y .062/.0145  z .027/.0097  roll .123/.0358  pitch .181/.0363  yaw .009/.0016
+        # gusty  x .111/.0347  y .071/.0227  z .041/.0141  roll .124/.0358  pitch .181/.0363  yaw .009/.0017
+        "e_mse": {"x": 0.07, "y": 0.046, "z": 0.029, "roll": 0.072, "pitch": 0.073, "yaw": 0.0035},
+        "e_max": {"x": 0.23, "y": 0.15, "z": 0.082, "roll": 0.25, "pitch": 0.37, "yaw": 0.018},
     },
     "ladrc": {
-        # calm   x .098/.039  y .053/.019  z .027/.0094  roll .117/.034  pitch .182/.032  yaw .011/.0036
-        # gusty  x .105/.042  y .063/.025  z .043/.012   roll .116/.034  pitch .182/.032  yaw .013/.0038
-        "e_mse": {"x": 0.084, "y": 0.05, "z": 0.024, "roll": 0.068, "pitch": 0.064, "yaw": 0.0076},
-        "e_max": {"x": 0.21, "y": 0.13, "z": 0.086, "roll": 0.24, "pitch": 0.37, "yaw": 0.026},
+        # calm   x .106/.0238  y .060/.0148  z .034/.0116  roll .174/.0521  pitch .182/.0477  yaw .024/.0092
+        # gusty  x .107/.0325  y .066/.0216  z .045/.0149  roll .173/.0520  pitch .182/.0478  yaw .023/.0092
+        "e_mse": {"x": 0.066, "y": 0.044, "z": 0.03, "roll": 0.11, "pitch": 0.096, "yaw": 0.019},
+        "e_max": {"x": 0.22, "y": 0.14, "z": 0.091, "roll": 0.35, "pitch": 0.37, "yaw": 0.048},
     },
     "pid": {
-        # calm   x .072/.033  y .033/.012  z .014/.0073  roll .244/.074  pitch .401/.082  yaw .057/.0097
-        # gusty  x .071/.025  y .033/.017  z .019/.0081  roll .246/.074  pitch .401/.082  yaw .057/.0097
-        "e_mse": {"x": 0.066, "y": 0.034, "z": 0.017, "roll": 0.15, "pitch": 0.17, "yaw": 0.02},
-        "e_max": {"x": 0.15, "y": 0.07, "z": 0.04, "roll": 0.5, "pitch": 0.8, "yaw": 0.12},
+        # calm   x .075/.0210  y .041/.0125  z .019/.0087  roll .291/.0874  pitch .404/.0941  yaw .055/.0187
+        # gusty  x .080/.0345  y .066/.0275  z .028/.0110  roll .291/.0875  pitch .404/.0943  yaw .055/.0188
+        "e_mse": {"x": 0.069, "y": 0.056, "z": 0.023, "roll": 0.18, "pitch": 0.19, "yaw": 0.038},
+        "e_max": {"x": 0.17, "y": 0.14, "z": 0.057, "roll": 0.59, "pitch": 0.81, "yaw": 0.12},
     },
 }
 

@@ -1,0 +1,78 @@
+"""Delay compensation: an estimate made at a measurement's time, predicted to now.
+
+A position sample measured at tau reaches the position loop at t > tau (a GPS is 0.05-0.3 s
+late). The laws estimate the state at tau, where the measurement belongs, and predict it to
+t with the accelerations applied over [tau, t]: what a delayed-fusion estimator does (PX4's
+EKF2 fuses GPS at its delayed time horizon and predicts to now with the IMU). The applied
+acceleration is kept as a piecewise-constant history: the position loop records the
+acceleration it commands, and each attitude sample may replace it from its own time on with
+the acceleration that the measured attitude and the commanded thrust give (the attitude loop
+is not instant: the measured tilt is what the vehicle does).
+
+Over [t0, t1] with h = t1 - t0 and the acceleration a(t) of the history, a double
+integrator goes
+
+    v(t1) = v(t0) + A1(t1) - A1(t0)
+    p(t1) = p(t0) + h v(t0) + A2(t1) - A2(t0) - h A1(t0)
+
+with A1 = integral of a and A2 = integral of A1, both kept cumulative at each record, so a
+prediction costs one search of the history and no loop over it. Values are per axis, floats
+or arrays (N,) of a batch that shares one clock.
+"""
+from bisect import bisect_right
+
+PRUNE_RECORDS = 512  # drop records that no query can reach once this many have piled up
+
+
+class AccelerationHistory:
+    """Piecewise-constant applied acceleration (ENU, m/s^2), from its record times on."""
+
+    def __init__(self, t_s, acc):
+        zero = 0.0 * acc[0]
+        self.times = [t_s]
+        self.acc = [tuple(acc)]
+        self.a1 = [(zero, zero, zero)]
+        self.a2 = [(zero, zero, zero)]
+        self.first = 0  # the oldest record a query may still need
+
+    def record(self, t_s, acc):
+        """acc applies from t_s on. A record at the last record's time replaces it; an older
+        one (out of order) is ignored: the history only moves forward."""
+        t_last = self.times[-1]
+        if t_s < t_last:
+            return
+        if t_s == t_last:
+            self.acc[-1] = tuple(acc)
+            return
+        h = t_s - t_last
+        a, a1, a2 = self.acc[-1], self.a1[-1], self.a2[-1]
+        half_h2 = 0.5 * h * h
+        self.times.append(t_s)
+        self.acc.append(tuple(acc))
+        self.a1.append((a1[0] + h * a[0], a1[1] + h * a[1], a1[2] + h * a[2]))
+        self.a2.append((a2[0] + h * a1[0] + half_h2 * a[0], a2[1] + h * a1[1] + half_h2 * a[1],
+                        a2[2] + h * a1[2] + half_h2 * a[2]))
+
+    def _integrals_at(self, t_s):
+        """(A1, A2) at t_s, inside the segment that holds it (before the first: the first)."""
+        k = max(bisect_right(self.times, t_s, lo=self.first) - 1, self.first)
+        s = t_s - self.times[k]
+        a, a1, a2 = self.acc[k], self.a1[k], self.a2[k]
+        half_s2 = 0.5 * s * s
+        return k, (a1[0] + s * a[0], a1[1] + s * a[1], a1[2] + s * a[2]), (
+            a2[0] + s * a1[0] + half_s2 * a[0], a2[1] + s * a1[1] + half_s2 * a[1], a2[2] + s * a1[2] + half_s2 * a[2])
+
+    def increments(self, t0_s, t1_s):
+        """(dv, dp) per axis over [t0, t1]: v(t1) = v(t0) + dv, p(t1) = p(t0) + h v(t0) + dp,
+        for the history's acceleration alone. Queries move forward: records before t0 are
+        released."""
+        k0, a1_0, a2_0 = self._integrals_at(t0_s)
+        _, a1_1, a2_1 = self._integrals_at(t1_s)
+        h = t1_s - t0_s
+        self.first = k0
+        if k0 > PRUNE_RECORDS:
+            for seq in (self.times, self.acc, self.a1, self.a2):
+                del seq[:k0]
+            self.first = 0
+        return ((a1_1[0] - a1_0[0], a1_1[1] - a1_0[1], a1_1[2] - a1_0[2]),
+                (a2_1[0] - a2_0[0] - h * a1_0[0], a2_1[1] - a2_0[1] - h * a1_0[1], a2_1[2] - a2_0[2] - h * a1_0[2]))

@@ -1,0 +1,133 @@
+"""Estimation that knows time: the position loop on each sample's own timestamp, the known
+measurement delay compensated by prediction (offboard.prediction), and the hover thrust
+refined inside the controller, so that sim, tune, sweep and fly fly the same thing."""
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from offboard import laws
+from offboard.config import apply_overrides, load_controller, load_scenario
+from offboard.controllers import Reference, make_controller
+from offboard.metrics import axis_metrics
+from offboard.prediction import PRUNE_RECORDS, AccelerationHistory
+from offboard.sim import simulate
+
+
+def _double_integrator(p, v, segments):
+    """Exact p, v after piecewise-constant accelerations [(a, duration), ...]."""
+    for a, h in segments:
+        p, v = p + v * h + 0.5 * a * h * h, v + a * h
+    return p, v
+
+
+def test_history_increments_are_the_exact_double_integral():
+    hist = AccelerationHistory(0.0, (1.0, -2.0, 0.5))
+    hist.record(0.3, (-1.0, 0.0, 2.0))
+    hist.record(0.35, (4.0, 1.0, -3.0))
+    hist.record(0.35, (2.0, 1.0, -3.0))   # the same time: replaces
+    hist.record(0.2, (99.0, 99.0, 99.0))  # out of order: ignored
+    # [0.1, 0.5]: 0.2 s of the first, 0.05 of the second, 0.15 of the third (held past its record)
+    dv, dp = hist.increments(0.1, 0.5)
+    for axis, accs in enumerate(((1.0, -1.0, 2.0), (-2.0, 0.0, 1.0), (0.5, 2.0, -3.0))):
+        p, v = _double_integrator(0.0, 0.0, list(zip(accs, (0.2, 0.05, 0.15))))
+        assert dv[axis] == pytest.approx(v, abs=1e-12)
+        assert dp[axis] == pytest.approx(p, abs=1e-12)
+
+
+def test_history_prunes_what_no_query_reaches_and_stays_exact():
+    hist = AccelerationHistory(0.0, (0.0, 0.0, 0.0))
+    for k in range(1, 3 * PRUNE_RECORDS):
+        hist.record(0.01 * k, (math.sin(k), 0.0, 0.0))
+        if k % 7 == 0 and k >= 10:
+            dv, dp = hist.increments(0.01 * k - 0.1, 0.01 * k)
+            segments = [(math.sin(j), 0.01) for j in range(k - 10, k)]
+            p, v = _double_integrator(0.0, 0.0, segments)
+            assert dv[0] == pytest.approx(v, abs=1e-9) and dp[0] == pytest.approx(p, abs=1e-9)
+    assert len(hist.times) <= PRUNE_RECORDS + 20
+
+
+def test_leso_with_known_delay_predicts_the_present_exactly():
+    """A double integrator with a constant disturbance, measured 0.2 s late at 20 Hz: once the
+    observer has converged, its state predicted to now is the present state (the model is
+    exact, so is the prediction), though every measurement is 0.2 s old."""
+    cfg = load_controller("ladrc-cism")
+    scenario = load_scenario("paper-lissajous-calm")
+    ctrl = make_controller(cfg, scenario.vehicle, 0.05, 0.004, measurement_delay_s=0.2, attitude_aided=False)
+    ctrl.adapt_thrust = False
+    ctrl.reset((0.0, 0.0, 5.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    d = (0.3, -0.2, 0.1)                     # constant disturbance [m/s^2]
+    dt = 0.05
+    p, v = [0.0, 0.0, 5.0], [0.0, 0.0, 0.0]
+    past = [(tuple(p), tuple(v))] * 5        # the states of the last 0.2 s, and now
+    ref = Reference((1.0, -1.0, 6.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0)
+    for k in range(400):
+        t = k * dt
+        pos_meas, vel_meas = past[-5]          # the state of t - 0.2 s
+        ctrl.update_position(pos_meas, vel_meas, ref, t)
+        a = ctrl.accel_demand                 # unsaturated here: applied as commanded
+        for i in range(3):
+            p[i], v[i] = _double_integrator(p[i], v[i], [(a[i] + d[i], dt)])
+        past.append((tuple(p), tuple(v)))
+        if k > 300:  # the state the law acted on is the true state of its own time
+            true_p, true_v = past[-2]
+            for i in range(3):
+                assert ctrl.position.z_now[i][0] == pytest.approx(true_p[i], abs=1e-6)
+                assert ctrl.position.z_now[i][1] == pytest.approx(true_v[i], abs=1e-6)
+                assert ctrl.position.z_now[i][2] == pytest.approx(d[i], abs=1e-6)
+    assert p == pytest.approx([1.0, -1.0, 6.0], abs=1e-4)
+
+
+def _delayed(scenario, delay_s, rate_hz=None, compensated=True):
+    gps = dataclasses.replace(scenario.gps, delay_s=delay_s, rate_hz=rate_hz or scenario.gps.rate_hz)
+    est = dataclasses.replace(scenario.estimator, position_delay_s=delay_s if compensated else 0.0)
+    return dataclasses.replace(scenario, gps=gps, estimator=est)
+
+
+@pytest.mark.parametrize("controller", ["ladrc-cism", "pid"])
+def test_a_late_gps_breaks_the_loop_unless_its_delay_is_compensated(controller):
+    """0.3 s of GPS delay: uncompensated, the shipped gains lose the Lissajous (measured
+    ladrc-cism and pid both over 1 m); compensated, they track it (PID gets the same
+    prediction, as EKF2 gives PX4's own PID)."""
+    scenario, cfg = load_scenario("paper-lissajous"), load_controller(controller)
+    with np.errstate(all="ignore"):
+        late = axis_metrics(simulate(_delayed(scenario, 0.3, compensated=False), cfg).columns, truth=True)
+    kept = axis_metrics(simulate(_delayed(scenario, 0.3), cfg).columns, truth=True)
+    worst_late = max(late[a]["e_max"] if math.isfinite(late[a]["e_max"]) else math.inf for a in "xyz")
+    assert worst_late > 0.5
+    assert all(kept[a]["e_mse"] < 0.1 and kept[a]["e_max"] < 0.35 for a in "xyz"), kept
+
+
+@pytest.mark.parametrize("rate_hz", [5, 10, 20, 100])
+def test_the_position_loop_runs_at_any_gps_rate(rate_hz):
+    """dt comes from the samples' times: the same gains track at 5 to 100 Hz."""
+    scenario, cfg = load_scenario("paper-lissajous-calm"), load_controller("ladrc-cism")
+    m = axis_metrics(simulate(_delayed(scenario, 0.1, rate_hz=rate_hz), cfg).columns, truth=True)
+    bound = 0.06 if rate_hz >= 20 else 0.15
+    assert all(m[a]["e_mse"] < bound for a in "xyz"), (rate_hz, m)
+
+
+def test_a_duplicate_or_late_timestamp_cannot_make_the_state_jump():
+    cfg = load_controller("ladrc-cism")
+    vehicle = load_scenario("paper-lissajous").vehicle
+    ctrl = make_controller(cfg, vehicle, 0.02, 0.004, measurement_delay_s=0.1)
+    ctrl.reset((0.0, 0.0, 5.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    ref = Reference((0.0, 0.0, 5.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0)
+    for t in (0.0, 0.02, 0.02, 0.04, 30.0, 30.02):   # a repeat, then a 30 s gap
+        target = ctrl.update_position((0.0, 0.0, 5.0), (0.0, 0.0, 0.0), ref, t)
+        assert all(map(math.isfinite, (target.roll, target.pitch, target.thrust_n)))
+        assert abs(target.roll) < 1e-6 and abs(target.pitch) < 1e-6
+        assert target.thrust_n == pytest.approx(vehicle.mass_kg * laws.GRAVITY_M_S2, rel=1e-6)
+
+
+@pytest.mark.parametrize("mass_scale", [0.7, 1.3])
+def test_sim_refines_the_hover_thrust_as_fly_does(mass_scale):
+    """The refinement lives in the controller: in `sim` the thrust scale converges to the
+    plant's mass over the model's, and tracking holds."""
+    scenario, cfg = load_scenario("paper-lissajous-calm"), load_controller("ladrc-cism")
+    plant = apply_overrides(scenario.plant, {"mass_kg": scenario.vehicle.mass_kg * mass_scale}, scenario.path)
+    result = simulate(dataclasses.replace(scenario, plant=plant), cfg)
+    assert result.internals["thrust_scale"][-1] == pytest.approx(mass_scale, rel=0.02)
+    m = axis_metrics({k: v[len(v) // 2:] for k, v in result.columns.items()}, truth=True)
+    assert all(m[a]["e_mse"] < 0.05 for a in "xyz"), m
