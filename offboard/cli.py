@@ -12,7 +12,7 @@ import numpy as np
 
 from offboard import metrics
 from offboard.arguments import EXIT_BAD_INPUT, OneLineParser, non_negative, positive, positive_int, seed, signing_key
-from offboard.config import ConfigError, load_controller, load_scenario
+from offboard.config import PLANT_RATE_HZ, ConfigError, load_controller, load_scenario
 from offboard.logfile import LogError, write_sim_log
 
 
@@ -79,6 +79,8 @@ def build_parser():
     w.add_argument("--mass-scale", type=positive, nargs="+", default=[0.7, 1.0, 1.3], metavar="K",
                    help="plant mass as a share of the model's (the controller knows the model)")
     w.add_argument("--gps-delay-s", type=non_negative, nargs="+", default=[0.05, 0.1, 0.2], metavar="S")
+    w.add_argument("--gps-rate-hz", type=positive, nargs="+", metavar="R",
+                   help="GPS rates (each must divide the 1000 Hz plant rate; default: the scenario's)")
     w.add_argument("--seeds", type=positive_int, default=3, help="flights per cell, seeds 1..N")
     w.add_argument("--broken-m", type=positive, default=2.0, help="a cell breaks when a flight's error exceeds this")
     w.add_argument("--out", default="runs/sweep", help="directory for sweep.csv and the heatmaps")
@@ -115,6 +117,12 @@ def cmd_sim(args):
         print("eq. (46), measured (what the controller received) | true:")
         true_entry = dict(entry, controller="true", axes=truth)
         print(metrics.format_table([dict(entry, controller="measured"), true_entry]))
+        if "cism_in_layer" in result.internals:
+            inside = {a: 100.0 * float(np.mean(np.abs(result.internals[f"cism_{a}_surface"]) < g["mu"]))
+                      for a, g in controller.attitude.items()}
+            print(f"CISM: {100.0 * float(np.mean(result.internals['cism_in_layer'])):.1f}% of samples inside the "
+                  f"boundary layer |s| < mu on some axis (cism_in_layer); per axis "
+                  + ", ".join(f"{a} {v:.1f}%" for a, v in inside.items()))
         if args.log:
             print(f"log: {args.log}")
     if not finite:
@@ -125,6 +133,9 @@ def cmd_sim(args):
 
 def cmd_fly(args):
     scenario = load_scenario(args.scenario)
+    if scenario.trajectory.attitude_step_rad is not None:
+        raise ConfigError(f"{scenario.path}: attitude steps (trajectory.attitude_step_rad) are flown by `offboard sim` "
+                          "only: a mission needs a position reference")
     controller = load_controller(args.controller)
     from offboard.fly import fly
     from offboard.link import LinkError
@@ -261,8 +272,12 @@ def cmd_sweep(args):
     for delay in args.gps_delay_s:
         if delay > 2.0:
             raise ConfigError(f"--gps-delay-s {delay:g}: at most 2 s")
+    for rate in args.gps_rate_hz or ():
+        steps = PLANT_RATE_HZ / rate
+        if rate > PLANT_RATE_HZ or abs(steps - round(steps)) > 1e-9:
+            raise ConfigError(f"--gps-rate-hz {rate:g}: must divide {PLANT_RATE_HZ:g} Hz (the plant rate)")
     rows = sweep(controllers, scenario, args.gust_m_s, args.mass_scale, args.gps_delay_s,
-                 range(1, args.seeds + 1), args.broken_m, Progress("cell e_mse"))
+                 range(1, args.seeds + 1), args.broken_m, Progress("cell e_mse"), rates=args.gps_rate_hz)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "sweep.csv", "w", newline="") as f:
@@ -271,10 +286,11 @@ def cmd_sweep(args):
         writer.writerows(rows)
     print(f"{scenario.name}: 3D true e_mse [m], mean over seeds 1-{args.seeds}; 'broke' = diverged or an error over "
           f"{args.broken_m:g} m")
-    print(f"{'controller':<14}{'gust m/s':>9}{'mass':>6}{'delay s':>8}{'e_mse':>9}{'± std':>8}{'e_max':>8}")
+    print(f"{'controller':<14}{'gust m/s':>9}{'mass':>6}{'delay s':>8}{'gps Hz':>7}{'e_mse':>9}{'± std':>8}{'e_max':>8}")
     for r in rows:
         e = "broke" if r["broken"] else f"{r['e_mse_xyz_m']:.4f}"
-        print(f"{r['controller'][:13]:<14}{r['gust_max_m_s']:>9g}{r['mass_scale']:>6g}{r['gps_delay_s']:>8g}{e:>9}"
+        print(f"{r['controller'][:13]:<14}{r['gust_max_m_s']:>9g}{r['mass_scale']:>6g}{r['gps_delay_s']:>8g}"
+              f"{r['gps_rate_hz']:>7g}{e:>9}"
               f"{r['e_mse_xyz_std_m']:>8.4f}{r['e_max_m']:>8.3f}")
     print(f"table: {out / 'sweep.csv'}")
     try:

@@ -92,8 +92,8 @@ def plot_iteration_curves(runs, path):
 
 
 def plot_sweep(rows, out_dir):
-    """One heatmap figure per controller: a panel per gust strength, mass scale against GPS
-    delay, colour the 3D true e_mse on one log scale for all; broken cells crossed out."""
+    """One heatmap figure per controller: a panel per gust strength (columns) and GPS rate
+    (rows), mass scale against GPS delay, colour the 3D true e_mse on one log scale for all; broken cells crossed out."""
     from matplotlib.colors import LogNorm
     plt = _pyplot()
     out = Path(out_dir)
@@ -104,26 +104,29 @@ def plot_sweep(rows, out_dir):
     finite = [r["e_mse_xyz_m"] for r in rows if np.isfinite(r["e_mse_xyz_m"])] or [1.0]
     norm = LogNorm(vmin=max(min(finite), 1e-3), vmax=max(max(finite), 2 * max(min(finite), 1e-3)))
     written = []
+    rates = sorted({r.get("gps_rate_hz") for r in rows}, key=lambda v: (v is None, v))
     for controller in dict.fromkeys(r["controller"] for r in rows):
-        fig, axes = plt.subplots(1, len(gusts), figsize=(3.2 * len(gusts) + 1.2, 3.4), squeeze=False)
-        for ax, gust in zip(axes[0], gusts):
-            grid = np.full((len(masses), len(delays)), np.nan)
-            for r in rows:
-                if r["controller"] == controller and r["gust_max_m_s"] == gust:
-                    i, j = masses.index(r["mass_scale"]), delays.index(r["gps_delay_s"])
-                    grid[i, j] = r["e_mse_xyz_m"]
-                    text = "broke" if r["broken"] else f"{r['e_mse_xyz_m']:.3f}"
-                    ax.text(j, i, text, ha="center", va="center", fontsize=8,
-                            color="white" if r["broken"] else "black")
-                    if r["broken"]:
-                        ax.plot([j - 0.5, j + 0.5], [i - 0.5, i + 0.5], "w-", linewidth=0.8)
-            image = ax.imshow(np.where(np.isfinite(grid), grid, norm.vmax), norm=norm, cmap="viridis_r",
-                              origin="lower", aspect="auto")
-            ax.set_xticks(range(len(delays)), [f"{d:g}" for d in delays])
-            ax.set_yticks(range(len(masses)), [f"{m:g}" for m in masses])
-            ax.set_xlabel("GPS delay [s]")
-            ax.set_title(f"gusts up to {gust:g} m/s", fontsize=10)
-        axes[0][0].set_ylabel("plant mass / model mass")
+        fig, axes = plt.subplots(len(rates), len(gusts), figsize=(3.2 * len(gusts) + 1.2, 3.4 * len(rates)),
+                                 squeeze=False)
+        for row_axes, rate in zip(axes, rates):
+            for ax, gust in zip(row_axes, gusts):
+                grid = np.full((len(masses), len(delays)), np.nan)
+                for r in rows:
+                    if r["controller"] == controller and r["gust_max_m_s"] == gust and r.get("gps_rate_hz") == rate:
+                        i, j = masses.index(r["mass_scale"]), delays.index(r["gps_delay_s"])
+                        grid[i, j] = r["e_mse_xyz_m"]
+                        text = "broke" if r["broken"] else f"{r['e_mse_xyz_m']:.3f}"
+                        ax.text(j, i, text, ha="center", va="center", fontsize=8,
+                                color="white" if r["broken"] else "black")
+                        if r["broken"]:
+                            ax.plot([j - 0.5, j + 0.5], [i - 0.5, i + 0.5], "w-", linewidth=0.8)
+                image = ax.imshow(np.where(np.isfinite(grid), grid, norm.vmax), norm=norm, cmap="viridis_r",
+                                  origin="lower", aspect="auto")
+                ax.set_xticks(range(len(delays)), [f"{d:g}" for d in delays])
+                ax.set_yticks(range(len(masses)), [f"{m:g}" for m in masses])
+                ax.set_xlabel("GPS delay [s]")
+                ax.set_title(f"gusts up to {gust:g} m/s" + (f", GPS {rate:g} Hz" if rate else ""), fontsize=10)
+            row_axes[0].set_ylabel("plant mass / model mass")
         fig.colorbar(image, ax=list(axes[0]), label="3D true e_mse [m]")
         fig.suptitle(f"{controller}: robustness sweep", fontsize=11)
         path = out / f"sweep-{controller.replace('/', '_')}.png"

@@ -1,6 +1,6 @@
 """`offboard sweep`: where each controller holds up and where it breaks.
 
-A grid of gust strength x mass mismatch x GPS delay around a scenario; each cell flown by
+A grid of gust strength x mass mismatch x GPS delay x GPS rate around a scenario; each cell flown by
 each controller over the same seeds (one batch per cell), scored on the true position.
 A cell breaks when a flight's state leaves the finite or its position error exceeds
 `broken_m`.
@@ -13,20 +13,23 @@ from offboard import metrics
 from offboard.config import apply_overrides
 from offboard.sim import simulate
 
-COLUMNS = ("controller", "gust_max_m_s", "mass_scale", "gps_delay_s", "seeds", "e_mse_xyz_m", "e_mse_xyz_std_m",
+COLUMNS = ("controller", "gust_max_m_s", "mass_scale", "gps_delay_s", "gps_rate_hz", "seeds", "e_mse_xyz_m", "e_mse_xyz_std_m",
            "e_max_m", "broken")
 
 
-def cell_scenario(scenario, gust_max_m_s, mass_scale, gps_delay_s):
-    """The scenario with its gusts, plant mass (a share of the model's) and GPS delay
-    replaced; the turbulence intensity keeps its share of the gust bound."""
+def cell_scenario(scenario, gust_max_m_s, mass_scale, gps_delay_s, gps_rate_hz=None):
+    """The scenario with its gusts, plant mass (a share of the model's), GPS delay and rate
+    (None: the scenario's) replaced; the turbulence intensity keeps its share of the gust
+    bound. The companion is told the cell's delay, as a user sets the delay of the GPS they
+    fly (the estimator's position_delay_s)."""
     wind = scenario.wind
     intensity = wind.turbulence_intensity_m_s * gust_max_m_s / wind.gust_max_m_s if wind.gust_max_m_s \
         else gust_max_m_s / 4.0
     wind = dataclasses.replace(wind, gust_max_m_s=gust_max_m_s, turbulence_intensity_m_s=intensity)
     plant = apply_overrides(scenario.plant, {"mass_kg": scenario.vehicle.mass_kg * mass_scale}, scenario.path)
-    return dataclasses.replace(scenario, wind=wind, plant=plant,
-                               gps=dataclasses.replace(scenario.gps, delay_s=gps_delay_s))
+    gps = dataclasses.replace(scenario.gps, delay_s=gps_delay_s, rate_hz=gps_rate_hz or scenario.gps.rate_hz)
+    return dataclasses.replace(scenario, wind=wind, plant=plant, gps=gps,
+                               estimator=dataclasses.replace(scenario.estimator, position_delay_s=gps_delay_s))
 
 
 def score_cell(result, broken_m):
@@ -38,16 +41,18 @@ def score_cell(result, broken_m):
     return float(np.mean(xyz)), float(np.std(xyz)), float(np.max(e_max)), broken
 
 
-def sweep(controllers, scenario, gusts, mass_scales, delays, seeds, broken_m=2.0, progress=None):
-    """Rows (dicts by COLUMNS) for every controller ((label, config) pairs) and cell."""
+def sweep(controllers, scenario, gusts, mass_scales, delays, seeds, broken_m=2.0, progress=None, rates=None):
+    """Rows (dicts by COLUMNS) for every controller ((label, config) pairs) and cell;
+    rates: GPS rates [Hz] (None: the scenario's)."""
     rows = []
-    cells = [(g, m, d) for g in gusts for m in mass_scales for d in delays]
+    rates = rates or [scenario.gps.rate_hz]
+    cells = [(g, m, d, r) for g in gusts for m in mass_scales for d in delays for r in rates]
     for label, cfg in controllers:
-        for k, (g, m, d) in enumerate(cells):
+        for k, (g, m, d, r) in enumerate(cells):
             with np.errstate(all="ignore"):
-                result = simulate(cell_scenario(scenario, g, m, d), cfg, seeds=list(seeds), log_internals=False)
+                result = simulate(cell_scenario(scenario, g, m, d, r), cfg, seeds=list(seeds), log_internals=False)
             mean, std, worst, broken = score_cell(result, broken_m)
-            rows.append(dict(zip(COLUMNS, (label, g, m, d, len(seeds), mean, std, worst, broken))))
+            rows.append(dict(zip(COLUMNS, (label, g, m, d, r, len(seeds), mean, std, worst, broken))))
             if progress:
                 progress(label, k + 1, len(cells), mean)
     return rows
