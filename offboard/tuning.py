@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from offboard import metrics
+from offboard import laws, metrics
 from offboard.config import config_label, controller_from_gains
 from offboard.sim import simulate
 
@@ -57,9 +57,18 @@ class GainSpace:
 
     def __init__(self, base_cfg, loop=None):
         self.base = base_cfg
-        self.dims = [d for d in SPACES[base_cfg.name] if loop is None or d[0] == loop]
+        self.dims = [self._with_eq39(d) for d in SPACES[base_cfg.name] if loop is None or d[0] == loop]
         self.lower = np.log([d[3] for d in self.dims])
         self.upper = np.log([d[4] for d in self.dims])
+
+    def _with_eq39(self, dim):
+        """A CISM switching gain k stays at or above eq. (39)'s rho + bound where the start
+        config states a lumped-disturbance bound for its axes."""
+        loop, axes, field, lo, hi = dim
+        if field == "k" and loop == "attitude":
+            bound = max(self.base.attitude[a].get("disturbance_bound_rad_s2", 0.0) for a in axes)
+            lo = min(max(lo, laws.cism_switching_gain(bound)) if bound else lo, hi)
+        return loop, axes, field, lo, hi
 
     @property
     def size(self):

@@ -157,6 +157,18 @@ def test_controller_unknown_key(tmp_path):
     assert "attitude.yaw.omega_o_rad_s" in message
 
 
+def test_cism_switching_gain_below_eq39_is_refused(tmp_path):
+    """A CISM axis stating its lumped-disturbance bound must satisfy k >= 1.5 + bound."""
+    data = _shipped("controllers", "ladrc-cism")
+    data["attitude"]["roll"]["disturbance_bound_rad_s2"] = 50.0
+    data["attitude"]["roll"]["k"] = 51.4
+    message = _error(load_controller, _write(tmp_path, "weak.yaml", data))
+    assert "attitude.roll.k" in message and "eq. (39)" in message
+    data["attitude"]["roll"]["k"] = 51.5
+    cfg = load_controller(str(_write(tmp_path, "ok.yaml", data)))
+    assert cfg.attitude["roll"]["disturbance_bound_rad_s2"] == 50.0
+
+
 @pytest.mark.parametrize("value", [-5, 0])
 def test_controller_bandwidth_must_be_positive(tmp_path, value):
     data = _shipped("controllers", "ladrc-cism")

@@ -308,6 +308,44 @@ def test_cism_rejects_constant_disturbance_without_chattering():
     assert es[-1] == pytest.approx(e_ss, rel=1e-6)
 
 
+def test_eq39_switching_gain_pinned():
+    """k = rho + max|Delta| with the paper's rho = 1.5 (eq. 39)."""
+    assert laws.CISM_RHO == 1.5
+    assert laws.cism_switching_gain(0.0) == 1.5
+    assert laws.cism_switching_gain(75.0) == 76.5
+    assert laws.cism_switching_gain(10.0, rho=0.5) == 10.5
+
+
+@pytest.mark.parametrize("share, slides", [(0.3, False), (0.9, True)])
+def test_cism_sliding_engages_on_a_disturbance_step(share, slides):
+    """At rest at the reference, a lumped disturbance steps to a share of its eq. (39) bound
+    (k = rho + bound, the shipped roll gains' k0, k1, mu). A small step keeps |s| inside the
+    layer (tanh linear); a large one drives s past mu, where tanh saturates and the law
+    slides, and V = s^2/2 falls once s is past its rest value mu atanh(Delta/k), which s
+    settles to (eq. 34 at rest): the error stays bounded by (eq. 32)'s algebra."""
+    dt = 1.0 / 250.0
+    k0, k1, mu, bound = 15.08, 42.722, 8.4727, 75.0
+    k = laws.cism_switching_gain(bound)
+    c = laws.CismCoefficients(k0, k1, k, mu, dt)
+    d = share * bound
+    angle = rate = sigma = 0.0
+    ss, es = [], []
+    for i in range(int(6.0 / dt)):
+        acc, sigma, s = laws.cism_command(sigma, angle, rate, 0.0, c)
+        ss.append(s)
+        es.append(angle)
+        angle, rate = _plant_step(angle, rate, acc + (d if i * dt >= 1.0 else 0.0), dt)
+    ss, es = np.array(ss), np.array(es)
+    t = np.arange(len(ss)) * dt
+    assert np.all(ss[t < 1.0] == 0.0)                 # at rest before the step
+    assert (np.max(np.abs(ss)) > mu) == slides        # past the layer only for the large step
+    s_rest = mu * math.atanh(d / k)
+    assert ss[-1] == pytest.approx(s_rest, rel=1e-3)  # eq. (34) at rest: k tanh(s/mu) = Delta
+    assert np.max(np.abs(ss)) < 1.5 * s_rest          # bounded on the way: V' < 0 past the rest value
+    e_rest = mu * (math.atanh(d / k) - d / k) / k1    # k0 sigma = mu tanh(s/mu) at rest
+    assert es[-1] == pytest.approx(e_rest, rel=1e-2)
+
+
 def test_cism_surface_dynamics_on_nominal_model():
     """d = 0: s' = -k tanh(s/mu) (eq. 34), checked over one tiny step with r'' != 0."""
     k0, k1, k, mu = 1.5, 15.0, 60.0, 0.8
