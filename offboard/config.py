@@ -11,7 +11,15 @@ from typing import Tuple
 
 import yaml
 
-CONFIG_ROOT = Path(os.environ.get("OFFBOARD_CONFIGS", Path(__file__).resolve().parent.parent / "configs"))
+
+def _shipped_configs():
+    """The shipped configs: offboard/configs/ in an installed wheel (package data), else the
+    top-level configs/ of the source checkout (where they are edited; an editable install)."""
+    here = Path(__file__).resolve().parent
+    return next((p for p in (here / "configs", here.parent / "configs") if p.is_dir()), here / "configs")
+
+
+CONFIG_ROOT = Path(os.environ.get("OFFBOARD_CONFIGS") or _shipped_configs())  # OFFBOARD_CONFIGS overrides
 
 
 class ConfigError(ValueError):
@@ -66,6 +74,8 @@ def resolve(kind, name_or_path):
     path = CONFIG_ROOT / kind / f"{name_or_path}.yaml"
     if not path.exists():
         known = sorted(p.stem for p in (CONFIG_ROOT / kind).glob("*.yaml"))
+        if not known:
+            raise ConfigError(f"unknown {kind[:-1]} '{name_or_path}': no {kind} in {CONFIG_ROOT / kind}")
         raise ConfigError(f"unknown {kind[:-1]} '{name_or_path}' (known: {', '.join(known)})")
     return path
 
