@@ -13,6 +13,7 @@ import yaml
 
 from offboard.laws import CISM_RHO, cism_switching_gain
 
+
 def _shipped_configs():
     """The shipped configs: offboard/configs/ in an installed wheel (package data), else the
     top-level configs/ of the source checkout (where they are edited; an editable install)."""

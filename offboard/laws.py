@@ -1,8 +1,9 @@
 """The control laws, pure: measurements, references and a time step in, commands out.
 
 No I/O, no clocks, no MAVLink. Every value may be a float (one vehicle) or a numpy array
-of shape (N,) (a batch); see ``offboard.ops``. Equation numbers refer to the paper
-(shared/seed), errata are marked where the code differs from the print.
+of shape (N,) (a batch); see ``offboard.ops``. Equation numbers refer to the paper,
+"Disturbance Rejection Trajectory Tracking Control for an Unmanned Quadrotor Based on
+Hybrid Controllers"; errata are marked where the code differs from the print.
 
 Frames: ENU world (z up), FLU body, ZYX Euler angles (the paper's model). Positive pitch
 tilts thrust towards +x, positive roll towards -y at zero yaw.

@@ -3,7 +3,7 @@ description: >
   assumptions, each with its reason below.
 mass_kg: 1.515
 inertia_kg_m2: [0.0211, 0.0211, 0.0366]
-arm_length_m: 0.63          # the paper's L, used as printed in eq. (5)
+arm_length_m: 0.63          # the paper's L, used as printed in eq. (5); see assumptions.arm_length_m
 thrust_coeff: 1.681e-5      # k_t [N/(rad/s)^2]
 moment_coeff: 2.783e-7      # k_m [N m/(rad/s)^2]
 drag_coeff: [0.05, 0.05, 0.08]
@@ -11,6 +11,11 @@ motor_max_rad_s: 750.0
 motor_min_rad_s: 100.0
 motor_time_constant_s: 0.03
 assumptions:
+  arm_length_m: >
+    Erratum, kept as printed: a 450 mm frame has arms of about 0.225 m (motor to centre), not
+    the paper's L = 0.63 m, so this model has about 2.8 times the roll/pitch torque
+    authority of a real X450. Controllers meant for a real frame should be checked with
+    plant_overrides {arm_length_m: 0.225}.
   drag_coeff: >
     Not given. 0.5 rho Cd A with Cd ~ 1 and a frontal area of ~0.08 m^2 for a 450 frame
     with battery gives ~0.05 N/(m/s)^2 horizontally; more vertically (props and arms face
