@@ -8,14 +8,14 @@ comparison per message and nothing more; the figures are read off the Flight whe
 import math
 import sys
 
-from offboard.link import px4_mode_name
+from offboard import px4
 
 TTY_PERIOD_S = 0.3
 PLAIN_PERIOD_S = 1.0
 RECENT = 50  # latency figures over the last RECENT setpoints
 
 def mode_name(main, sub):
-    return "?" if main is None else px4_mode_name(main, sub)
+    return "?" if main is None else px4.mode_name(main, sub)
 
 
 def position_rate_hz(arrivals):

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from offboard import frames
+from offboard import frames, px4
 from offboard.logfile import LogError, read_csv_log
 
 ULOG_MAGIC = b"ULog\x01\x12\x35"
@@ -307,7 +307,6 @@ def _announced(statustext, vehicle):
 
 
 def _tlog_phases(statustext, heartbeat, vehicle, row_order, mav):
-    from offboard.link import PX4_MAIN_MODES, PX4_MAIN_OFFBOARD  # pymavlink is loaded for a tlog anyway
     st, texts = _texts(statustext, vehicle)
     marks = [(o, txt[len(PHASE_TEXT):].strip()) for o, c, txt in zip(st.order, st.component, texts)
              if c != 1 and txt.startswith(PHASE_TEXT)]
@@ -317,8 +316,8 @@ def _tlog_phases(statustext, heartbeat, vehicle, row_order, mav):
     else:  # a ground station's tlog: the autopilot's mode
         hb = heartbeat.select((heartbeat.system == vehicle) & (heartbeat.component == 1)
                               & (heartbeat.data["autopilot"] == mav.MAV_AUTOPILOT_PX4))
-        main = (hb.data["custom_mode"] >> 16) & 0xFF
-        names = ["other"] + ["track" if m == PX4_MAIN_OFFBOARD else PX4_MAIN_MODES.get(int(m), "other").lower()
+        main, _ = px4.split_custom_mode(hb.data["custom_mode"])
+        names = ["other"] + ["track" if m == px4.MAIN_OFFBOARD else px4.MAIN_MODE_NAMES.get(int(m), "other").lower()
                              for m in main]
         i = np.searchsorted(hb.order, row_order)
     return [names[k] for k in i]

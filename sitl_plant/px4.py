@@ -1,31 +1,25 @@
-"""PX4's conventions on the wire: flight-mode encoding, parameters, health bits.
+"""The emulator's PX4: the modes it flies, its heartbeat flags, its parameters (the codes and
+the encoding are offboard.px4's, shared with the companion).
 
 Names and meanings follow PX4 wherever PX4 has them, so that tools written for PX4 read and
 set them unchanged; emulator-only parameters start with SIM_.
 """
 import math
-import struct
 
-# PX4 custom_mode: main mode in bits 16-23, sub mode in bits 24-31 (px4_custom_mode.h).
-MAIN_MANUAL, MAIN_ALTCTL, MAIN_POSCTL, MAIN_AUTO, MAIN_ACRO, MAIN_OFFBOARD, MAIN_STABILIZED = 1, 2, 3, 4, 5, 6, 7
-SUB_AUTO_READY, SUB_AUTO_TAKEOFF, SUB_AUTO_LOITER, SUB_AUTO_MISSION, SUB_AUTO_RTL, SUB_AUTO_LAND = 1, 2, 3, 4, 5, 6
+from offboard.px4 import (FLAG_AUTO_ENABLED, FLAG_CUSTOM_MODE_ENABLED, FLAG_GUIDED_ENABLED,
+                          FLAG_MANUAL_INPUT_ENABLED, FLAG_SAFETY_ARMED, FLAG_STABILIZE_ENABLED, MAIN_AUTO,
+                          PARAM_INT32, PARAM_REAL32, SUB_AUTO_LOITER, mode_code, param_from_wire, param_to_wire)
+from offboard.px4 import custom_mode as _custom_mode
 
-MODES = {
-    # name: (main, sub)
-    "MANUAL": (MAIN_MANUAL, 0),
-    "POSCTL": (MAIN_POSCTL, 0),
-    "AUTO.TAKEOFF": (MAIN_AUTO, SUB_AUTO_TAKEOFF),
-    "AUTO.LOITER": (MAIN_AUTO, SUB_AUTO_LOITER),
-    "AUTO.RTL": (MAIN_AUTO, SUB_AUTO_RTL),
-    "AUTO.LAND": (MAIN_AUTO, SUB_AUTO_LAND),
-    "OFFBOARD": (MAIN_OFFBOARD, 0),
-}
+# The modes the emulator flies, by PX4's names (codes: offboard.px4, PX4's px4_custom_mode.h).
+MODES = {name: mode_code(name) for name in
+         ("MANUAL", "POSCTL", "AUTO.TAKEOFF", "AUTO.LOITER", "AUTO.RTL", "AUTO.LAND", "OFFBOARD")}
 MODE_BY_CODE = {v: k for k, v in MODES.items()}
 
 
 def custom_mode(name):
-    main, sub = MODES[name]
-    return (main << 16) | (sub << 24)
+    """HEARTBEAT.custom_mode of a mode the emulator flies."""
+    return _custom_mode(*MODES[name])
 
 
 def mode_from_custom(main, sub):
@@ -38,16 +32,8 @@ def mode_from_custom(main, sub):
     return MODE_BY_CODE.get((main, sub))
 
 
-# MAV_MODE_FLAG bits as PX4 sets them in the heartbeat's base_mode.
-FLAG_CUSTOM_MODE_ENABLED = 1
-FLAG_AUTO_ENABLED = 4
-FLAG_GUIDED_ENABLED = 8
-FLAG_STABILIZE_ENABLED = 16
-FLAG_MANUAL_INPUT_ENABLED = 64
-FLAG_SAFETY_ARMED = 128
-
-
 def base_mode(name, armed):
+    """HEARTBEAT.base_mode (MAV_MODE_FLAG bits) as PX4 sets them in this mode."""
     flags = FLAG_CUSTOM_MODE_ENABLED | FLAG_STABILIZE_ENABLED | FLAG_MANUAL_INPUT_ENABLED
     if name.startswith("AUTO") or name == "OFFBOARD":
         flags |= FLAG_AUTO_ENABLED | FLAG_GUIDED_ENABLED
@@ -60,7 +46,8 @@ def base_mode(name, armed):
 
 # ----------------------------------------------------------------------------- parameters
 
-INT32, REAL32 = 6, 9  # MAV_PARAM_TYPE
+INT32, REAL32 = PARAM_INT32, PARAM_REAL32  # MAV_PARAM_TYPE
+encode_value, decode_value = param_to_wire, param_from_wire  # int32 as its bit pattern (PX4's bytewise encoding)
 
 
 class Param:
@@ -132,19 +119,6 @@ def gain_param_table(controller_cfg):
     return [Param(name, REAL32, float(getattr(controller_cfg, loop)[axes[0]][field]), 0.0, 1000.0,
                   f"onboard {loop} gain {field} ({'/'.join(axes)}), the pid law's units")
             for name, (loop, axes, field) in GAIN_PARAMS.items()]
-
-
-def encode_value(kind, value):
-    """PARAM_VALUE's float field: INT32 as its bit pattern (PX4's bytewise encoding)."""
-    if kind == INT32:
-        return struct.unpack("<f", struct.pack("<i", int(value)))[0]
-    return float(value)
-
-
-def decode_value(kind, field):
-    if kind == INT32:
-        return struct.unpack("<i", struct.pack("<f", field))[0]
-    return float(field)
 
 
 class Params:

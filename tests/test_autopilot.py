@@ -15,6 +15,7 @@ import pytest  # noqa: E402
 from pymavlink.dialects.v20 import common as mav  # noqa: E402
 
 from offboard.config import load_scenario  # noqa: E402
+from offboard.px4 import ATT_ATTITUDE_IGNORE, ATT_BODY_RATES_IGNORE, ATT_THRUST_IGNORE  # noqa: E402
 from sitl_plant import physics, px4  # noqa: E402
 from sitl_plant.autopilot import FORCE_DISARM_MAGIC, Setpoint  # noqa: E402
 from sitl_plant.server import HOME_ALT_M, PLANT_DT_S, Emulator  # noqa: E402
@@ -79,7 +80,7 @@ class Sim:
         main, sub = px4.MODES[name]
         return self.command(mav.MAV_CMD_DO_SET_MODE, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, sub)
 
-    def attitude_setpoint(self, thrust=HOVER_THRUST, type_mask=7, q=None):
+    def attitude_setpoint(self, thrust=HOVER_THRUST, type_mask=ATT_BODY_RATES_IGNORE, q=None):
         if q is None:
             yaw = self.yaw_ned if self.yaw_ned is not None else 0.0
             q = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
@@ -197,7 +198,7 @@ def test_setpoints_with_thrust_ignored_do_not_count():
     sim = Sim()
     sim.run(1.0)
     assert sim.command(ARM, 1) == ACCEPTED
-    sim.stream_for(2.0, type_mask=64)
+    sim.stream_for(2.0, type_mask=ATT_THRUST_IGNORE)
     assert sim.set_mode("OFFBOARD") == TEMPORARILY_REJECTED
 
 
@@ -207,7 +208,7 @@ NAN_MESSAGES = {
     "nan quaternion": dict(q=(math.nan, 0.0, 0.0, 0.0)),
     "nan thrust": dict(thrust=math.nan),
     "inf thrust": dict(thrust=math.inf),
-    "nan quaternion, rates": dict(q=(math.nan,) * 4, type_mask=128),
+    "nan quaternion, rates": dict(q=(math.nan,) * 4, type_mask=ATT_ATTITUDE_IGNORE),
 }
 
 

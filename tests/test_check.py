@@ -12,7 +12,7 @@ import time
 
 import pytest
 
-from offboard import check
+from offboard import check, px4
 from offboard.check import GO, NO_GO, WARN, Facts, judge
 
 os.environ.setdefault("MAVLINK20", "1")
@@ -34,7 +34,7 @@ def good_facts(setpoint="attitude", **changes):
                         "EXTENDED_SYS_STATE": 5.0, "GPS_RAW_INT": 5.0},
               position_gap_ms=20.0, window_s=2.0, bytes_in_b_s=20000.0, setpoint_bytes=51, rtt_ms=[1.0],
               gps_fix=3, satellites=14, position_valid=True, home=True, prearm_ok=True,
-              capabilities=check.CAP_SET_ATTITUDE_TARGET | check.CAP_SET_ACTUATOR_TARGET, version="1.15.0")
+              capabilities=px4.CAP_SET_ATTITUDE_TARGET | px4.CAP_SET_ACTUATOR_TARGET, version="1.15.0")
     for k, v in changes.items():
         setattr(f, k, v)
     return f
@@ -130,9 +130,9 @@ def test_no_fix_no_position_no_home_are_no_go():
 
 
 def test_torque_without_the_capability_is_a_no_go():
-    f = good_facts("torque", capabilities=check.CAP_SET_ATTITUDE_TARGET)
+    f = good_facts("torque", capabilities=px4.CAP_SET_ATTITUDE_TARGET)
     assert [x.item for x in no_go(judge(f))] == ["--setpoint torque"]
-    assert not no_go(judge(good_facts("rates", capabilities=check.CAP_SET_ATTITUDE_TARGET)))
+    assert not no_go(judge(good_facts("rates", capabilities=px4.CAP_SET_ATTITUDE_TARGET)))
 
 
 def test_an_unreadable_parameter_is_a_no_go():

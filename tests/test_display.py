@@ -4,10 +4,11 @@ import io
 from types import SimpleNamespace
 
 from offboard.display import PLAIN_PERIOD_S, TTY_PERIOD_S, StatusDisplay, mode_name, position_rate_hz
+from offboard.px4 import MAIN_OFFBOARD
 
 
 def fake_flight(phase="track", t_ms=20000):
-    tel = SimpleNamespace(main_mode=6, sub_mode=0, armed=True, pos_time_ms=t_ms)
+    tel = SimpleNamespace(main_mode=MAIN_OFFBOARD, sub_mode=0, armed=True, pos_time_ms=t_ms)
     arrivals = [(0.0, t_ms - 20 * i) for i in range(60)][::-1]  # 50 Hz of autopilot time
     return SimpleNamespace(phase=phase, tel=tel, latencies_ms=[0.2] * 40 + [0.9], arrivals=arrivals,
                            error_now_m=0.0432, error_worst_m=0.181, track_start_ms=t_ms - 7700,
@@ -69,6 +70,7 @@ def test_figures_before_there_are_any():
 
 
 def test_mode_names_and_rate():
+    # PX4's own codes (px4_custom_mode.h), written out on purpose: they check the table
     assert mode_name(4, 6) == "AUTO.LAND" and mode_name(3, 0) == "POSCTL" and mode_name(9, 1) == "9/1"
     assert position_rate_hz([(0.0, t) for t in range(0, 3000, 25)]) == 40.0
     assert position_rate_hz([(0.0, 0)]) is None

@@ -21,14 +21,16 @@ import pytest  # noqa: E402
 from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as mav  # noqa: E402
 
+from offboard.px4 import (ATT_BODY_RATES_IGNORE, ATT_THRUST_BODY_SET, ATT_THRUST_IGNORE,  # noqa: E402
+                          MAIN_AUTO, MAIN_OFFBOARD, MAIN_POSCTL, SUB_AUTO_LAND, SUB_AUTO_LOITER,
+                          custom_mode, split_custom_mode)
+
 ROOT = Path(__file__).resolve().parents[1]
 ACCEPTED, TEMPORARILY_REJECTED, DENIED, UNSUPPORTED = (
     mav.MAV_RESULT_ACCEPTED, mav.MAV_RESULT_TEMPORARILY_REJECTED, mav.MAV_RESULT_DENIED, mav.MAV_RESULT_UNSUPPORTED)
 ARM = mav.MAV_CMD_COMPONENT_ARM_DISARM
 SET_INTERVAL = mav.MAV_CMD_SET_MESSAGE_INTERVAL
 HOME_ALT_M = 488.0
-MAIN_POSCTL, MAIN_AUTO, MAIN_OFFBOARD = 3, 4, 6
-SUB_LOITER, SUB_LAND = 3, 6
 HOVER_THRUST = 0.393
 CONNECT_TIMEOUT_S = 15.0
 ACK_TIMEOUT_S = 0.5        # the rule (test_command_ack_is_addressed_back_to_the_sender)
@@ -42,7 +44,7 @@ STREAM_SPEED = 2
 
 def mode_of(hb):
     """(main, sub) PX4 custom mode of a HEARTBEAT."""
-    return (hb.custom_mode >> 16) & 0xFF, (hb.custom_mode >> 24) & 0xFF
+    return split_custom_mode(hb.custom_mode)
 
 
 class Client:
@@ -139,7 +141,7 @@ class Client:
     def wait_mode(self, main, sub=0, timeout_s=5.0, **kw):
         return self.wait_type("HEARTBEAT", timeout_s, cond=lambda m: mode_of(m) == (main, sub), **kw)
 
-    def attitude_setpoint(self, thrust=HOVER_THRUST, type_mask=7, q=(1.0, 0.0, 0.0, 0.0)):
+    def attitude_setpoint(self, thrust=HOVER_THRUST, type_mask=ATT_BODY_RATES_IGNORE, q=(1.0, 0.0, 0.0, 0.0)):
         self.mav.set_attitude_target_send(self.t_ms or 0, 1, 1, type_mask, list(q), 0.0, 0.0, 0.0, thrust)
 
     def set_param(self, name, value, kind):
@@ -192,7 +194,7 @@ def test_heartbeat_identifies_a_px4_quadrotor_in_posctl(sitl, client):
     assert hb.autopilot == mav.MAV_AUTOPILOT_PX4
     assert hb.get_msgbuf()[0] == 0xFD            # MAVLink 2 framing
     assert hb.mavlink_version == 3
-    assert hb.custom_mode == MAIN_POSCTL << 16   # PX4 POSCTL, sub 0
+    assert hb.custom_mode == custom_mode(MAIN_POSCTL, 0)
     assert hb.base_mode & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
     assert not hb.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
 
@@ -210,7 +212,7 @@ def test_offboard_refused_without_prior_setpoints(sitl, client):
     assert c.wait_type("HEARTBEAT", 2.0, cond=lambda m: m.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED)
     assert c.set_mode(MAIN_OFFBOARD) == TEMPORARILY_REJECTED
     # a stream that ignores thrust does not count, however long
-    ignore_thrust = lambda: c.attitude_setpoint(0.4, type_mask=64)  # noqa: E731
+    ignore_thrust = lambda: c.attitude_setpoint(0.4, type_mask=ATT_THRUST_IGNORE)  # noqa: E731
     c.pump_emu(2.0, every=ignore_thrust)
     assert c.set_mode(MAIN_OFFBOARD, every=ignore_thrust) == TEMPORARILY_REJECTED
     c.pump_emu(0.6)  # that stream has no effect; make a clean start anyway
@@ -254,7 +256,7 @@ def test_failsafe_after_offboard_loss(sitl, client, loss_t_s):
     assert c.result(ARM, 1) == ACCEPTED
     assert c.result(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, HOME_ALT_M + 3.0) == ACCEPTED
     assert c.wait_type("LOCAL_POSITION_NED", 10.0, cond=lambda m: m.z < -2.7) is not None
-    assert c.wait_mode(MAIN_AUTO, SUB_LOITER, timeout_s=5.0) is not None
+    assert c.wait_mode(MAIN_AUTO, SUB_AUTO_LOITER, timeout_s=5.0) is not None
     att = c.wait_type("ATTITUDE", 2.0)
     q = _yaw_quat(att)
     sent = {}
@@ -277,13 +279,13 @@ def test_failsafe_after_offboard_loss(sitl, client, loss_t_s):
     hb = c.wait_type("HEARTBEAT", 5.0, cond=lambda m: mode_of(m) != (MAIN_OFFBOARD, 0))
     assert hb is not None, "still in OFFBOARD"
     left_s = (c.t_ms - last_ms) / 1000.0
-    assert mode_of(hb) == (MAIN_AUTO, SUB_LOITER)
+    assert mode_of(hb) == (MAIN_AUTO, SUB_AUTO_LOITER)
     assert hb.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
     assert expected_s - 0.2 <= left_s <= expected_s + 0.5, f"left OFFBOARD {left_s:.3f} s after the last setpoint"
     failsafe_ms = c.t_ms
     c.pump(0.1)
     assert any("ailsafe" in t for t in c.texts[texts_before:]), c.texts[texts_before:]
-    assert c.wait_mode(MAIN_AUTO, SUB_LAND, timeout_s=5.0) is not None  # after the hold, it lands
+    assert c.wait_mode(MAIN_AUTO, SUB_AUTO_LAND, timeout_s=5.0) is not None  # after the hold, it lands
     assert (c.t_ms - failsafe_ms) / 1000.0 == pytest.approx(5.0, abs=0.3)
     disarmed = c.wait_type("HEARTBEAT", 8.0, cond=lambda m: not m.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED)
     assert disarmed is not None, "did not land and disarm"
@@ -537,7 +539,8 @@ def test_fuzzed_input_does_not_stop_the_emulator(sitl, client, with_thrust_body)
     frames = _frames(rng)
     if with_thrust_body:  # a well-formed SET_ATTITUDE_TARGET with THRUST_BODY_SET (32)
         enc = mav.MAVLink(None, srcSystem=255, srcComponent=190)
-        frames.insert(len(frames) // 2, enc.set_attitude_target_encode(0, 1, 1, 32 | 7, [1, 0, 0, 0],
+        mask = ATT_THRUST_BODY_SET | ATT_BODY_RATES_IGNORE
+        frames.insert(len(frames) // 2, enc.set_attitude_target_encode(0, 1, 1, mask, [1, 0, 0, 0],
                                                                        0, 0, 0, 0.4).pack(enc))
     assert len(frames) >= 2900
     timesyncs = sum(1 for f in frames if f[7:10] == struct.pack("<I", mav.MAVLINK_MSG_ID_TIMESYNC)[:3])

@@ -37,7 +37,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 os.environ.setdefault("MAVLINK20", "1")
 
-from offboard import cli, frames  # noqa: E402
+from offboard import cli, frames, px4  # noqa: E402
 from offboard.logfile import CsvLogWriter, read_csv_log  # noqa: E402
 from ulog_writer import FLIGHT_TOPICS, ULogWriter  # noqa: E402
 
@@ -94,14 +94,14 @@ def make_tlog(path, minutes, columns, period):
             comp.position_target_local_ned_send(t_ms, 1, 2048, *frames.enu_to_ned(c["x_ref"], c["y_ref"], c["z_ref"]),
                                                 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, frames.yaw_enu_to_ned(c["yaw_ref"]), 0.0)
             q = frames.quat_enu_flu_to_ned_frd(frames.euler_to_quat(c["roll_ref"], c["pitch_ref"], c["yaw_ref"]))
-            comp.attitude_target_send(t_ms, 7, list(q), 0.0, 0.0, 0.0, 0.39)
+            comp.attitude_target_send(t_ms, px4.ATT_BODY_RATES_IGNORE, list(q), 0.0, 0.0, 0.0, 0.39)
         if k % 50 == 0:  # 5 Hz
             ap.gps_raw_int_send(t_ms * 1000, 3, 473977420, 85455940, 497500, 80, 120, 0, 0, 12)
             ap.extended_sys_state_send(0, 2)
         if k % 25 == 0:
             ap.altitude_send(t_ms * 1000, 497.5, 497.5, 9.5, 9.5, 0.0, -1.0)
         if k % 250 == 0:  # 1 Hz
-            ap.heartbeat_send(2, 12, 157, 6 << 16, 4)
+            ap.heartbeat_send(2, 12, 157, px4.custom_mode(px4.MAIN_OFFBOARD), 4)
             ap.sys_status_send(0, 0, 0, 200, 12000, 500, 80, 0, 0, 0, 0, 0, 0)
             ap.battery_status_send(0, 0, 1, 32767, [4000] * 10, 500, -1, -1, 80)
             ap.system_time_send(int(stamp * 1e6), t_ms)
