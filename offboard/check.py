@@ -18,8 +18,9 @@ import statistics
 import time
 from dataclasses import dataclass, field
 
-from offboard.fly import ATTITUDE_RATE_HZ, POSITION_RATE_HZ, stream_rates
+from offboard import px4
 from offboard.link import LinkError, mav
+from offboard.mission import ATTITUDE_RATE_HZ, POSITION_RATE_HZ, stream_rates
 
 GO, WARN, NO_GO = "GO", "WARN", "NO-GO"
 OF_LOSS_T_MAX_S = 2.0
@@ -37,17 +38,6 @@ WALL_LIMIT_S = 20.0                     # bound on the measuring window in wall 
 REQUIRED_PARAMS = ("COM_OF_LOSS_T", "COM_OBL_RC_ACT", "COM_RC_IN_MODE", "COM_RCL_EXCEPT", "NAV_DLL_ACT",
                    "NAV_RCL_ACT", "MAV_1_MODE", "MAV_1_RATE", "MPC_THR_HOVER")
 OPTIONAL_PARAMS = ("MAV_1_CONFIG", "SER_TEL2_BAUD")
-
-OBL_NAMES = {0: "Position mode", 1: "Altitude mode", 2: "Manual", 3: "Return", 4: "Land", 5: "Hold",
-             6: "Terminate", 7: "Disarm"}
-LOSS_NAMES = {0: "disabled", 1: "Hold", 2: "Return", 3: "Land", 5: "Terminate", 6: "Disarm"}
-RC_IN_NAMES = {0: "RC only", 1: "joystick only", 2: "RC and joystick with fallback", 3: "RC or joystick",
-               4: "stick input disabled"}
-MAV_MODE_NAMES = {0: "normal", 1: "custom", 2: "onboard", 3: "OSD", 4: "magic", 5: "config", 7: "minimal",
-                  8: "external vision", 10: "gimbal", 11: "onboard low bandwidth", 13: "low bandwidth"}
-RCL_EXCEPT_OFFBOARD, RCL_EXCEPT_HOLD = 4, 2
-CAP_SET_ATTITUDE_TARGET = mav.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
-CAP_SET_ACTUATOR_TARGET = 256  # MAV_PROTOCOL_CAPABILITY_SET_ACTUATOR_TARGET
 
 
 @dataclass
@@ -124,7 +114,7 @@ def _offboard_loss_lines(p):
     act = p.get("COM_OBL_RC_ACT")
     if act is None:
         return out
-    name = OBL_NAMES.get(act, f"unknown ({act})")
+    name = px4.COM_OBL_RC_ACT_NAMES.get(act, f"unknown ({act})")
     rc_mode, rcl_act = p.get("COM_RC_IN_MODE"), p.get("NAV_RCL_ACT")
     if act in (3, 4):
         out.append(Line(GO, "COM_OBL_RC_ACT", f"{act} ({name})", "acts with nobody at the sticks"))
@@ -156,7 +146,7 @@ def _rc_and_link_lines(p, rc_present):
     out = []
     mode = p.get("COM_RC_IN_MODE")
     if mode is not None:
-        name = RC_IN_NAMES.get(mode, "unknown")
+        name = px4.COM_RC_IN_MODE_NAMES.get(mode, "unknown")
         if mode == 4:
             out.append(Line(WARN, "COM_RC_IN_MODE", f"{mode} ({name})", "no RC at all: no RC kill switch",
                             "for a real flight bind an RC with a kill switch and set 0 (RC only) or 3"))
@@ -170,17 +160,17 @@ def _rc_and_link_lines(p, rc_present):
     if exc is not None:
         bits = "+".join(n for b, n in ((1, "mission"), (2, "hold"), (4, "offboard"), (8, "external"),
                                        (16, "alt. cruise")) if exc & b) or "none"
-        if exc & RCL_EXCEPT_OFFBOARD or mode == 4:
+        if exc & px4.RCL_EXCEPT_OFFBOARD or mode == 4:
             out.append(Line(GO, "COM_RCL_EXCEPT", f"{exc} ({bits})",
-                            "RC loss does not end offboard" if exc & RCL_EXCEPT_OFFBOARD else "no RC input: no RC loss"))
+                            "RC loss does not end offboard" if exc & px4.RCL_EXCEPT_OFFBOARD else "no RC input: no RC loss"))
         else:
-            hint = " (2 is Hold; offboard is bit 2, value 4)" if exc & RCL_EXCEPT_HOLD else ""
+            hint = " (2 is Hold; offboard is bit 2, value 4)" if exc & px4.RCL_EXCEPT_HOLD else ""
             out.append(Line(WARN, "COM_RCL_EXCEPT", f"{exc} ({bits})", "losing a bound RC ends offboard with "
-                            f"NAV_RCL_ACT{hint}", f"set COM_RCL_EXCEPT {exc | RCL_EXCEPT_OFFBOARD} (the offboard bit, 4, added) "
+                            f"NAV_RCL_ACT{hint}", f"set COM_RCL_EXCEPT {exc | px4.RCL_EXCEPT_OFFBOARD} (the offboard bit, 4, added) "
                             "if the companion should fly on when the RC drops"))
     rcl = p.get("NAV_RCL_ACT")
     if rcl is not None:
-        name = LOSS_NAMES.get(rcl, "unknown")
+        name = px4.NAV_LOSS_ACT_NAMES.get(rcl, "unknown")
         if rcl == 0:
             out.append(Line(WARN, "NAV_RCL_ACT", f"{rcl} ({name})", "losing a bound RC does nothing",
                             "set NAV_RCL_ACT 2 (Return) or 3 (Land)"))
@@ -191,7 +181,7 @@ def _rc_and_link_lines(p, rc_present):
             out.append(Line(GO, "NAV_RCL_ACT", f"{rcl} ({name})", "RC loss (with an RC bound) is handled"))
     dll = p.get("NAV_DLL_ACT")
     if dll is not None:
-        name = LOSS_NAMES.get(dll, "unknown")
+        name = px4.NAV_LOSS_ACT_NAMES.get(dll, "unknown")
         if dll == 0:
             out.append(Line(GO, "NAV_DLL_ACT", f"{dll} ({name})", "GCS link loss ignored; the companion's own loss "
                             "is COM_OBL_RC_ACT's"))
@@ -215,7 +205,7 @@ def _interface_lines(f):
             out.append(Line(GO, "MAV_1_CONFIG", str(config), "TELEM2" if config == 102 else "a MAVLink port"))
     mode = p.get("MAV_1_MODE")
     if mode is not None:
-        name = MAV_MODE_NAMES.get(mode, "unknown")
+        name = px4.MAV_MODE_NAMES.get(mode, "unknown")
         out.append(Line(GO if mode == 2 else WARN, "MAV_1_MODE", f"{mode} ({name})",
                         "the companion's stream set" if mode == 2 else "not onboard: its default streams differ "
                         "(the rates needed are measured below)", "" if mode == 2 else "set MAV_1_MODE 2 (onboard)"))
@@ -230,7 +220,7 @@ def _interface_lines(f):
                             "(docs/real-x450.md)"))
         else:
             out.append(Line(GO, "MPC_THR_HOVER", f"{hover:.3f}", "fly's thrust scale starts from it"))
-    need = CAP_SET_ACTUATOR_TARGET if f.setpoint == "torque" else CAP_SET_ATTITUDE_TARGET
+    need = px4.CAP_SET_ACTUATOR_TARGET if f.setpoint == "torque" else px4.CAP_SET_ATTITUDE_TARGET
     msg = "SET_ACTUATOR_CONTROL_TARGET" if f.setpoint == "torque" else "SET_ATTITUDE_TARGET"
     if f.capabilities is None:
         out.append(Line(WARN, f"--setpoint {f.setpoint}", "unknown", "no AUTOPILOT_VERSION: support for "
@@ -492,7 +482,8 @@ def _measure(link, f, observe):
 def run_check(args):
     """`offboard check`: prints the table; returns 0 (go), 1 (no-go); raises LinkError when
     the link cannot be opened (bad input)."""
-    from offboard.link import DEFAULT_URL, Link, serial_baud
+    from offboard.link import DEFAULT_URL, Link
+    from offboard.transport import serial_baud
     url = args.connect or DEFAULT_URL
     link = Link(url, signing_key=args.signing_key)
     try:

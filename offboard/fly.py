@@ -23,13 +23,14 @@ from pathlib import Path
 from offboard import frames, metrics
 from offboard.controllers import Reference, make_controller
 from offboard.laws import GRAVITY_M_S2
-from offboard.link import PX4_AUTO_LOITER, PX4_MAIN_AUTO, PX4_MAIN_OFFBOARD, PX4_MAIN_POSCTL, Link, LinkError, mav
+from offboard.link import Link, LinkError, mav
 from offboard.logfile import CsvLogWriter
+from offboard.mission import ATTITUDE_RATE_HZ, POSITION_RATE_HZ, stream_rates
+from offboard.px4 import MAIN_AUTO as PX4_MAIN_AUTO, MAIN_OFFBOARD as PX4_MAIN_OFFBOARD, \
+    MAIN_POSCTL as PX4_MAIN_POSCTL, SUB_AUTO_LOITER as PX4_AUTO_LOITER, split_custom_mode
 from offboard.trajectory import Trajectory
 
 EXIT_COMPLETED, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_ABORTED = 0, 1, 2, 3
-POSITION_RATE_HZ = 50.0
-ATTITUDE_RATE_HZ = 250.0
 POSITION_LOST_S = 0.5
 AUTOPILOT_LOST_S = 0.5
 SETTLED_M = 0.1
@@ -39,14 +40,6 @@ RATE_LOOP_TIME_CONSTANT_S = 0.03  # rates interface: demand alpha becomes w_sp =
 HOVER_REFINE_MIN_ALT_M = 0.5  # on the ground the observer sees the ground, not the thrust
 LOG_COLUMNS = ("t", "phase", "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw",
                "x_ref", "y_ref", "z_ref", "roll_ref", "pitch_ref", "yaw_ref", "thrust_n", "thrust_norm")
-
-
-def stream_rates(setpoint):
-    """The telemetry streams the flight asks for [Hz]: position at the position loop's rate,
-    attitude at the attitude loop's (rates, torque) or for the log and the position-loss
-    clock (attitude). `offboard check` measures these."""
-    return {"LOCAL_POSITION_NED": POSITION_RATE_HZ, "EXTENDED_SYS_STATE": 5.0, "GPS_RAW_INT": 5.0,
-            "ATTITUDE": ATTITUDE_RATE_HZ if setpoint != "attitude" else POSITION_RATE_HZ}
 
 
 class Aborted(Exception):
@@ -100,8 +93,7 @@ class Telemetry:
                 self.rx_wall = getattr(msg, "rx_wall", time.monotonic())
                 return "attitude"
         elif kind == "HEARTBEAT" and msg.get_srcComponent() == 1 and msg.autopilot != mav.MAV_AUTOPILOT_INVALID:
-            self.main_mode = (msg.custom_mode >> 16) & 0xFF
-            self.sub_mode = (msg.custom_mode >> 24) & 0xFF
+            self.main_mode, self.sub_mode = split_custom_mode(msg.custom_mode)
             self.armed = bool(msg.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED)
             self.heartbeat_wall = time.monotonic()
         elif kind == "EXTENDED_SYS_STATE":

@@ -8,112 +8,15 @@ converts with offboard.frames.
 """
 import collections
 import math
-import os
 import struct
 import time
 
-os.environ.setdefault("MAVLINK20", "1")  # before pymavlink is imported: thrust_body, signing
-from pymavlink import mavutil  # noqa: E402
-from pymavlink.dialects.v20 import common as mav  # noqa: E402
+from offboard import px4
+from offboard.transport import SERIAL_DEFAULT_BAUD, mav, open_connection, read_available
 
 COMPANION_SYSTEM_ID = 1
 COMPANION_COMPONENT_ID = mav.MAV_COMP_ID_ONBOARD_COMPUTER  # 191
 DEFAULT_URL = "udpin:0.0.0.0:14540"
-
-
-# PX4's custom modes as its heartbeat carries them: main mode (bits 16-23), AUTO's sub-mode (24-31)
-PX4_MAIN_MODES = {1: "MANUAL", 2: "ALTCTL", 3: "POSCTL", 4: "AUTO", 5: "ACRO", 6: "OFFBOARD", 7: "STABILIZED",
-                  8: "RATTITUDE"}
-PX4_AUTO_SUB_MODES = {1: "READY", 2: "TAKEOFF", 3: "LOITER", 4: "MISSION", 5: "RTL", 6: "LAND"}
-PX4_MAIN_POSCTL, PX4_MAIN_AUTO, PX4_MAIN_OFFBOARD, PX4_AUTO_LOITER = 3, 4, 6, 3
-
-
-def px4_mode_name(main, sub):
-    """PX4's name of a custom mode (AUTO.LAND, POSCTL, ...); "main/sub" when it has none."""
-    name = PX4_MAIN_MODES.get(main)
-    if name is None or (main == PX4_MAIN_AUTO and sub not in PX4_AUTO_SUB_MODES):
-        return f"{main}/{sub}"
-    return f"{name}.{PX4_AUTO_SUB_MODES[sub]}" if main == PX4_MAIN_AUTO else name
-
-
-SERIAL_DEFAULT_BAUD = 921600
-NETWORK_SCHEMES = ("udp", "udpin", "udpout", "udpbcast", "tcp", "tcpin")
-
-
-def serial_baud(url, default=SERIAL_DEFAULT_BAUD):
-    """The baud rate of a serial connection string (DEVICE or DEVICE,BAUD), None for a network one."""
-    if url.split(":", 1)[0] in NETWORK_SCHEMES:
-        return None
-    if "," in url:
-        try:
-            return int(url.rsplit(",", 1)[1])
-        except ValueError:
-            return None
-    return default
-
-
-def open_connection(url, source_system, source_component, baud=SERIAL_DEFAULT_BAUD):
-    """A pymavlink connection: udpin:/udpout:/tcp:/tcpin: strings as pymavlink takes them, and
-    serial as DEVICE or DEVICE,BAUD (MAVProxy's form, e.g. /dev/ttyAMA0,921600)."""
-    if "," in url and url.split(":", 1)[0] not in NETWORK_SCHEMES:
-        url, baud_text = url.rsplit(",", 1)
-        try:
-            baud = int(baud_text)
-        except ValueError:
-            raise ValueError(f"bad baud rate '{baud_text}' in the serial connection string") from None
-    return mavutil.mavlink_connection(url, source_system=source_system, source_component=source_component,
-                                      baud=baud, dialect="common", autoreconnect=True)
-
-
-def read_available(conn, limit=200):
-    """The messages that have arrived, without blocking; malformed input is dropped.
-
-    On UDP each datagram is parsed on its own and the parser reset after it, so that a
-    malformed datagram cannot swallow the valid ones after it (pymavlink's recv_msg treats
-    UDP as one byte stream); serial and TCP are byte streams and are read as such."""
-    out = []
-    if isinstance(conn, mavutil.mavudp):
-        mav_obj = conn.mav
-        for _ in range(limit):
-            try:
-                data = conn.recv()
-            except OSError:
-                break
-            if not data:
-                break
-            try:
-                msgs = mav_obj.parse_buffer(data) or []
-            except Exception:  # noqa: BLE001 - whatever the bytes, the link goes on
-                msgs = []
-            mav_obj.buf = bytearray()
-            mav_obj.buf_index = 0
-            mav_obj.expected_length = mav.HEADER_LEN_V1 + 2
-            out.extend(m for m in msgs if m.get_type() != "BAD_DATA")
-        return out
-    if isinstance(conn, mavutil.mavserial):
-        # a byte stream: what has arrived in one read, parsed in one go (message by message,
-        # pymavlink's recv_msg reads a few bytes at a time and falls behind 250 Hz telemetry)
-        try:
-            data = conn.port.read(max(conn.port.in_waiting, 0))
-        except (OSError, ValueError):  # the device gone: silence, which the flight notices in 0.5 s
-            return out
-        if not data:
-            return out
-        try:
-            msgs = conn.mav.parse_buffer(data) or []
-        except Exception:  # noqa: BLE001 - whatever the bytes, the link goes on
-            msgs = []
-        return [m for m in msgs if m.get_type() != "BAD_DATA"]
-    for _ in range(limit):
-        try:
-            msg = conn.recv_msg()
-        except Exception:  # noqa: BLE001
-            continue
-        if msg is None:
-            break
-        if msg.get_type() != "BAD_DATA":
-            out.append(msg)
-    return out
 
 
 class LinkError(RuntimeError):
@@ -141,7 +44,7 @@ class TlogWriter:
 
 
 class Link:
-    def __init__(self, url=None, signing_key=None, tlog_path=None, baud=921600):
+    def __init__(self, url=None, signing_key=None, tlog_path=None, baud=SERIAL_DEFAULT_BAUD):
         try:
             self.conn = open_connection(url or DEFAULT_URL, COMPANION_SYSTEM_ID, COMPANION_COMPONENT_ID, baud)
         except (OSError, ValueError) as exc:
@@ -261,19 +164,18 @@ class Link:
             lambda msg: msg.get_type() == "PARAM_VALUE" and msg.param_id == name, timeout_s, retries, on_message)
         if msg is None:
             raise LinkError(f"parameter {name} not read within {retries} tries")
-        if msg.param_type == mav.MAV_PARAM_TYPE_INT32:
-            return struct.unpack("<i", struct.pack("<f", msg.param_value))[0]
-        return msg.param_value
+        return px4.param_from_wire(msg.param_type, msg.param_value)
 
     # ------------------------------------------------------------------ setpoints
 
     def send_attitude(self, time_boot_ms, q_ned_frd, thrust_norm, yaw_rate_frd=None):
-        mask = 0b00000011 | (0 if yaw_rate_frd is not None else 0b100)  # roll/pitch rates ignored
+        mask = px4.ATT_BODY_ROLL_RATE_IGNORE | px4.ATT_BODY_PITCH_RATE_IGNORE | (
+            0 if yaw_rate_frd is not None else px4.ATT_BODY_YAW_RATE_IGNORE)
         self.mav.set_attitude_target_send(time_boot_ms, self.target_system, self.target_component, mask,
                                           list(q_ned_frd), 0.0, 0.0, yaw_rate_frd or 0.0, thrust_norm)
 
     def send_rates(self, time_boot_ms, rates_frd, thrust_norm):
-        mask = 0b10000000  # attitude ignored: body rates and thrust
+        mask = px4.ATT_ATTITUDE_IGNORE  # body rates and thrust
         self.mav.set_attitude_target_send(time_boot_ms, self.target_system, self.target_component, mask,
                                           [1.0, 0.0, 0.0, 0.0], rates_frd[0], rates_frd[1], rates_frd[2], thrust_norm)
 
@@ -289,9 +191,10 @@ class Link:
         PX4 acts only on the SET_ forms of these; it ignores these two (mavlink_receiver
         has no handler for them), and so does the emulator."""
         self.mav.position_target_local_ned_send(time_boot_ms, mav.MAV_FRAME_LOCAL_NED,
-                                                mav.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE,
+                                                px4.POS_YAW_RATE_IGNORE,
                                                 *pos_ned, *vel_ned, *acc_ned, yaw_ned, 0.0)
-        self.mav.attitude_target_send(time_boot_ms, 0b111, list(q_ned_frd), 0.0, 0.0, 0.0, thrust_norm)  # rates unset
+        self.mav.attitude_target_send(time_boot_ms, px4.ATT_BODY_RATES_IGNORE, list(q_ned_frd), 0.0, 0.0, 0.0,
+                                      thrust_norm)  # rates unset
 
     def send_statustext(self, text, severity=mav.MAV_SEVERITY_INFO):
         self.mav.statustext_send(severity, text.encode()[:50])

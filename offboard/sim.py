@@ -12,6 +12,7 @@ from offboard.controllers import AttitudeTarget, Reference, make_controller
 from offboard.trajectory import Trajectory
 from sitl_plant import physics
 from sitl_plant.environment import Plant
+from sitl_plant.physics import vehicle_model
 
 PLANT_DT_S = 1.0 / PLANT_RATE_HZ
 
@@ -20,16 +21,6 @@ LOG_COLUMNS = ("t", "phase", "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "
                "x_ref", "y_ref", "z_ref", "roll_ref", "pitch_ref", "yaw_ref", "thrust_n",
                "x_true", "y_true", "z_true", "roll_true", "pitch_true", "yaw_true",
                "wind_x", "wind_y", "wind_z")
-
-
-def vehicle_model(cfg, n=None, overrides=None):
-    """physics.VehicleModel from a VehicleConfig; per-vehicle arrays where overrides give them."""
-    values = {k: getattr(cfg, k) for k in ("mass_kg", "inertia_kg_m2", "arm_length_m", "thrust_coeff",
-                                           "moment_coeff", "drag_coeff", "motor_max_rad_s",
-                                           "motor_min_rad_s", "motor_time_constant_s")}
-    if overrides:
-        values.update(overrides)
-    return physics.VehicleModel(**values)
 
 
 class SimResult:

@@ -49,8 +49,7 @@ class Setpoint:
 
 class Autopilot:
     def __init__(self, vehicle_cfg, params, gps_dt_s, imu_dt_s, controller="pid", gps_delay_s=0.0):
-        from offboard.sim import vehicle_model
-        self.model = vehicle_model(vehicle_cfg)
+        self.model = physics.vehicle_model(vehicle_cfg)
         self.params = params
         self.gps_dt_s, self.imu_dt_s = gps_dt_s, imu_dt_s
         # PX4's EKF2 fuses the GPS at its delay and predicts to now for its own controllers:

@@ -54,6 +54,19 @@ class VehicleModel:
         return ops.sqrt(self.hover_thrust_n / (4.0 * self.thrust_coeff))
 
 
+VEHICLE_FIELDS = ("mass_kg", "inertia_kg_m2", "arm_length_m", "thrust_coeff", "moment_coeff", "drag_coeff",
+                  "motor_max_rad_s", "motor_min_rad_s", "motor_time_constant_s")
+
+
+def vehicle_model(cfg, overrides=None):
+    """VehicleModel from a vehicle config (offboard.config.VehicleConfig, or anything with its
+    fields); overrides {field: value} replace fields, with per-vehicle arrays for a batch."""
+    values = {k: getattr(cfg, k) for k in VEHICLE_FIELDS}
+    if overrides:
+        values.update(overrides)
+    return VehicleModel(**values)
+
+
 def wrench_from_motor_speeds(m1, m2, m3, m4, v):
     """eq. (5): (thrust along body z [N], roll, pitch, yaw torque [N m]) from speeds [rad/s]."""
     s1, s2, s3, s4 = m1 * m1, m2 * m2, m3 * m3, m4 * m4

@@ -12,16 +12,16 @@ import random
 import time
 from collections import deque
 
-os.environ.setdefault("MAVLINK20", "1")  # before pymavlink is imported: MAVLink 2 throughout
-from pymavlink import mavutil  # noqa: E402
-from pymavlink.dialects.v20 import common as mav  # noqa: E402
-
-from offboard import frames  # noqa: E402
-from offboard.link import open_connection, read_available  # noqa: E402
-from sitl_plant import autopilot as ap_mod  # noqa: E402
-from sitl_plant import physics, px4  # noqa: E402
-from sitl_plant.autopilot import Autopilot, Setpoint  # noqa: E402
-from sitl_plant.environment import Plant  # noqa: E402
+from offboard import frames
+from offboard.px4 import (ATT_ATTITUDE_IGNORE, ATT_BODY_YAW_RATE_IGNORE, ATT_THRUST_BODY_SET, ATT_THRUST_IGNORE,
+                          CAP_COMMAND_INT, CAP_MAVLINK2, CAP_PARAM_ENCODE_BYTEWISE, CAP_SET_ACTUATOR_TARGET,
+                          CAP_SET_ATTITUDE_TARGET, CAP_SET_POSITION_TARGET_LOCAL_NED, POS_POSITION_IGNORE,
+                          POS_VELOCITY_IGNORE, POS_YAW_IGNORE)
+from offboard.transport import mav, mavutil, open_connection, read_available
+from sitl_plant import autopilot as ap_mod
+from sitl_plant import physics, px4
+from sitl_plant.autopilot import Autopilot, Setpoint
+from sitl_plant.environment import Plant
 
 PLANT_DT_S = 0.001
 SYSTEM_ID, COMPONENT_ID = 1, 1
@@ -52,10 +52,8 @@ MSG_IDS = {name: getattr(mav, f"MAVLINK_MSG_ID_{name}") for name in DEFAULT_INTE
 MSG_IDS["AUTOPILOT_VERSION"] = mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION
 MSG_NAMES = {v: k for k, v in MSG_IDS.items()}
 
-CAPABILITIES = (mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mav.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
-                | mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
-                | mav.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
-                | mav.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED | 256)  # 256: SET_ACTUATOR_TARGET
+CAPABILITIES = (CAP_MAVLINK2 | CAP_COMMAND_INT | CAP_PARAM_ENCODE_BYTEWISE | CAP_SET_ATTITUDE_TARGET
+                | CAP_SET_POSITION_TARGET_LOCAL_NED | CAP_SET_ACTUATOR_TARGET)
 SENSORS = (mav.MAV_SYS_STATUS_SENSOR_3D_GYRO | mav.MAV_SYS_STATUS_SENSOR_3D_ACCEL | mav.MAV_SYS_STATUS_SENSOR_3D_MAG
            | mav.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE | mav.MAV_SYS_STATUS_SENSOR_GPS
            | mav.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL | mav.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
@@ -215,15 +213,14 @@ class Link:
 
 class Emulator:
     def __init__(self, scenario, url=None, speed=1.0, signing_key=None, loss_pct=0.0, latency_ms=0.0):
-        from offboard.sim import vehicle_model
         self.scenario = scenario
         self.speed = speed
-        plant_model = vehicle_model(scenario.plant)
+        plant_model = physics.vehicle_model(scenario.plant)
         x0 = physics.hover_state(0.0, 0.0, 0.0, scenario.trajectory.yaw_rad, plant_model)
         for i in (physics.M1, physics.M2, physics.M3, physics.M4):
             x0[i] = 0.0
         self.plant = Plant(scenario, plant_model, scenario.wind.seed, PLANT_DT_S, x0, ground=True)
-        model = vehicle_model(scenario.vehicle)
+        model = physics.vehicle_model(scenario.vehicle)
         gps_dt = self.plant.gps.period_steps * PLANT_DT_S
         imu_dt = self.plant.imu.period_steps * PLANT_DT_S
         self.params = px4.Params(px4.param_table(model.hover_thrust_n / model.thrust_max_n, scenario))
@@ -534,9 +531,9 @@ class Emulator:
 
     def on_set_attitude_target(self, msg):
         mask = msg.type_mask
-        if mask & 64:  # thrust ignored: PX4 does not count it as an offboard signal
+        if mask & ATT_THRUST_IGNORE:  # PX4 does not count it as an offboard signal
             return
-        if mask & 32:  # thrust_body: normalized, along FRD -z (a MAVLink extension field)
+        if mask & ATT_THRUST_BODY_SET:  # thrust_body: normalized, along FRD -z (a MAVLink extension field)
             body = getattr(msg, "thrust_body", None)
             if body is None:
                 return
@@ -548,22 +545,22 @@ class Emulator:
             return
         thrust = min(max(thrust, 0.0), 1.0)
         rates_flu = frames.frd_to_flu(msg.body_roll_rate, msg.body_pitch_rate, msg.body_yaw_rate)
-        if mask & 128:  # attitude ignored: body rates
+        if mask & ATT_ATTITUDE_IGNORE:  # body rates
             sp = Setpoint("rates", self.t_s, rates=rates_flu, thrust_norm=thrust)
         else:
             q = frames.quat_ned_frd_to_enu_flu(tuple(msg.q))
             roll, pitch, yaw = frames.quat_to_euler(q)
             sp = Setpoint("attitude", self.t_s, roll=roll, pitch=pitch, yaw=yaw, thrust_norm=thrust,
-                          yaw_rate_ff=0.0 if mask & 4 else rates_flu[2])
+                          yaw_rate_ff=0.0 if mask & ATT_BODY_YAW_RATE_IGNORE else rates_flu[2])
         self.ap.on_setpoint(sp)
 
     def on_set_position_target_local_ned(self, msg):
         if msg.coordinate_frame != mav.MAV_FRAME_LOCAL_NED:
             return
         mask = msg.type_mask
-        pos = None if mask & 7 == 7 else frames.ned_to_enu(msg.x, msg.y, msg.z)
-        vel = None if mask & 56 == 56 else frames.ned_to_enu(msg.vx, msg.vy, msg.vz)
-        yaw = None if mask & 1024 else frames.yaw_ned_to_enu(msg.yaw)
+        pos = None if mask & POS_POSITION_IGNORE == POS_POSITION_IGNORE else frames.ned_to_enu(msg.x, msg.y, msg.z)
+        vel = None if mask & POS_VELOCITY_IGNORE == POS_VELOCITY_IGNORE else frames.ned_to_enu(msg.vx, msg.vy, msg.vz)
+        yaw = None if mask & POS_YAW_IGNORE else frames.yaw_ned_to_enu(msg.yaw)
         if pos is None and vel is None:
             return
         if not all(math.isfinite(v) for v in (pos or ()) + (vel or ())):

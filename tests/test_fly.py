@@ -22,6 +22,7 @@ import pytest
 
 from conftest import ROOT, SitlProcess, _env, free_udp_port, stop_process
 from offboard import metrics
+from offboard.px4 import MAIN_AUTO, SUB_AUTO_LAND, SUB_AUTO_LOITER, split_custom_mode
 from offboard.logfile import read_csv_log
 
 os.environ.setdefault("MAVLINK20", "1")
@@ -133,12 +134,12 @@ def test_companion_killed_the_emulator_fails_safe_and_lands(sitl, tmp_path):
             hb = watcher.recv_match(type="HEARTBEAT", blocking=True, timeout=1)
             if hb is None:
                 continue
-            mode = ((hb.custom_mode >> 16) & 0xFF, (hb.custom_mode >> 24) & 0xFF)
+            mode = split_custom_mode(hb.custom_mode)
             if not modes or modes[-1] != mode:
                 modes.append(mode)
             armed = bool(hb.base_mode & 128)
         assert not armed, f"still armed after 30 s; modes seen {modes}"
-        assert (4, 3) in modes and (4, 6) in modes, modes  # hold (AUTO.LOITER), then land (AUTO.LAND)
+        assert (MAIN_AUTO, SUB_AUTO_LOITER) in modes and (MAIN_AUTO, SUB_AUTO_LAND) in modes, modes  # hold, then land
     finally:
         watcher.close()
     _, _, phases = read_csv_log(log)  # what was logged before the kill is intact and readable
@@ -185,7 +186,7 @@ def test_mode_taken_away_the_companion_stops_and_does_not_fight(tmp_path):
         while time.monotonic() < deadline:
             hb = gcs.recv_match(type="HEARTBEAT", blocking=True, timeout=1)
             if hb is not None and hb.get_srcComponent() == 1:
-                assert (hb.custom_mode >> 16) & 0xFF == 4, hb
+                assert split_custom_mode(hb.custom_mode)[0] == MAIN_AUTO, hb
     finally:
         if gcs is not None:
             gcs.close()

@@ -22,14 +22,14 @@ def x450_cfg():
 
 @pytest.fixture(scope="module")
 def x450(x450_cfg):
-    return sim.vehicle_model(x450_cfg)
+    return physics.vehicle_model(x450_cfg)
 
 
 def _free_model(cfg, **extra):
     """X450 with motor_min 0 and no drag (for free flight checks)."""
     overrides = {"motor_min_rad_s": 0.0, "drag_coeff": (0.0, 0.0, 0.0)}
     overrides.update(extra)
-    return sim.vehicle_model(cfg, overrides=overrides)
+    return physics.vehicle_model(cfg, overrides=overrides)
 
 
 def _rot(q):
@@ -262,12 +262,12 @@ def _drive(stepper, x, v, steps):
 def test_batch_of_vehicles_equals_single_runs(x450_cfg):
     masses = np.array([1.2, 1.515, 1.9])
     arms = np.array([0.5, 0.63, 0.7])
-    vb = sim.vehicle_model(x450_cfg, overrides={"mass_kg": masses, "arm_length_m": arms})
+    vb = physics.vehicle_model(x450_cfg, overrides={"mass_kg": masses, "arm_length_m": arms})
     xb = physics.hover_state(np.zeros(3), np.array([0.0, 1.0, 2.0]), 9.5 + np.zeros(3),
                              np.array([0.0, 0.5, -1.0]), vb, n=3)
     _drive(physics.RigidBodyStepper(vb, DT, n=3), xb, vb, 500)
     for j in range(3):
-        vs = sim.vehicle_model(x450_cfg, overrides={"mass_kg": float(masses[j]), "arm_length_m": float(arms[j])})
+        vs = physics.vehicle_model(x450_cfg, overrides={"mass_kg": float(masses[j]), "arm_length_m": float(arms[j])})
         xs = physics.hover_state(0.0, float(j), 9.5, [0.0, 0.5, -1.0][j], vs)
         _drive(physics.RigidBodyStepper(vs, DT), xs, vs, 500)
         # same arithmetic in numpy and in floats; math vs numpy sqrt/trig differ by <= 1 ulp
