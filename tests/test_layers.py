@@ -1,9 +1,10 @@
 """The layers, enforced: every module's imports of ours (at its top and inside its functions),
 read with `ast`, against what its layer may import.
 
-    core      offboard/ ops, frames, laws, controllers, config, trajectory, metrics, arguments
-              (CLI argument types), px4 (PX4's codes on the wire), transport (the MAVLink
-              transport: connection strings, non-blocking reads): imports nothing else of ours
+    core      offboard/ ops, frames, laws, controllers, prediction (the controllers' delay
+              compensation), config, trajectory, metrics, arguments (CLI argument types), px4
+              (PX4's codes on the wire), transport (the MAVLink transport: connection strings,
+              non-blocking reads): imports nothing else of ours
     emulator  sitl_plant/*: the core and itself
     bench     offboard/ sim, tuning, sweep, afoa, figures: the core, itself, and the emulator's
               physics and environment (never its autopilot or its endpoint)
@@ -23,8 +24,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("offboard", "sitl_plant")
 
-CORE = {"offboard", "offboard.ops", "offboard.frames", "offboard.laws", "offboard.controllers", "offboard.config",
-        "offboard.trajectory", "offboard.metrics", "offboard.arguments", "offboard.px4", "offboard.transport"}
+CORE = {"offboard", "offboard.ops", "offboard.frames", "offboard.laws", "offboard.controllers",
+        "offboard.prediction", "offboard.config", "offboard.trajectory", "offboard.metrics", "offboard.arguments", "offboard.px4", "offboard.transport"}
 BENCH = {"offboard.sim", "offboard.tuning", "offboard.sweep", "offboard.afoa", "offboard.figures"}
 RUNTIME = {"offboard.link", "offboard.fly", "offboard.check", "offboard.display", "offboard.logs",
            "offboard.logfile", "offboard.mission"}
@@ -32,8 +33,8 @@ COMMAND = {"offboard.cli"}
 EMULATOR_PHYSICS = {"sitl_plant.physics", "sitl_plant.environment"}
 MISSION = "offboard.fly"
 # the control laws and what they are built on know nothing of MAVLink, sockets, files or clocks
-PURE = {"offboard.ops", "offboard.frames", "offboard.laws", "offboard.controllers", "offboard.trajectory",
-        "offboard.metrics", "offboard.px4"}
+PURE = {"offboard.ops", "offboard.frames", "offboard.laws", "offboard.controllers", "offboard.prediction",
+        "offboard.trajectory", "offboard.metrics", "offboard.px4"}
 IO_MODULES = {"pymavlink", "serial", "socket", "subprocess", "time", "os", "io", "pathlib", "yaml", "sys"}
 
 
