@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from offboard.config import load_controller, load_scenario
-from offboard.metrics import axis_metrics
+from offboard.metrics import axis_metrics, true_position_errors
 from offboard.sim import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -156,12 +156,10 @@ def test_paper_table1_gains_do_not_fly_this_plant():
     maximum (37.8 N, 40 %), the vehicle bounces +-3 m in height and wanders off: true e_max
     x 12.4, y 13.9, z 7.1 m (e_mse 5.5 / 6.2 / 4.0 m); 17.8 m off at worst in calm air."""
     c = _paper_run("table1").columns
-    finite = all(np.all(np.isfinite(v)) for v in c.values())
-    if finite:
-        m = axis_metrics(c, truth=True)
-        worst = max(m[a]["e_max"] for a in ("x", "y", "z"))
-        assert worst > 5.0, m
-        assert max(m[a]["e_mse"] for a in ("x", "y", "z")) > 2.0, m
+    # a non-finite error counts as infinite: a run that blows up diverges too, and fails nothing
+    errors, _ = true_position_errors(c)
+    assert max(float(errors[a][0]) for a in ("x", "y", "z")) > 5.0, errors   # e_max [m]
+    assert max(float(errors[a][1]) for a in ("x", "y", "z")) > 2.0, errors   # e_mse [m]
 
 
 def test_paper_table2_gains_tumble_and_fall():
