@@ -8,12 +8,14 @@ import sys
 
 from offboard.arguments import EXIT_BAD_INPUT, OneLineParser, non_negative, percent, positive, seed, signing_key
 from offboard.config import ConfigError, load_scenario
+from sitl_plant.launch import listening_line
 
 def build_parser():
     p = OneLineParser(prog="sitl-plant", description="MAVLink PX4 stand-in: X450 physics, wind, GPS at 50 Hz")
     p.add_argument("--scenario", default="paper-lissajous", help="wind, GPS and plant settings (name or YAML path)")
     p.add_argument("--mavlink", metavar="URL",
-                   help="pymavlink connection string (default: udp from 127.0.0.1:14580 to 127.0.0.1:14540, as PX4 SITL)")
+                   help="pymavlink connection string (default: udp from 127.0.0.1:14580 to 127.0.0.1:14540, as PX4 SITL); "
+                        "udpin:HOST:PORT listens there for clients (PORT 0: a free port, printed on stdout)")
     p.add_argument("--speed", type=positive, default=1.0, help="run K times faster than real time")
     p.add_argument("--signing-key", type=signing_key, metavar="HEX", help="MAVLink 2 signing: refuse unsigned commands and setpoints")
     p.add_argument("--loss", type=percent, default=0.0, metavar="PCT", help="drop this percentage of packets each way")
@@ -38,6 +40,10 @@ def main(argv=None):
     except (OSError, ValueError) as exc:
         print(f"sitl-plant: cannot open the link {args.mavlink or DEFAULT_URL}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+
+    address = emu.link.listening_address
+    if address is not None:  # first on stdout: a client (or sitl_plant.launch) learns the port here
+        print(listening_line(*address), flush=True)
 
     def stop(signum, frame):
         emu.stop = True

@@ -62,14 +62,6 @@ SENSORS = (mav.MAV_SYS_STATUS_SENSOR_3D_GYRO | mav.MAV_SYS_STATUS_SENSOR_3D_ACCE
 UNSIGNED_ALLOWED = {mav.MAVLINK_MSG_ID_HEARTBEAT, mav.MAVLINK_MSG_ID_RADIO_STATUS}
 
 
-def free_udp_port():
-    """A UDP port on 127.0.0.1 that nothing is bound to now (for tests and tools)."""
-    import socket
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 class Battery:
     """3S 2200 mAh LiPo (the paper's): voltage linear in charge used, current from thrust."""
     CAPACITY_MAH = 2200.0
@@ -162,6 +154,14 @@ class Link:
         serial = isinstance(self.conn, mavutil.mavserial)
         self.baud = int(self.conn.baud) if serial else None
         self.uart = Uart(self.conn.port.fileno(), self.baud, speed) if serial else None
+
+    @property
+    def listening_address(self):
+        """(host, port) where a UDP server link (udpin:HOST:PORT, PORT 0: the kernel's choice)
+        is bound, for clients to connect to; None for a link that sends first or is serial."""
+        if isinstance(self.conn, mavutil.mavudp) and self.conn.udp_server:
+            return self.conn.port.getsockname()[:2]
+        return None
 
     def write(self, buf):
         self.bytes_out += len(buf)

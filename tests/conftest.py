@@ -27,31 +27,36 @@ def repo_root():
 
 @pytest.fixture(scope="session")
 def run_offboard():
-    """run_offboard(*args, cwd=None) -> CompletedProcess of `python -m offboard.cli ARGS` (text)."""
+    """run_offboard(*args, cwd=None, timeout_s=None) -> CompletedProcess of `python -m
+    offboard.cli ARGS` (text); a run past timeout_s (default CLI_TIMEOUT_S) fails the test."""
 
-    def run(*args, cwd=None):
-        return subprocess.run([sys.executable, "-m", "offboard.cli", *map(str, args)],
-                              cwd=str(cwd or ROOT), env=_env(), capture_output=True, text=True,
-                              timeout=CLI_TIMEOUT_S)
+    def run(*args, cwd=None, timeout_s=None):
+        timeout_s = timeout_s or CLI_TIMEOUT_S
+        try:
+            return subprocess.run([sys.executable, "-m", "offboard.cli", *map(str, args)],
+                                  cwd=str(cwd or ROOT), env=_env(), capture_output=True, text=True,
+                                  timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"offboard {' '.join(map(str, args))}: still running after {timeout_s:g} s")
 
     return run
 
 
 # ----------------------------------------------------------------------------- sitl-plant
 
-from sitl_plant.server import free_udp_port  # noqa: E402  (imported by tests from here)
+from sitl_plant import launch  # noqa: E402
 
 
 class SitlProcess:
-    """A running `sitl-plant` that sends to 127.0.0.1:port (the test listens there)."""
+    """A running `sitl-plant` listening on 127.0.0.1 at a port of its own choosing (it binds
+    port 0 and prints the port; sitl_plant.launch reads it), so no other process can take
+    the port between choosing and binding. Clients connect to it and send first (a
+    heartbeat); it answers every client it has heard from."""
 
-    def __init__(self, args, port):
-        self.port = port
-        self.url = f"udpin:127.0.0.1:{port}"          # for pymavlink clients
-        self.mavsdk_url = f"udpin://127.0.0.1:{port}"  # for MAVSDK
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "sitl_plant.cli", "--mavlink", f"udpout:127.0.0.1:{port}", *map(str, args)],
-            cwd=str(ROOT), env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    def __init__(self, args):
+        self.proc, self.port = launch.start(args, cwd=str(ROOT), env=_env())
+        self.url = f"udpout:127.0.0.1:{self.port}"          # for pymavlink clients and `offboard --connect`
+        self.mavsdk_url = f"udpout://127.0.0.1:{self.port}"  # for MAVSDK
 
     def stop(self, timeout_s=5.0):
         return stop_process(self.proc, timeout_s)
@@ -73,15 +78,16 @@ def stop_process(proc, timeout_s=5.0):
 
 @pytest.fixture
 def sitl():
-    """sitl(*args) starts `sitl-plant --mavlink udpout:127.0.0.1:<free port> ARGS`; every
-    process started is stopped at teardown."""
+    """sitl(*args) starts `sitl-plant --mavlink udpin:127.0.0.1:0 ARGS` and returns its
+    SitlProcess once it listens; every process started is stopped at teardown."""
     started = []
 
     def start(*args):
-        p = SitlProcess(args, free_udp_port())
+        p = SitlProcess(args)
         started.append(p)
         return p
 
     yield start
     for p in started:
         p.stop()
+

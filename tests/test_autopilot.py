@@ -7,7 +7,6 @@ Times are the emulator's (plant steps of 1 ms; the autopilot's rules tick at 100
 """
 import math
 import os
-import socket
 
 os.environ["MAVLINK20"] = "1"  # before pymavlink is imported: MAVLink 2
 
@@ -28,17 +27,12 @@ TICK_S = 0.01                   # the autopilot's time rules run at 100 Hz
 HOVER_THRUST = 0.393            # MPC_THR_HOVER's default for the X450
 
 
-def _free_udp_port():
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 class Sim:
     """One Emulator stepped by hand; its acks recorded in self.acks as (command, result)."""
 
     def __init__(self, scenario="paper-lissajous-calm", **params):
-        self.emu = Emulator(load_scenario(scenario), url=f"udpout:127.0.0.1:{_free_udp_port()}")
+        # a UDP server on a port of its own that no client knows: nothing is ever sent
+        self.emu = Emulator(load_scenario(scenario), url="udpin:127.0.0.1:0")
         self.ap = self.emu.ap
         for name, value in params.items():
             self.emu.params.values[name] = value

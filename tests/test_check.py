@@ -143,11 +143,11 @@ def test_an_unreadable_parameter_is_a_no_go():
 # ----------------------------------------------------------------------------- against sitl-plant
 
 def set_params(port, values, timeout_s=10.0):
-    """PARAM_SET each (name: (value, type)) as a GCS would, waiting for each echo; then the
-    port is free again for the check."""
-    conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255, source_component=190)
+    """PARAM_SET each (name: (value, type)) as a GCS would, waiting for each echo."""
+    conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=255, source_component=190)
     try:
         deadline = time.monotonic() + timeout_s
+        conn.mav.heartbeat_send(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, 0)  # the emulator answers it
         assert conn.wait_heartbeat(timeout=timeout_s) is not None, "no heartbeat from sitl-plant"
         for name, (value, kind) in values.items():
             field = struct.unpack("<f", struct.pack("<i", value))[0] if kind == INT32 else float(value)
@@ -161,8 +161,8 @@ def set_params(port, values, timeout_s=10.0):
         conn.close()
 
 
-def run_check(run_offboard, port, *extra):
-    r = run_offboard("check", "--connect", f"udpin:127.0.0.1:{port}", *extra)
+def run_check(run_offboard, port, *extra, connect=None, timeout_s=None):
+    r = run_offboard("check", "--connect", connect or f"udpout:127.0.0.1:{port}", *extra, timeout_s=timeout_s)
     return r.returncode, r.stdout + r.stderr
 
 
@@ -222,11 +222,10 @@ def test_sitl_a_rate_cap_that_suits_attitude_but_not_rates(sitl, run_offboard):
 
 
 def test_no_autopilot_is_a_no_go_within_bounds(run_offboard):
-    from conftest import free_udp_port
-    t0 = time.monotonic()
-    code, out = run_check(run_offboard, free_udp_port())
+    # listening on a port of its own that nobody knows: no autopilot ever comes; the run
+    # is bounded (20 s: its 10 s wait for a heartbeat and start-up slack), not timed
+    code, out = run_check(run_offboard, None, connect="udpin:127.0.0.1:0", timeout_s=20)
     assert code == 1 and "no autopilot heartbeat" in out
-    assert time.monotonic() - t0 < 20
 
 
 def test_bad_connection_string_is_one_line_exit_2(run_offboard):

@@ -18,7 +18,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import ROOT, SitlProcess, _env, free_udp_port
+from conftest import ROOT, SitlProcess, _env
 from offboard import metrics
 from offboard.logfile import read_csv_log
 from offboard.logs import read_log
@@ -170,11 +170,11 @@ def test_px4_sample_ulog(run_offboard):
 def flight(tmp_path_factory):
     """One emulated mission (the attitude interface, about 15 s at --speed 4): its CSV and tlog."""
     log = tmp_path_factory.mktemp("flight") / "flight.csv"
-    emulator = SitlProcess(("--scenario", "paper-lissajous", "--speed", "4"), free_udp_port())
+    emulator = SitlProcess(("--scenario", "paper-lissajous", "--speed", "4"))
     try:
         proc = subprocess.run(
             [sys.executable, "-m", "offboard.cli", "fly", "--controller", "ladrc-cism", "--scenario",
-             "paper-lissajous", "--connect", f"udpin:127.0.0.1:{emulator.port}", "--log", str(log)],
+             "paper-lissajous", "--connect", emulator.url, "--log", str(log)],
             cwd=str(ROOT), env=_env(), capture_output=True, text=True, timeout=120)
     finally:
         emulator.stop()

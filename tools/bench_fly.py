@@ -19,7 +19,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from sitl_plant.server import free_udp_port  # noqa: E402
+from sitl_plant import launch  # noqa: E402
 
 
 
@@ -38,15 +38,12 @@ def main():
     ap.add_argument("--setpoint", choices=("attitude", "rates", "torque"), default="torque")
     ap.add_argument("--speed", type=float, default=1.0)
     args = ap.parse_args()
-    port = free_udp_port()
     out = Path(tempfile.mkdtemp()) / "bench.csv"
-    sitl = subprocess.Popen([sys.executable, "-m", "sitl_plant.cli", "--speed", str(args.speed),
-                             "--mavlink", f"udpout:127.0.0.1:{port}"], cwd=ROOT,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    sitl, port = launch.start(["--speed", str(args.speed)], cwd=ROOT, stderr=subprocess.DEVNULL)  # its own port
     try:
         fly = subprocess.Popen([sys.executable, "-m", "offboard.cli", "fly", "--controller", "ladrc-cism",
                                 "--scenario", "paper-lissajous", "--setpoint", args.setpoint,
-                                "--connect", f"udpin:127.0.0.1:{port}", "--log", str(out)],
+                                "--connect", f"udpout:127.0.0.1:{port}", "--log", str(out)],
                                cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         rss = None
         deadline = time.monotonic() + 120.0 / args.speed + 60.0

@@ -22,7 +22,7 @@ from pymavlink import mavutil  # noqa: E402
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from sitl_plant.server import free_udp_port  # noqa: E402
+from sitl_plant import launch  # noqa: E402
 
 
 
@@ -39,10 +39,9 @@ def peak_rss_mb(pid):
 
 
 def run(speed, seconds):
-    port = free_udp_port()
-    proc = subprocess.Popen([sys.executable, "-m", "sitl_plant.cli", "--mavlink", f"udpout:127.0.0.1:{port}",
-                             "--speed", str(speed)], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255, source_component=190)
+    proc, port = launch.start(["--speed", str(speed)], cwd=ROOT)  # it listens on a port of its own
+    conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=255, source_component=190)
+    conn.mav.heartbeat_send(6, 8, 0, 0, 0)  # a GCS: the emulator answers whom it has heard from
     try:
         if conn.wait_heartbeat(timeout=10) is None:
             raise SystemExit("no heartbeat from sitl-plant within 10 s")

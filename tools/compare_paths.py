@@ -5,12 +5,11 @@ phase, as the controller received the position.
 
     python tools/compare_paths.py [--controller ladrc-cism] [--speed 4] [--out runs/paths]
 
-Loopback only, a free port per flight, every process stopped.
+Loopback only, the emulator on a port of its own per flight, every process stopped.
 """
 import argparse
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +19,7 @@ sys.path.insert(0, str(ROOT))
 
 from offboard import metrics  # noqa: E402
 from offboard.logfile import read_csv_log  # noqa: E402
-from sitl_plant.server import free_udp_port  # noqa: E402
+from sitl_plant import launch  # noqa: E402
 
 
 
@@ -31,14 +30,11 @@ def track_metrics(path):
 
 
 def fly(controller, scenario, setpoint, speed, log):
-    port = free_udp_port()
-    sitl = subprocess.Popen([sys.executable, "-m", "sitl_plant.cli", "--scenario", scenario, "--speed", str(speed),
-                             "--mavlink", f"udpout:127.0.0.1:{port}"], cwd=ROOT,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    sitl, port = launch.start(["--scenario", scenario, "--speed", str(speed)], cwd=ROOT,
+                              stderr=subprocess.DEVNULL)  # it listens on a port of its own and says which
     try:
-        time.sleep(0.5)
         code = subprocess.call([sys.executable, "-m", "offboard.cli", "fly", "--controller", controller,
-                                "--scenario", scenario, "--setpoint", setpoint, "--connect", f"udpin:127.0.0.1:{port}",
+                                "--scenario", scenario, "--setpoint", setpoint, "--connect", f"udpout:127.0.0.1:{port}",
                                 "--log", str(log)], cwd=ROOT, stdout=subprocess.DEVNULL, timeout=300)
     finally:
         sitl.terminate()
