@@ -79,7 +79,8 @@ def stop_process(proc, timeout_s=5.0):
 @pytest.fixture
 def sitl():
     """sitl(*args) starts `sitl-plant --mavlink udpin:127.0.0.1:0 ARGS` and returns its
-    SitlProcess once it listens; every process started is stopped at teardown."""
+    SitlProcess once it listens; every process started is stopped at teardown. A test that
+    uses it starts a MAVLink process: it is marked `slow` (pytest_collection_modifyitems)."""
     started = []
 
     def start(*args):
@@ -91,3 +92,11 @@ def sitl():
     for p in started:
         p.stop()
 
+
+@pytest.hookimpl(tryfirst=True)  # before -m selects by marker
+def pytest_collection_modifyitems(config, items):
+    """The tiers: every test that starts sitl-plant through the `sitl` fixture is `slow`
+    (other slow tests are marked where they are written)."""
+    for item in items:
+        if "sitl" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.slow)

@@ -221,6 +221,7 @@ def test_sitl_a_rate_cap_that_suits_attitude_but_not_rates(sitl, run_offboard):
     assert code == 0, out
 
 
+@pytest.mark.slow  # it waits out its 10 s for a heartbeat
 def test_no_autopilot_is_a_no_go_within_bounds(run_offboard):
     # listening on a port of its own that nobody knows: no autopilot ever comes; the run
     # is bounded (20 s: its 10 s wait for a heartbeat and start-up slack), not timed

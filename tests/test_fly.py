@@ -28,6 +28,8 @@ from offboard.logfile import read_csv_log
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
+pytestmark = pytest.mark.slow  # MAVLink flights: two processes each
+
 SPEED = "4"
 SIM = {"x": (0.039, 0.18), "y": (0.030, 0.11), "z": (0.023, 0.078)}  # e_mse, e_max
 BOUNDS = {a: (1.6 * mse + 0.01, 2.0 * emax + 0.05) for a, (mse, emax) in SIM.items()}

@@ -183,6 +183,7 @@ def flight(tmp_path_factory):
     return log, log.with_suffix(".tlog")
 
 
+@pytest.mark.slow  # the `flight` fixture: an emulated MAVLink mission
 @pytest.mark.parametrize("args", [(), ("--phase", "all"), ("--from", 20, "--to", 30)], ids=["track", "all", "window"])
 def test_csv_and_tlog_of_one_flight_score_alike(run_offboard, flight, args):
     csv_log, tlog = flight
@@ -196,6 +197,7 @@ def test_csv_and_tlog_of_one_flight_score_alike(run_offboard, flight, args):
     _assert_same_axes(tlog_entry["axes"], csv_entry["axes"])
 
 
+@pytest.mark.slow  # the `flight` fixture: an emulated MAVLink mission
 def test_tlog_phases_and_rows_are_the_csvs(flight):
     csv_log, tlog = flight
     _, c, csv_phases = read_csv_log(csv_log)
@@ -240,6 +242,7 @@ def _ground_station_tlog(tlog, out, autopilot_targets):
     return out
 
 
+@pytest.mark.slow  # the `flight` fixture: an emulated MAVLink mission
 def test_ground_station_tlog(run_offboard, flight, tmp_path):
     csv_log, tlog = flight
     _, c, csv_phases = read_csv_log(csv_log)
@@ -267,12 +270,14 @@ def _cut_tlog(tlog, out):
     return out
 
 
+@pytest.mark.slow  # the `flight` fixture: an emulated MAVLink mission
 def test_bad_truncated_tlog(run_offboard, flight, tmp_path):
     _, tlog = flight
     cut = _cut_tlog(tlog, tmp_path / "cut.tlog")
     _bad(run_offboard("report", cut), "cut.tlog", "truncated", "byte")
 
 
+@pytest.mark.slow  # the `flight` fixture: an emulated MAVLink mission
 def test_bad_garbled_tlog(run_offboard, flight, tmp_path):
     _, tlog = flight
     data = bytearray(tlog.read_bytes()[:4000])
@@ -282,6 +287,7 @@ def test_bad_garbled_tlog(run_offboard, flight, tmp_path):
     _bad(run_offboard("report", path), "garbled.tlog", "byte")
 
 
+@pytest.mark.slow  # the `flight` fixture: an emulated MAVLink mission
 def test_bad_tlog_crc_is_skipped_and_said(run_offboard, flight, tmp_path):
     csv_log, tlog = flight
     data = bytearray(tlog.read_bytes())

@@ -24,6 +24,8 @@ import pytest
 from conftest import ROOT, _env, stop_process
 from test_fly import BOUNDS, finish, track_metrics
 
+pytestmark = pytest.mark.slow  # a MAVLink mission over a pty pair: three processes
+
 SPEED = "2"  # emulator time runs twice as fast as the wall: about 35 s for the mission
 BAUD = 921600
 PHASES = ["takeoff", "settle", "track", "return", "land"]

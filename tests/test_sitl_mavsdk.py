@@ -34,6 +34,8 @@ from mavsdk.asyncio.plugins.offboard import Attitude, OffboardAsync, PositionNed
 from mavsdk.asyncio.plugins.param import ParamAsync, ParamError, ParamResult  # noqa: E402
 from mavsdk.asyncio.plugins.telemetry import FlightMode, LandedState, TelemetryAsync  # noqa: E402
 
+pytestmark = pytest.mark.slow  # MAVSDK against a sitl-plant process
+
 SPEED = 2.0                 # emulator time runs this much faster than the wall clock
 SITL_ARGS = ("--speed", SPEED, "--scenario", "paper-lissajous-calm")
 HOME_LAT_DEG, HOME_LON_DEG, HOME_ALT_M = 47.397742, 8.545594, 488.0  # the emulator's home
