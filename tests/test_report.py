@@ -14,6 +14,7 @@ import os
 import struct
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -25,7 +26,8 @@ from offboard.logs import read_log
 from ulog_writer import FLIGHT_TOPICS, write_flight_ulog
 
 FORMAT_TOL = 1e-5
-PX4_SAMPLE = ROOT.parent / "shared" / "data" / "px4-sitl-sample.ulg"
+# PX4's own SITL sample log (a .ulg flown by PX4, not by us), where the environment says it is
+PX4_SAMPLE = Path(os.environ["PX4_SAMPLE_ULOG"]).resolve() if os.environ.get("PX4_SAMPLE_ULOG") else None
 HEADER = ",".join(("t", "phase", "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "x_ref", "y_ref",
                    "z_ref", "roll_ref", "pitch_ref", "yaw_ref", "thrust_n"))
 
@@ -152,8 +154,10 @@ def test_ulog_outside_offboard_needs_phase_all(run_offboard, sim_log, tmp_path):
     assert _json(run_offboard("report", ulg, "--json", "--phase", "all"))["logs"][0]["samples"] == 1001
 
 
-@pytest.mark.skipif(not PX4_SAMPLE.exists(), reason=f"PX4's sample log is not at {PX4_SAMPLE} (../shared/data)")
+@pytest.mark.skipif(PX4_SAMPLE is None, reason="PX4_SAMPLE_ULOG is not set (the path of a PX4 SITL .ulg, "
+                    "px4-sitl-sample.ulg; CI sets it)")
 def test_px4_sample_ulog(run_offboard):
+    assert PX4_SAMPLE.is_file(), f"PX4_SAMPLE_ULOG: no such file {PX4_SAMPLE}"
     _bad(run_offboard("report", PX4_SAMPLE), "no 'track' samples", "--phase all")  # it never was in OFFBOARD
     entry = _json(run_offboard("report", PX4_SAMPLE, "--json", "--phase", "all"))["logs"][0]
     # 313 vehicle_local_position samples (10 Hz over 31 s); rows without a valid position or a
