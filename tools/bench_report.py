@@ -91,7 +91,8 @@ def make_tlog(path, minutes, columns, period):
         ap.attitude_send(t_ms, *frames.euler_enu_flu_to_ned_frd(c["roll"], c["pitch"], c["yaw"]), 0.0, 0.0, 0.0)
         comp.set_actuator_control_target_send(t_ms * 1000, 0, 1, 1, [0.01, -0.02, 0.0, 0.39, 0, 0, 0, 0])
         if k % 5 == 0:
-            comp.position_target_local_ned_send(t_ms, 1, 2048, *frames.enu_to_ned(c["x_ref"], c["y_ref"], c["z_ref"]),
+            comp.position_target_local_ned_send(t_ms, 1, px4.POS_YAW_RATE_IGNORE,
+                                                *frames.enu_to_ned(c["x_ref"], c["y_ref"], c["z_ref"]),
                                                 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, frames.yaw_enu_to_ned(c["yaw_ref"]), 0.0)
             q = frames.quat_enu_flu_to_ned_frd(frames.euler_to_quat(c["roll_ref"], c["pitch_ref"], c["yaw_ref"]))
             comp.attitude_target_send(t_ms, px4.ATT_BODY_RATES_IGNORE, list(q), 0.0, 0.0, 0.0, 0.39)
