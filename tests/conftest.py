@@ -96,7 +96,12 @@ def sitl():
 @pytest.hookimpl(tryfirst=True)  # before -m selects by marker
 def pytest_collection_modifyitems(config, items):
     """The tiers: every test that starts sitl-plant through the `sitl` fixture is `slow`
-    (other slow tests are marked where they are written)."""
+    (other slow tests are marked where they are written); a `px4` test is skipped, saying
+    why, without PX4_SITL_DIR (a PX4 SITL build)."""
+    px4_dir = os.environ.get("PX4_SITL_DIR")
     for item in items:
         if "sitl" in getattr(item, "fixturenames", ()):
             item.add_marker(pytest.mark.slow)
+        if item.get_closest_marker("px4") is not None and not (px4_dir and Path(px4_dir).is_dir()):
+            why = f"PX4_SITL_DIR={px4_dir} is not a folder" if px4_dir else "PX4_SITL_DIR is not set"
+            item.add_marker(pytest.mark.skip(reason=f"{why}: the test needs a PX4 SITL build"))
