@@ -61,13 +61,16 @@ def build_parser():
 
     t = sub.add_parser("tune", help="tune a controller's gains on eq. (45), attitude loop first (Section 5.1)")
     t.add_argument("--controller", required=True, help="the start: a name (its shipped gains) or a controller YAML")
-    t.add_argument("--scenario", default="paper-step", help="a step scenario; its `tuning` section sets the "
-                   "index weights, the attitude step, the flight length and the seeds (default paper-step)")
+    t.add_argument("--scenario", help="a step scenario; its `tuning` section sets the index weights, the "
+                   "attitude step, the flight length and the seeds (default paper-step; with --robust paper-lissajous)")
     t.add_argument("--optimizer", choices=("afoa", "cma"), default="afoa",
                    help="afoa: adaptive fruit fly optimisation (the paper's); cma: CMA-ES (the cma package)")
     t.add_argument("--population", type=positive_int, default=30, help="candidates per iteration (one batch)")
     t.add_argument("--iterations", type=positive_int, default=100, help="iterations per loop")
     t.add_argument("--seed", type=seed, default=1, help="the optimiser's seed (the flights' seeds are the scenario's)")
+    t.add_argument("--robust", action="store_true",
+                   help="all gains at once on the risk (CVaR or worst) of the tracking cost over the draws of the "
+                        "scenario's tuning.robust section (default scenario then paper-lissajous)")
     t.add_argument("--out", help="controller YAML to write (default runs/tune/CONTROLLER-OPTIMIZER-seedN.yaml); "
                    "the iteration curves go beside it as .iterations.csv and .iterations.png")
 
@@ -228,19 +231,33 @@ class Progress:
 
 def cmd_tune(args):
     from offboard.config import write_controller_yaml
-    from offboard.tuning import stage_steps, tune
-    scenario = load_scenario(args.scenario)
+    from offboard.tuning import stage_steps, tune, tune_robust
+    scenario = load_scenario(args.scenario or ("paper-lissajous" if args.robust else "paper-step"))
     start = load_controller(args.controller)
-    try:
-        stage_steps(scenario, "position")
-    except ValueError as exc:
-        raise ConfigError(str(exc)) from None
-    out = Path(args.out or f"runs/tune/{start.name}-{args.optimizer}-seed{args.seed}.yaml")
+    if args.robust:
+        if scenario.tuning.robust is None:
+            raise ConfigError(f"{scenario.path}: --robust needs a 'tuning.robust' section (its draws' ranges)")
+    else:
+        try:
+            stage_steps(scenario, "position")
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
+    out = Path(args.out or f"runs/tune/{start.name}-{args.optimizer}{'-robust' if args.robust else ''}-seed{args.seed}.yaml")
     if args.optimizer == "cma":
         try:
             import cma  # noqa: F401
         except ImportError:
             raise ConfigError("--optimizer cma needs the cma package: pip install '.[tune]'") from None
+    if args.robust:
+        rc = scenario.tuning.robust
+        print(f"offboard tune --robust: {start.name} from {start.path}, {args.optimizer}, population {args.population} x "
+              f"{args.iterations} iterations, {rc.risk} over {rc.draws} draws of {scenario.name}", file=sys.stderr)
+        cfg, result = tune_robust(start, scenario, args.optimizer, args.population, args.iterations, args.seed,
+                                  Progress())
+        write_controller_yaml(cfg, out)
+        print(f"robust: risk {result.start_cost:.5g} -> {result.best_cost:.5g} ({result.evaluations} candidates)")
+        print(f"wrote {out}")
+        return 0
     print(f"offboard tune: {start.name} from {start.path}, {args.optimizer}, population {args.population} x "
           f"{args.iterations} iterations per loop, on {scenario.name} (seeds {list(scenario.tuning.seeds)})",
           file=sys.stderr)

@@ -275,6 +275,59 @@ class IndexWeights:
     overshoot: float
 
 
+ROBUST_RANGES = ("gps_delay_s", "mass_scale", "inertia_scale", "motor_time_constant_s", "gust_max_m_s",
+                 "arm_length_m", "delay_error_s")
+
+
+@dataclasses.dataclass(frozen=True)
+class RobustConfig:
+    """`offboard tune --robust`: the risk of the tracking cost over scenario draws.
+
+    Each draw takes every quantity of `ranges` uniformly in its [lo, hi] and a GPS rate from
+    `gps_rate_hz`; draw 0 is the scenario itself. risk: `cvar` (the mean over the worst
+    `cvar_share` of the draws) or `worst`."""
+    draws: int
+    seed: int
+    risk: str
+    cvar_share: float
+    duration_s: float
+    gps_rate_hz: Tuple[float, ...]
+    ranges: dict  # name (ROBUST_RANGES) -> (lo, hi)
+
+
+def _robust(t, path):
+    if not t.has("robust"):
+        return None
+    r = t.sub("robust")
+    draws = r.raw("draws", 8)
+    seed = r.raw("seed", 1)
+    for key, value in (("draws", draws), ("seed", seed)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < (1 if key == "draws" else 0):
+            raise ConfigError(f"{path}: 'tuning.robust.{key}' must be a {'positive' if key == 'draws' else 'non-negative'} integer")
+    rates = r.raw("gps_rate_hz", [])
+    if not isinstance(rates, list) or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in rates):
+        raise ConfigError(f"{path}: 'tuning.robust.gps_rate_hz' must be a list of rates [Hz]")
+    for rate in rates:
+        steps = PLANT_RATE_HZ / rate if rate > 0 else 0.5
+        if rate > PLANT_RATE_HZ or abs(steps - round(steps)) > 1e-9:
+            raise ConfigError(f"{path}: 'tuning.robust.gps_rate_hz' {rate:g} must divide {PLANT_RATE_HZ:g} Hz")
+    g = r.sub("ranges", {})
+    ranges = {}
+    for key in ROBUST_RANGES:
+        if g.has(key):
+            lo, hi = g.vector(key, length=2, lo=None if key == "delay_error_s" else 0.0)
+            if hi < lo:
+                raise ConfigError(f"{path}: 'tuning.robust.ranges.{key}' must be [lo, hi] with lo <= hi")
+            ranges[key] = (lo, hi)
+    g.done()
+    cfg = RobustConfig(draws=draws, seed=seed, risk=r.text("risk", default="cvar", choices=("cvar", "worst")),
+                       cvar_share=r.number("cvar_share", default=0.25, lo=0.0, lo_open=True, hi=1.0),
+                       duration_s=r.positive("duration_s", default=10.0),
+                       gps_rate_hz=tuple(float(v) for v in rates), ranges=ranges)
+    r.done()
+    return cfg
+
+
 @dataclasses.dataclass(frozen=True)
 class TuningConfig:
     """`offboard tune` (Section 5.1): eq. (45) on step responses, attitude loop first."""
@@ -284,6 +337,7 @@ class TuningConfig:
     attitude_step_rad: Tuple[float, float, float]
     attitude_weights: IndexWeights
     position_weights: IndexWeights
+    robust: object = None                             # RobustConfig, or None: no `robust` section
 
 
 # Section 5.1: 5 s steps of [60, -60, 30] deg. The weights are ours (the paper prints none):
@@ -318,7 +372,7 @@ def _tuning(r, path):
     cfg = TuningConfig(duration_s=t.positive("duration_s", default=5.0),
                        settle_band=t.number("settle_band", default=0.05, lo=0.0, lo_open=True, hi=1.0),
                        seeds=tuple(seeds), attitude_step_rad=step,
-                       attitude_weights=att_w, position_weights=pos_w)
+                       attitude_weights=att_w, position_weights=pos_w, robust=_robust(t, path))
     t.done()
     return cfg
 

@@ -11,8 +11,9 @@ import math
 import numpy as np
 
 from offboard import laws, metrics
-from offboard.config import config_label, controller_from_gains
+from offboard.config import apply_overrides, config_label, controller_from_gains
 from offboard.sim import simulate
+from offboard.sweep import cell_scenario
 
 # (loop, axes sharing the gain, field, lower bound, upper bound)
 _LADRC_POS = [("position", ("x", "y"), "omega_o_rad_s", 0.5, 100.0),
@@ -261,3 +262,87 @@ def tune(start_cfg, scenario, optimizer="afoa", population=30, iterations=100, s
               f"{list(scenario.tuning.seeds)}, from {config_label(start_cfg.path) or start_cfg.name}; index "
               + ", ".join(f"{r.stage} {r.start_cost:.4g} -> {r.best_cost:.4g}" for r in stages))
     return dataclasses.replace(cfg, origin=origin), stages
+
+
+# ----------------------------------------------------------------------------- offboard tune --robust
+
+def robust_draws(scenario):
+    """The scenarios of `tuning.robust`: draw 0 is the scenario itself, each other draw takes
+    every range uniformly and a GPS rate from the list, from the section's own seed (the
+    same draws for every controller and candidate). The companion is told each draw's GPS
+    delay plus its `delay_error_s` (a delay known only roughly)."""
+    rc = scenario.tuning.robust
+    rng = np.random.default_rng(np.random.SeedSequence([rc.seed, 45]))
+    draws = [scenario]
+    for _ in range(rc.draws - 1):
+        value = {k: float(rng.uniform(lo, hi)) for k, (lo, hi) in rc.ranges.items()}
+        rate = float(rc.gps_rate_hz[rng.integers(len(rc.gps_rate_hz))]) if rc.gps_rate_hz else None
+        s = cell_scenario(scenario, value.get("gust_max_m_s", scenario.wind.gust_max_m_s), value.get("mass_scale", 1.0),
+                          value.get("gps_delay_s", scenario.gps.delay_s), rate)
+        overrides = {}
+        if "inertia_scale" in value:
+            overrides["inertia_kg_m2"] = [i * value["inertia_scale"] for i in s.plant.inertia_kg_m2]
+        for key in ("motor_time_constant_s", "arm_length_m"):
+            if key in value:
+                overrides[key] = value[key]
+        plant = apply_overrides(s.plant, overrides, scenario.path)
+        known = max(s.gps.delay_s + value.get("delay_error_s", 0.0), 0.0)
+        draws.append(dataclasses.replace(s, plant=plant, estimator=dataclasses.replace(s.estimator,
+                                                                                      position_delay_s=known)))
+    return draws
+
+
+def risk(costs, robust_cfg):
+    """The risk measure over draws of each candidate (costs (P, D)): the worst, or the CVaR,
+    the mean of the worst ceil(cvar_share D) draws."""
+    if robust_cfg.risk == "worst":
+        return costs.max(axis=1)
+    worst_k = max(1, int(math.ceil(robust_cfg.cvar_share * costs.shape[1])))
+    return np.sort(costs, axis=1)[:, -worst_k:].mean(axis=1)
+
+
+def robust_cost(space, draws, vectors, seeds, robust_cfg, weights=CostWeights()):
+    """Risk over the draws of each candidate's tracking cost (mean over seeds), each draw
+    flown as one batch of the whole population, each flight `duration_s` long."""
+    vectors = np.atleast_2d(vectors)
+    cfg = space.decode(vectors, repeat=len(seeds))
+    batch_seeds = [s for _ in range(len(vectors)) for s in seeds]
+    costs = np.empty((len(vectors), len(draws)))
+    with np.errstate(all="ignore"):
+        for j, scenario in enumerate(draws):
+            result = simulate(scenario, cfg, seeds=batch_seeds, duration_s=robust_cfg.duration_s, log_internals=False)
+            costs[:, j] = flight_costs(result, weights).reshape(len(vectors), len(seeds)).mean(axis=1)
+    return risk(costs, robust_cfg), costs
+
+
+def tune_robust(start_cfg, scenario, optimizer="cma", population=16, iterations=30, seed=1, progress=None):
+    """All gains of both loops at once on the risk of the tracking cost over the scenario's
+    draws (`tuning.robust`), each candidate flying every draw on the tuning seeds. The best
+    candidate, never worse than the start (iteration 0). Returns (config, StageResult)."""
+    rc = scenario.tuning.robust
+    draws = robust_draws(scenario)
+    seeds = scenario.tuning.seeds
+    space = GainSpace(start_cfg)
+    width = space.upper - space.lower
+    x0 = space.encode(start_cfg)
+    start_cost = float(robust_cost(space, draws, x0[None, :], seeds, rc)[0][0])
+    best_x, best_cost, curve = x0, start_cost, [start_cost]
+    opt = make_optimizer(optimizer, (x0 - space.lower) / width, population, seed)
+    for k in range(iterations):
+        z = opt.ask()
+        x = space.lower + z * width
+        costs, _ = robust_cost(space, draws, x, seeds, rc)
+        opt.tell(z, costs)
+        i = int(np.argmin(costs))
+        if costs[i] < best_cost:
+            best_x, best_cost = x[i], float(costs[i])
+        curve.append(best_cost)
+        if progress:
+            progress("robust", k + 1, iterations, best_cost)
+    result = StageResult("robust", space.names(), start_cost, best_cost, curve, population * iterations)
+    origin = (f"offboard tune --robust: {optimizer} (seed {seed}), population {population} x {iterations} iterations, "
+              f"{rc.risk}{f' {rc.cvar_share:g}' if rc.risk == 'cvar' else ''} of the tracking cost over {len(draws)} "
+              f"draws of {scenario.name} (draw seed {rc.seed}; {', '.join(sorted(rc.ranges))}"
+              f"{', gps_rate_hz' if rc.gps_rate_hz else ''}), {rc.duration_s:g} s flights, tuning seeds {list(seeds)}, "
+              f"from {config_label(start_cfg.path) or start_cfg.name}; risk {start_cost:.4g} -> {best_cost:.4g}")
+    return dataclasses.replace(space.decode(best_x), origin=origin), result

@@ -14,3 +14,20 @@ environment:
   gps: {rate_hz: 50, noise_std_m: 0.02, delay_s: 0.1}
 vehicle: x450
 plant_overrides: {}
+tuning:            # `offboard tune --robust`: the tracking cost's risk over draws of what a real X450 may differ in
+  seeds: [101]               # every candidate flies each draw on each seed
+  robust:
+    draws: 8                 # draw 0 is this scenario; 7 more from the ranges
+    seed: 1                  # the draws' own seed: the same draws for every controller
+    risk: cvar               # the mean of the worst quarter of the draws (2 of 8)
+    cvar_share: 0.25
+    duration_s: 10           # half the Lissajous per flight
+    gps_rate_hz: [10, 20, 50]
+    ranges:
+      gps_delay_s: [0.05, 0.3]
+      delay_error_s: [-0.02, 0.02]        # the delay the companion is told is off by this
+      mass_scale: [0.7, 1.3]
+      inertia_scale: [0.8, 1.3]
+      motor_time_constant_s: [0.02, 0.06]
+      gust_max_m_s: [0.0, 7.0]
+      arm_length_m: [0.225, 0.63]         # a real 450 frame's arms to the paper's L (its erratum)

@@ -1,0 +1,106 @@
+"""`offboard tune --robust`: the draws, the risk measure, and the tuner on a short budget;
+`offboard sweep --gps-rate-hz`."""
+import csv
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from offboard.config import ConfigError, load_controller, load_scenario
+from offboard.tuning import GainSpace, risk, robust_cost, robust_draws, tune_robust
+
+
+def _short(scenario, **robust):
+    """The scenario with a small robust section (few draws, short flights) for fast tests."""
+    rc = dataclasses.replace(scenario.tuning.robust, **robust)
+    return dataclasses.replace(scenario, tuning=dataclasses.replace(scenario.tuning, robust=rc))
+
+
+def test_draws_are_seeded_in_their_ranges_and_draw_zero_is_the_scenario():
+    scenario = load_scenario("paper-lissajous")
+    rc = scenario.tuning.robust
+    draws = robust_draws(scenario)
+    assert len(draws) == rc.draws and draws[0] is scenario
+    again = robust_draws(scenario)
+    for a, b in zip(draws, again):  # the same draws every time: every candidate flies the same
+        assert a.plant == b.plant and a.gps == b.gps and a.wind == b.wind and a.estimator == b.estimator
+    model = scenario.vehicle
+    lo, hi = rc.ranges["mass_scale"]
+    for d in draws[1:]:
+        assert lo * model.mass_kg <= d.plant.mass_kg <= hi * model.mass_kg
+        assert rc.ranges["gps_delay_s"][0] <= d.gps.delay_s <= rc.ranges["gps_delay_s"][1]
+        assert d.gps.rate_hz in rc.gps_rate_hz
+        assert rc.ranges["arm_length_m"][0] <= d.plant.arm_length_m <= rc.ranges["arm_length_m"][1]
+        assert abs(d.estimator.position_delay_s - d.gps.delay_s) <= 0.02 + 1e-12
+        assert d.vehicle == model  # the controller still knows only the model
+    other = robust_draws(_short(scenario, seed=2))
+    assert other[1].plant.mass_kg != draws[1].plant.mass_kg
+
+
+def test_risk_is_cvar_of_the_worst_share_or_the_worst():
+    costs = np.array([[1.0, 5.0, 2.0, 4.0], [3.0, 3.0, 3.0, 3.0]])
+    rc = load_scenario("paper-lissajous").tuning.robust
+    assert risk(costs, dataclasses.replace(rc, risk="worst")).tolist() == [5.0, 3.0]
+    assert risk(costs, dataclasses.replace(rc, risk="cvar", cvar_share=0.5)).tolist() == [4.5, 3.0]
+    assert risk(costs, dataclasses.replace(rc, risk="cvar", cvar_share=0.1)).tolist() == [5.0, 3.0]  # at least one
+
+
+def test_robust_cost_flies_every_draw_and_a_bad_candidate_costs_more():
+    scenario = _short(load_scenario("paper-lissajous"), draws=3, duration_s=3.0)
+    cfg = load_controller("ladrc-cism")
+    space = GainSpace(cfg)
+    good = space.encode(cfg)
+    bad = good.copy()
+    bad[space.names().index("position.x/y.omega_c_rad_s")] = math.log(0.1)  # a limp horizontal loop
+    total, per_draw = robust_cost(space, robust_draws(scenario), np.vstack([good, bad]), [101],
+                                  scenario.tuning.robust)
+    assert per_draw.shape == (2, 3)
+    assert np.all(np.isfinite(per_draw))
+    assert total[1] > total[0]
+
+
+def test_tune_robust_never_worse_than_its_start_and_says_how(tmp_path):
+    scenario = _short(load_scenario("paper-lissajous"), draws=2, duration_s=2.0)
+    start = load_controller("pid")
+    cfg, result = tune_robust(start, scenario, optimizer="cma", population=4, iterations=2, seed=3)
+    assert result.best_cost <= result.start_cost
+    assert all(b <= a for a, b in zip(result.curve, result.curve[1:]))
+    assert "--robust" in cfg.origin and "cvar" in cfg.origin and "2 draws" in cfg.origin
+
+
+def test_robust_section_errors_name_the_key(tmp_path):
+    base = yaml.safe_load(open(load_scenario("paper-lissajous").path))
+    base["tuning"]["robust"]["ranges"]["mass_scale"] = [1.3, 0.7]
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(base))
+    with pytest.raises(ConfigError, match="tuning.robust.ranges.mass_scale"):
+        load_scenario(str(path))
+    base["tuning"]["robust"]["ranges"]["mass_scale"] = [0.7, 1.3]
+    base["tuning"]["robust"]["gps_rate_hz"] = [30]
+    path.write_text(yaml.safe_dump(base))
+    with pytest.raises(ConfigError, match="gps_rate_hz"):
+        load_scenario(str(path))
+    base["tuning"]["robust"]["gps_rate_hz"] = [50]
+    base["tuning"]["robust"]["ranges"]["wingspan_m"] = [1, 2]
+    path.write_text(yaml.safe_dump(base))
+    with pytest.raises(ConfigError, match="tuning.robust.ranges.wingspan_m"):
+        load_scenario(str(path))
+
+
+def test_tune_robust_cli_refuses_a_scenario_without_draws(run_offboard):
+    r = run_offboard("tune", "--controller", "pid", "--robust", "--scenario", "paper-step")
+    assert r.returncode == 2
+    assert "tuning.robust" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_sweep_has_a_gps_rate_axis(run_offboard, tmp_path):
+    r = run_offboard("sweep", "--controllers", "pid", "--gust-m-s", "0", "--mass-scale", "1.0", "--gps-delay-s", "0.1",
+                     "--gps-rate-hz", "10", "50", "--seeds", "1", "--out", tmp_path)
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader(open(tmp_path / "sweep.csv")))
+    assert [float(row["gps_rate_hz"]) for row in rows] == [10.0, 50.0]
+    assert all(row["broken"] == "False" for row in rows)
+    bad = run_offboard("sweep", "--gps-rate-hz", "30", "--out", tmp_path)
+    assert bad.returncode == 2 and "--gps-rate-hz 30" in bad.stderr
