@@ -336,7 +336,8 @@ class CascadeController:
 
     The position loop runs on each sample's own time t_s [s]: its interval comes from the
     timestamps (clamped), the measurement is taken as made measurement_delay_s earlier, and
-    the laws' estimates are predicted to now with the applied accelerations
+    the laws' estimates are predicted to when the command acts (t_s + actuation_delay_s)
+    with the applied accelerations
     (offboard.prediction): the position loop's commands, replaced from each attitude
     sample's time on by what the measured attitude makes of the commanded thrust
     (attitude_aided). The hover thrust is refined in flight (adapt_thrust): the thrust per
@@ -355,6 +356,9 @@ class CascadeController:
         self.ang_accel_max = lim.ang_accel_max_rad_s2
         self.position_dt_s = position_dt_s  # the interval assumed before the first two samples
         self.measurement_delay_s = measurement_delay_s
+        # from a sample's timestamp to when the command it makes acts (autopilot clock): the
+        # link's round trip, measured in flight by `fly` (TIMESYNC); 0 in one process
+        self.actuation_delay_s = 0.0
         self.attitude_aided = attitude_aided
         self.adapt_thrust = True            # fly turns it off on the ground (the ground is no disturbance)
         ff = cfg.reference_feedforward
@@ -401,10 +405,12 @@ class CascadeController:
         dt = POSITION_DT_MIN_S if dt < POSITION_DT_MIN_S else POSITION_DT_MAX_S if dt > POSITION_DT_MAX_S else dt
         self.t_s = t_s
         tau = t_s - delay  # when this sample was measured
+        t_acts = t_s + self.actuation_delay_s  # when the command made now reaches the vehicle
+        horizon = t_acts - tau
         hist = self.history
         delayed = hist.increments(tau - dt, tau)
-        now = hist.increments(tau, t_s) if delay else None
-        ax, ay, az = self.accel_demand = self.position.command(pos, vel, ref, dt, delayed, delay, now)
+        now = hist.increments(tau, t_acts) if horizon else None
+        ax, ay, az = self.accel_demand = self.position.command(pos, vel, ref, dt, delayed, horizon, now)
         if self.adapt_thrust:
             self._refine_thrust_scale(dt)
         mass = m.mass_kg * self.thrust_scale
@@ -412,7 +418,7 @@ class CascadeController:
             ax, ay, az, ref.yaw, mass, m.thrust_min_n, m.thrust_max_n, self.tilt_max_rad, self.tan_tilt_max, mm)
         applied = (axa, aya, aza)
         self.position.applied(applied)
-        hist.record(t_s, applied)
+        hist.record(t_acts, applied)
         t = self._position_target  # one object, refilled: this runs on every position sample
         t.roll, t.pitch, t.yaw, t.thrust_n = roll, pitch, ref.yaw, thrust_n
         self.target = t

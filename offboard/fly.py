@@ -13,6 +13,7 @@ start point, land (PX4's land mode), confirm disarm.
 Exit codes: 0 completed, 1 failed (link or autopilot), 2 bad input, 3 aborted (a
 failsafe of ours, a mode taken away, a signal: the vehicle was handed to the autopilot).
 """
+import collections
 import json
 import math
 import signal
@@ -32,6 +33,9 @@ from offboard.trajectory import Trajectory
 
 EXIT_COMPLETED, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_ABORTED = 0, 1, 2, 3
 POSITION_LOST_S = 0.5
+TIMESYNC_PERIOD_MS = 500        # how often the link's delay is measured (autopilot clock)
+LINK_DELAY_SAMPLES = 9          # its median over the last few
+LINK_DELAY_MAX_S = 0.25         # beyond this, a link too slow to fly offboard on; not predicted further
 AUTOPILOT_LOST_S = 0.5
 SETTLED_M = 0.1
 GEOFENCE_ALT_MIN_M = 1.0  # once at the start point, below this is a breach
@@ -70,6 +74,7 @@ class Telemetry:
         self.gps_fix = 0
         self.home = None
         self.statustext = []
+        self.link_delays_s = collections.deque(maxlen=LINK_DELAY_SAMPLES)  # sample -> setpoint arrival
 
     def update(self, msg):
         kind = msg.get_type()
@@ -104,6 +109,13 @@ class Telemetry:
             self.home = (msg.latitude, msg.longitude, msg.altitude)
         elif kind == "STATUSTEXT":
             self.statustext.append(msg.text)
+        elif kind == "TIMESYNC" and msg.get_srcComponent() == 1 and msg.tc1 != 0:
+            # our request carried a position sample's timestamp (ts1) right after the setpoint
+            # it made; the autopilot's reply says when that request arrived (tc1), on its clock
+            delay_s = (msg.tc1 - msg.ts1) / 1e9
+            if 0.0 <= delay_s < 1.0:
+                self.link_delays_s.append(delay_s)
+                return "timesync"
         return None
 
 
@@ -146,6 +158,7 @@ class Flight:
         self.track_start_ms = None
         self.settled_since_ms = None
         self.last_pos_ms = None
+        self.last_timesync_ms = None
         self.start_pos = None
         self.ramp_from = None
         self.thrust_norm = 0.0
@@ -292,6 +305,8 @@ class Flight:
                 raise Aborted("stopped by a signal: landing", land=True)
             if kind == "position":
                 self.on_position(now)
+            elif kind == "timesync":  # the link's delay, into the prediction horizon
+                self.ctrl.actuation_delay_s = min(statistics.median(tel.link_delays_s), LINK_DELAY_MAX_S)
             elif kind == "attitude":
                 if self.args.setpoint == "attitude":  # the autopilot flies it; the history hears it
                     self.ctrl.observe_attitude(tel.att, tel.att_time_ms / 1000.0)
@@ -365,6 +380,9 @@ class Flight:
             self.intervals_ms.append((now - self.arrivals[-1][0]) * 1000.0)
         self.arrivals.append((now, t_ms))
         self._send_references(t_ms, ref, target)
+        if self.last_timesync_ms is None or t_ms - self.last_timesync_ms >= TIMESYNC_PERIOD_MS:
+            self.link.mav.timesync_send(0, t_ms * 1_000_000)  # answered with its arrival time
+            self.last_timesync_ms = t_ms
         t_s = t_ms / 1000.0
         row = (t_s, phase) + tel.pos + tel.vel + tel.att + ref.pos + (
             target.roll, target.pitch, target.yaw, target.thrust_n, self.thrust_norm)
@@ -465,6 +483,8 @@ class Flight:
             "jitter_ms_p50": pct(jitter, 50), "jitter_ms_p99": pct(jitter, 99),
             "latency_ms_p50": pct(self.latencies_ms, 50), "latency_ms_p99": pct(self.latencies_ms, 99),
             "setpoint_interface": self.args.setpoint,
+            # sample timestamp -> setpoint arrival at the autopilot (TIMESYNC), the horizon added
+            "link_delay_ms_median": 1000.0 * statistics.median(self.tel.link_delays_s) if self.tel.link_delays_s else None,
             "setpoints_sent": self.setpoints_sent,
             # the loop's own rate against the rate of the telemetry it runs on
             "setpoints_per_sample": self.setpoints_sent / max(

@@ -7,7 +7,9 @@ EKF2 fuses GPS at its delayed time horizon and predicts to now with the IMU). Th
 acceleration is kept as a piecewise-constant history: the position loop records the
 acceleration it commands, and each attitude sample may replace it from its own time on with
 the acceleration that the measured attitude and the commanded thrust give (the attitude loop
-is not instant: the measured tilt is what the vehicle does).
+is not instant: the measured tilt is what the vehicle does). Over a link with latency a
+command acts only when it arrives: it is recorded at that time, and attitude samples that
+arrive meanwhile are inserted before it.
 
 Over [t0, t1] with h = t1 - t0 and the acceleration a(t) of the history, a double
 integrator goes
@@ -36,22 +38,43 @@ class AccelerationHistory:
         self.first = 0  # the oldest record a query may still need
 
     def record(self, t_s, acc):
-        """acc applies from t_s on. A record at the last record's time replaces it; an older
-        one (out of order) is ignored: the history only moves forward."""
-        t_last = self.times[-1]
-        if t_s < t_last:
+        """acc applies from t_s on, until the next record. A record at a recorded time
+        replaces that one; one between records (an attitude sample older than a command
+        still on its way over the link) is inserted there; one older than any query may
+        still need is ignored."""
+        times = self.times
+        if t_s > times[-1]:
+            self._append(t_s, tuple(acc))
             return
-        if t_s == t_last:
-            self.acc[-1] = tuple(acc)
+        if t_s < times[self.first]:
             return
-        h = t_s - t_last
-        a, a1, a2 = self.acc[-1], self.a1[-1], self.a2[-1]
-        half_h2 = 0.5 * h * h
+        k = bisect_right(times, t_s) - 1
+        if times[k] == t_s:
+            self.acc[k] = tuple(acc)
+        else:
+            k += 1
+            times.insert(k, t_s)
+            self.acc.insert(k, tuple(acc))
+            self.a1.insert(k, None)
+            self.a2.insert(k, None)
+        for j in range(max(k, 1), len(times)):  # the integrals after it (a few pending records)
+            self._integrate(j)
+
+    def _append(self, t_s, acc):
         self.times.append(t_s)
-        self.acc.append(tuple(acc))
-        self.a1.append((a1[0] + h * a[0], a1[1] + h * a[1], a1[2] + h * a[2]))
-        self.a2.append((a2[0] + h * a1[0] + half_h2 * a[0], a2[1] + h * a1[1] + half_h2 * a[1],
-                        a2[2] + h * a1[2] + half_h2 * a[2]))
+        self.acc.append(acc)
+        self.a1.append(None)
+        self.a2.append(None)
+        self._integrate(len(self.times) - 1)
+
+    def _integrate(self, j):
+        """The cumulative integrals at record j from record j - 1's."""
+        h = self.times[j] - self.times[j - 1]
+        a, a1, a2 = self.acc[j - 1], self.a1[j - 1], self.a2[j - 1]
+        half_h2 = 0.5 * h * h
+        self.a1[j] = (a1[0] + h * a[0], a1[1] + h * a[1], a1[2] + h * a[2])
+        self.a2[j] = (a2[0] + h * a1[0] + half_h2 * a[0], a2[1] + h * a1[1] + half_h2 * a[1],
+                      a2[2] + h * a1[2] + half_h2 * a[2])
 
     def _integrals_at(self, t_s):
         """(A1, A2) at t_s, inside the segment that holds it (before the first: the first)."""

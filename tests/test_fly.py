@@ -106,9 +106,9 @@ def test_ten_percent_loss_keeps_the_tracking(sitl, tmp_path):
 
 
 def test_ten_percent_loss_and_30_ms_latency_still_complete(sitl, tmp_path):
-    """30 ms each way (emulator time) on top of the 0.1 s GPS delay: the mission completes,
-    but the tuned ladrc-cism position loop has little delay margin and oscillates (measured
-    x e_mse 0.6 m; in-process with a 0.16 s GPS delay 0.34 m, see the README)."""
+    """10% loss and 30 ms each way (emulator time) on top of the 0.1 s GPS delay: the mission
+    completes (before the delays were predicted over, the position loop oscillated: x e_mse
+    0.6 m)."""
     emulator = sitl("--scenario", "paper-lissajous", "--speed", SPEED, "--loss", "10", "--latency-ms", "30")
     log = tmp_path / "lossy-late.csv"
     code, out, err = finish(start_fly(emulator.port, log, "--setpoint", "attitude"))
@@ -117,6 +117,22 @@ def test_ten_percent_loss_and_30_ms_latency_still_complete(sitl, tmp_path):
     assert phases.count("track") > 800  # lost samples are missing rows, not a shorter flight
     for axis in "xyz":
         assert m[axis]["e_max"] < 2.0, (axis, m[axis])
+
+
+def test_30_ms_latency_each_way_is_measured_and_predicted_over(sitl, tmp_path):
+    """30 ms each way (emulator time): the companion measures the delay from a sample's
+    timestamp to its setpoint's arrival with TIMESYNC (about 60 ms) and predicts over it as
+    well as over the GPS delay, so the paper mission tracks to x and y e_mse 0.08 m (the
+    position the companion received, 0.1 s late, scored)."""
+    emulator = sitl("--scenario", "paper-lissajous", "--speed", SPEED, "--latency-ms", "30")
+    log = tmp_path / "late.csv"
+    code, out, err = finish(start_fly(emulator.port, log, "--setpoint", "attitude"))
+    assert code == 0, out + err
+    stats = json.loads(log.with_suffix(".stats.json").read_text())
+    assert 55.0 <= stats["link_delay_ms_median"] <= 100.0, stats["link_delay_ms_median"]
+    m, _ = track_metrics(log)
+    for axis in "xy":
+        assert m[axis]["e_mse"] <= 0.08, (axis, m[axis])
 
 
 def test_companion_killed_the_emulator_fails_safe_and_lands(sitl, tmp_path):

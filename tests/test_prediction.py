@@ -27,13 +27,19 @@ def test_history_increments_are_the_exact_double_integral():
     hist.record(0.3, (-1.0, 0.0, 2.0))
     hist.record(0.35, (4.0, 1.0, -3.0))
     hist.record(0.35, (2.0, 1.0, -3.0))   # the same time: replaces
-    hist.record(0.2, (99.0, 99.0, 99.0))  # out of order: ignored
-    # [0.1, 0.5]: 0.2 s of the first, 0.05 of the second, 0.15 of the third (held past its record)
+    hist.record(0.2, (3.0, -1.0, 0.0))    # between records (an attitude sample older than a
+    #                                       command still on its way): inserted there
+    # [0.1, 0.5]: 0.1 s of the first, 0.1 of the inserted, 0.05 of the second, 0.15 of the last
     dv, dp = hist.increments(0.1, 0.5)
-    for axis, accs in enumerate(((1.0, -1.0, 2.0), (-2.0, 0.0, 1.0), (0.5, 2.0, -3.0))):
-        p, v = _double_integrator(0.0, 0.0, list(zip(accs, (0.2, 0.05, 0.15))))
+    for axis, accs in enumerate(((1.0, 3.0, -1.0, 2.0), (-2.0, -1.0, 0.0, 1.0), (0.5, 0.0, 2.0, -3.0))):
+        p, v = _double_integrator(0.0, 0.0, list(zip(accs, (0.1, 0.1, 0.05, 0.15))))
         assert dv[axis] == pytest.approx(v, abs=1e-12)
         assert dp[axis] == pytest.approx(p, abs=1e-12)
+    hist.record(0.45, (0.0, 0.0, 0.0))
+    hist.record(-1.0, (99.0, 99.0, 99.0))  # older than any query may need: ignored
+    assert hist.increments(0.1, 0.45) == hist.increments(0.1, 0.45)
+    dv2, _ = hist.increments(0.1, 0.45)
+    assert dv2[0] == pytest.approx(0.1 * 1.0 + 0.1 * 3.0 - 0.05 + 0.1 * 2.0, abs=1e-12)
 
 
 def test_history_prunes_what_no_query_reaches_and_stays_exact():

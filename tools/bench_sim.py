@@ -35,16 +35,16 @@ def median_time(fn, repeats):
 
 def controller_step_us(scenario, cfg, n, steps=2000):
     like = np.zeros(n) if n else 0.0
-    ctrl = make_controller(cfg, scenario.vehicle, 0.02, 0.004)
+    ctrl = make_controller(cfg, scenario.vehicle, 0.02, 0.004, scenario.estimator.position_delay_s)
     pos = (like + 0.0, like + 0.0, like + 9.5)
     ctrl.reset(pos, (like, like, like), (like, like, like))
     ref = Reference((0.1, 0.0, 9.5), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0)
     att = (like + 0.01, like - 0.01, like + 0.0)
     rate = (like + 0.0, like + 0.0, like + 0.0)
     t0 = time.perf_counter()
-    for _ in range(steps):
-        ctrl.update_position(pos, (like, like, like), ref)
-        ctrl.update_attitude(att, rate)
+    for k in range(steps):  # on timestamps, the GPS delay compensated, the attitude aiding on: as sim flies it
+        ctrl.update_position(pos, (like, like, like), ref, 0.02 * k)
+        ctrl.update_attitude(att, rate, 0.02 * k)
     return (time.perf_counter() - t0) / steps * 1e6
 
 
