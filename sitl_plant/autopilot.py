@@ -4,7 +4,7 @@ feeds it sensor samples, setpoints and commands with the emulator's time t [s].
 
 Frames inside: ENU world, FLU body (the server converts MAVLink's NED/FRD at the edge).
 
-Onboard control is PX4's cascade, the project's `pid` controller (configs/controllers/pid.yaml):
+Onboard control is PX4's cascade, the project's `pid` controller (configs/controllers/nominal/pid.yaml):
 position P -> velocity PID -> thrust/attitude -> attitude P -> rate PID -> torque -> mixer.
 Normalized thrust t in [0, 1] makes t * T_max of force (T_max = 4 k_t w_max^2: the motors'
 thrust is taken as linear in the command, as PX4's THR_MDL_FAC makes it); the autopilot's
@@ -15,7 +15,7 @@ pitch) and k_m w_max^2 (yaw).
 """
 import math
 
-from offboard.config import load_controller
+from offboard.config import CONFIG_ROOT, load_controller
 from offboard.controllers import AttitudeTarget, Reference, make_controller
 from offboard.laws import GRAVITY_M_S2
 from sitl_plant import physics
@@ -48,12 +48,15 @@ class Setpoint:
 
 
 class Autopilot:
-    def __init__(self, vehicle_cfg, params, gps_dt_s, imu_dt_s, controller="pid", gps_delay_s=0.0):
+    def __init__(self, vehicle_cfg, params, gps_dt_s, imu_dt_s, controller=None, gps_delay_s=0.0):
         self.model = physics.vehicle_model(vehicle_cfg)
         self.params = params
         self.gps_dt_s, self.imu_dt_s = gps_dt_s, imu_dt_s
         # PX4's EKF2 fuses the GPS at its delay and predicts to now for its own controllers:
         # the onboard cascade compensates the same known delay (EKF2_GPS_DELAY)
+        # the onboard cascade keeps the PID gains it was set up with (the nominal-tuned set),
+        # whatever the companion's shipped gains become
+        controller = controller or str(CONFIG_ROOT / "controllers" / "nominal" / "pid.yaml")
         self.ctrl = make_controller(load_controller(controller), vehicle_cfg, gps_dt_s, imu_dt_s, gps_delay_s)
         m = self.model
         self.thrust_max_n = m.thrust_max_n

@@ -1,7 +1,8 @@
 controller: ladrc-cism
-origin: 'tools/fair_compare.py tune: CMA-ES (cma 4.6.0) popsize 16, 40 iterations (640 candidates x 3
-  seeds), sigma0 0.5 in log-gain, seed 1, on paper-lissajous with tuning seeds [101, 102, 103], from configs/controllers/start/ladrc-cism.yaml
-  (cost 0.1566 -> 0.1269, 157 s)'
+origin: 'offboard tune --robust: cma (seed 1), population 16 x 40 iterations, cvar 0.25 of the tracking
+  cost over 8 draws of paper-lissajous (draw seed 1; arm_length_m, delay_error_s, gps_delay_s, gust_max_m_s,
+  inertia_scale, mass_scale, motor_time_constant_s, gps_rate_hz), 10 s flights, tuning seeds [101], from
+  configs/controllers/nominal/ladrc-cism.yaml; risk 0.6138 -> 0.2724'
 description: >
   disturbance_bound_rad_s2 is the stated bound on CISM's lumped disturbance Delta (eq. 34,
   the angular acceleration the model leaves undone), checked against eq. (39), k >= 1.5 +
@@ -12,35 +13,35 @@ description: >
 reference_feedforward: true
 position:
   x:
-    omega_o_rad_s: 4.9581
-    omega_c_rad_s: 1.8314
+    omega_o_rad_s: 3.4259
+    omega_c_rad_s: 2.2647
     b0: 1.0
   y:
-    omega_o_rad_s: 4.9581
-    omega_c_rad_s: 1.8314
+    omega_o_rad_s: 3.4259
+    omega_c_rad_s: 2.2647
     b0: 1.0
   z:
-    omega_o_rad_s: 7.4728
-    omega_c_rad_s: 0.91072
+    omega_o_rad_s: 6.8891
+    omega_c_rad_s: 3.1841
     b0: 1.0
 attitude:
   roll:
-    k0: 15.08
-    k1: 42.722
-    k: 92.346
-    mu: 8.4727
+    k0: 5.7257
+    k1: 45.325
+    k: 191.45
+    mu: 20.631
     disturbance_bound_rad_s2: 75.0
   pitch:
-    k0: 15.08
-    k1: 42.722
-    k: 92.346
-    mu: 8.4727
+    k0: 5.7257
+    k1: 45.325
+    k: 191.45
+    mu: 20.631
     disturbance_bound_rad_s2: 75.0
   yaw:
-    k0: 4.2967
-    k1: 2.519
-    k: 12.509
-    mu: 3.0568
+    k0: 2.5949
+    k1: 1.1163
+    k: 33.997
+    mu: 4.1091
     disturbance_bound_rad_s2: 6.0
 limits:
   tilt_max_rad: 0.6

@@ -1,33 +1,34 @@
 controller: ladrc
-origin: 'tools/fair_compare.py tune: CMA-ES (cma 4.6.0) popsize 16, 40 iterations (640 candidates x 3
-  seeds), sigma0 0.5 in log-gain, seed 1, on paper-lissajous with tuning seeds [101, 102, 103], from configs/controllers/start/ladrc.yaml
-  (cost 0.7296 -> 0.1177, 162 s)'
+origin: 'offboard tune --robust: cma (seed 1), population 16 x 40 iterations, cvar 0.25 of the tracking
+  cost over 8 draws of paper-lissajous (draw seed 1; arm_length_m, delay_error_s, gps_delay_s, gust_max_m_s,
+  inertia_scale, mass_scale, motor_time_constant_s, gps_rate_hz), 10 s flights, tuning seeds [101], from
+  configs/controllers/nominal/ladrc.yaml; risk 100 -> 0.4071'
 reference_feedforward: true
 position:
   x:
-    omega_o_rad_s: 5.4657
-    omega_c_rad_s: 1.8515
+    omega_o_rad_s: 2.293
+    omega_c_rad_s: 1.4592
     b0: 1.0
   y:
-    omega_o_rad_s: 5.4657
-    omega_c_rad_s: 1.8515
+    omega_o_rad_s: 2.293
+    omega_c_rad_s: 1.4592
     b0: 1.0
   z:
-    omega_o_rad_s: 8.5004
-    omega_c_rad_s: 0.8117
+    omega_o_rad_s: 6.1602
+    omega_c_rad_s: 3.1108
     b0: 1.0
 attitude:
   roll:
-    omega_o_rad_s: 6.2363
-    omega_c_rad_s: 51.939
+    omega_o_rad_s: 6.9066
+    omega_c_rad_s: 182.97
     b0: 1.0
   pitch:
-    omega_o_rad_s: 6.2363
-    omega_c_rad_s: 51.939
+    omega_o_rad_s: 6.9066
+    omega_c_rad_s: 182.97
     b0: 1.0
   yaw:
-    omega_o_rad_s: 3.9988
-    omega_c_rad_s: 3.0239
+    omega_o_rad_s: 1.0356
+    omega_c_rad_s: 0.21783
     b0: 1.0
 limits:
   tilt_max_rad: 0.6

@@ -1,40 +1,41 @@
 controller: pid
-origin: 'tools/fair_compare.py tune: CMA-ES (cma 4.6.0) popsize 16, 40 iterations (640 candidates x 3
-  seeds), sigma0 0.5 in log-gain, seed 1, on paper-lissajous with tuning seeds [101, 102, 103], from configs/controllers/start/pid.yaml
-  (cost 0.1926 -> 0.0860, 104 s)'
+origin: 'offboard tune --robust: cma (seed 1), population 16 x 40 iterations, cvar 0.25 of the tracking
+  cost over 8 draws of paper-lissajous (draw seed 1; arm_length_m, delay_error_s, gps_delay_s, gust_max_m_s,
+  inertia_scale, mass_scale, motor_time_constant_s, gps_rate_hz), 10 s flights, tuning seeds [101], from
+  configs/controllers/nominal/pid.yaml; risk 0.8667 -> 0.1801'
 reference_feedforward: true
 position:
   x:
-    kp_pos: 0.52839
-    kp_vel: 7.3033
-    ki_vel: 0.34082
-    kd_vel: 0.22013
+    kp_pos: 2.6307
+    kp_vel: 4.7339
+    ki_vel: 0.23316
+    kd_vel: 0.14079
   y:
-    kp_pos: 0.52839
-    kp_vel: 7.3033
-    ki_vel: 0.34082
-    kd_vel: 0.22013
+    kp_pos: 2.6307
+    kp_vel: 4.7339
+    ki_vel: 0.23316
+    kd_vel: 0.14079
   z:
-    kp_pos: 1.0645
-    kp_vel: 6.0832
-    ki_vel: 2.646
-    kd_vel: 0.0023341
+    kp_pos: 2.081
+    kp_vel: 10.992
+    ki_vel: 10.352
+    kd_vel: 0.056284
 attitude:
   roll:
-    kp_att: 16.175
-    kp_rate: 34.41
-    ki_rate: 7.2728
-    kd_rate: 0.12076
+    kp_att: 8.4209
+    kp_rate: 68.836
+    ki_rate: 8.8503
+    kd_rate: 0.073432
   pitch:
-    kp_att: 16.175
-    kp_rate: 34.41
-    ki_rate: 7.2728
-    kd_rate: 0.12076
+    kp_att: 8.4209
+    kp_rate: 68.836
+    ki_rate: 8.8503
+    kd_rate: 0.073432
   yaw:
-    kp_att: 1.717
-    kp_rate: 2.9423
-    ki_rate: 0.24622
-    kd_rate: 0.00056562
+    kp_att: 6.7611
+    kp_rate: 1.1806
+    ki_rate: 0.1178
+    kd_rate: 0.0001255
 limits:
   tilt_max_rad: 0.6
   speed_max_m_s: 5.0
