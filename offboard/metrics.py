@@ -15,13 +15,26 @@ def tracking_errors(ref, measured, angle=False):
     return err
 
 
+def sum_over_samples(values):
+    """Sum along axis 0 (the samples). A batch (samples, N) is summed in sample order, so a
+    vehicle's sum is the same to the last bit whatever the batch's width N: numpy's own sum
+    adds the columns of a (samples, N > 1) array in order but a (samples, 1) one pairwise,
+    which differs in the last bits, and a batch split across workers must not. One flight
+    (samples,) keeps numpy's pairwise sum."""
+    values = np.asarray(values, dtype=float)
+    if values.ndim < 2 or values.shape[0] == 0:
+        return np.sum(values, axis=0)
+    return np.cumsum(values, axis=0)[-1]
+
+
 def e_max_mse(err):
     """eq. (46): e_max = max |l_i|, e_mse = sqrt(mean(l_i^2)) (a root mean square, though the
-    paper calls it mse). Along axis 0, so a batch (samples, N) gives one value per vehicle."""
+    paper calls it mse). Along axis 0, so a batch (samples, N) gives one value per vehicle,
+    the same for any N (sum_over_samples)."""
     err = np.asarray(err, dtype=float)
     if err.shape[0] == 0:
         raise ValueError("no samples to score")
-    return np.max(np.abs(err), axis=0), np.sqrt(np.mean(err * err, axis=0))
+    return np.max(np.abs(err), axis=0), np.sqrt(sum_over_samples(err * err) / err.shape[0])
 
 
 def true_position_errors(columns):

@@ -142,7 +142,7 @@ def index_terms(result, stage, steps, step_time_s, settle_band):
                                       angle=axis in metrics.ANGLE_AXES).reshape(len(tau), -1)
         size = abs(step) if step else 1.0
         share = np.nan_to_num(err / size, nan=1e3, posinf=1e3, neginf=-1e3)
-        itae = itae + np.sum(tau[:, None] * np.abs(share), axis=0) * dt_s
+        itae = itae + metrics.sum_over_samples(tau[:, None] * np.abs(share)) * dt_s
         outside = np.abs(share) > settle_band
         samples_to_settle = np.where(outside.any(axis=0), len(tau) - np.argmax(outside[::-1], axis=0), 0)
         settling = settling + np.where(samples_to_settle >= len(tau), window_s, samples_to_settle * dt_s)
