@@ -6,8 +6,9 @@ read with `ast`, against what its layer may import.
               (PX4's codes on the wire), transport (the MAVLink transport: connection strings,
               non-blocking reads): imports nothing else of ours
     emulator  sitl_plant/*: the core and itself
-    bench     offboard/ sim, tuning, sweep, afoa, figures: the core, itself, and the emulator's
-              physics and environment (never its autopilot or its endpoint)
+    bench     offboard/ sim, tuning, sweep, afoa, figures, parallel (where the batches are flown:
+              this process, local processes, a Dask cluster): the core, itself, and the
+              emulator's physics and environment (never its autopilot or its endpoint)
     runtime   offboard/ link, fly, check, display, logs, logfile, mission: the core and itself,
               never the emulator nor the bench; the mission (fly) is its top, which no other
               runtime module imports (check learns the stream rates from `mission`)
@@ -26,7 +27,8 @@ PACKAGES = ("offboard", "sitl_plant")
 
 CORE = {"offboard", "offboard.ops", "offboard.frames", "offboard.laws", "offboard.controllers",
         "offboard.prediction", "offboard.config", "offboard.trajectory", "offboard.metrics", "offboard.arguments", "offboard.px4", "offboard.transport"}
-BENCH = {"offboard.sim", "offboard.tuning", "offboard.sweep", "offboard.afoa", "offboard.figures"}
+BENCH = {"offboard.sim", "offboard.tuning", "offboard.sweep", "offboard.afoa", "offboard.figures",
+         "offboard.parallel"}
 RUNTIME = {"offboard.link", "offboard.fly", "offboard.check", "offboard.display", "offboard.logs",
            "offboard.logfile", "offboard.mission"}
 COMMAND = {"offboard.cli"}
