@@ -3,13 +3,13 @@
 A grid of gust strength x mass mismatch x GPS delay x GPS rate around a scenario; each cell flown by
 each controller over the same seeds (one batch per cell), scored on the true position.
 A cell breaks when a flight's state leaves the finite or its position error exceeds
-`broken_m`.
+`broken_m`. The cells are independent tasks, flown by a pool of workers (offboard.parallel).
 """
 import dataclasses
 
 import numpy as np
 
-from offboard import metrics
+from offboard import metrics, parallel
 from offboard.config import apply_overrides
 from offboard.sim import simulate
 
@@ -41,18 +41,34 @@ def score_cell(result, broken_m):
     return float(np.mean(xyz)), float(np.std(xyz)), float(np.max(e_max)), broken
 
 
-def sweep(controllers, scenario, gusts, mass_scales, delays, seeds, broken_m=2.0, progress=None, rates=None):
+def fly_cell(scenario, cfg, cell, seeds, broken_m):
+    """One cell (gust, mass scale, GPS delay, GPS rate) flown by one controller over the
+    seeds as one batch: score_cell's (mean, std, worst, broken). A pool's task."""
+    gust, mass_scale, delay, rate = cell
+    with np.errstate(all="ignore"):
+        result = simulate(cell_scenario(scenario, gust, mass_scale, delay, rate), cfg, seeds=list(seeds),
+                          log_internals=False)
+    return score_cell(result, broken_m)
+
+
+def sweep(controllers, scenario, gusts, mass_scales, delays, seeds, broken_m=2.0, progress=None, rates=None,
+          pool=None):
     """Rows (dicts by COLUMNS) for every controller ((label, config) pairs) and cell;
-    rates: GPS rates [Hz] (None: the scenario's)."""
-    rows = []
+    rates: GPS rates [Hz] (None: the scenario's). Each (controller, cell) is one task of
+    `pool` (offboard.parallel; None: in this process), the rows in the same order and with
+    the same numbers whatever the pool; progress(label, cells done, cells, e_mse) as each
+    cell of any controller finishes."""
     rates = rates or [scenario.gps.rate_hz]
+    seeds = list(seeds)
     cells = [(g, m, d, r) for g in gusts for m in mass_scales for d in delays for r in rates]
-    for label, cfg in controllers:
-        for k, (g, m, d, r) in enumerate(cells):
-            with np.errstate(all="ignore"):
-                result = simulate(cell_scenario(scenario, g, m, d, r), cfg, seeds=list(seeds), log_internals=False)
-            mean, std, worst, broken = score_cell(result, broken_m)
-            rows.append(dict(zip(COLUMNS, (label, g, m, d, r, len(seeds), mean, std, worst, broken))))
-            if progress:
-                progress(label, k + 1, len(cells), mean)
-    return rows
+    jobs = [(label, cfg, cell) for label, cfg in controllers for cell in cells]
+    finished = []
+
+    def done(i, score):
+        finished.append(i)
+        if progress:
+            progress(jobs[i][0], len(finished), len(jobs), score[0])
+
+    scores = (pool or parallel.InProcess()).map(fly_cell, [(scenario, cfg, cell, seeds, broken_m)
+                                                            for _, cfg, cell in jobs], done)
+    return [dict(zip(COLUMNS, (label, *cell, len(seeds), *score))) for (label, _, cell), score in zip(jobs, scores)]

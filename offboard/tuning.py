@@ -1,7 +1,10 @@
 """Gain search spaces, the batch costs that the tuners here minimise, and `offboard tune`.
 
-A candidate is a vector of log-gains. A whole population is flown as one batch: vehicle
-j flies candidate j // S on seed j % S, every law holding one gain per vehicle.
+A candidate is a vector of log-gains. A population is flown in batches: vehicle j of a
+batch flies candidate j // S on seed j % S, every law holding one gain per vehicle; one
+batch in this process, or the population split into chunks, a batch each, across a pool of
+workers (offboard.parallel), which gives every candidate the same cost to the last bit.
+The optimiser stays in this process.
 The symmetric X450 (Ixx = Iyy, equal x/y drag) gets one gain set for x and y and one for
 roll and pitch, for every controller alike.
 """
@@ -10,7 +13,7 @@ import math
 
 import numpy as np
 
-from offboard import laws, metrics
+from offboard import laws, metrics, parallel
 from offboard.config import apply_overrides, config_label, controller_from_gains
 from offboard.sim import simulate
 from offboard.sweep import cell_scenario
@@ -172,10 +175,21 @@ def stage_steps(scenario, stage):
     return scenario.trajectory.amplitude_m
 
 
-def stage_cost(space, scenario, vectors, stage):
+def stage_cost(space, scenario, vectors, stage, pool=None, done=None):
     """Mean eq. (45) over the scenario's tuning seeds of each candidate (vectors (P, D)),
-    the whole population flown as one batch of 5 s step responses."""
+    flown as 5 s step responses: one batch in this process (pool None), or split into one
+    chunk per slot of the pool (offboard.parallel), each chunk a batch; the same costs
+    either way. done((start, stop), costs of those candidates) as each chunk finishes."""
     vectors = np.atleast_2d(vectors)
+    pool = pool or parallel.InProcess()
+    chunks = parallel.split(len(vectors), pool.slots)
+    parts = pool.map(stage_batch, [(space, scenario, vectors[a:b], stage) for a, b in chunks],
+                     done and (lambda i, part: done(chunks[i], part)))
+    return np.concatenate(parts)
+
+
+def stage_batch(space, scenario, vectors, stage):
+    """stage_cost of candidates (P, D) flown as one batch (a pool's task)."""
     seeds = scenario.tuning.seeds
     cfg = space.decode(vectors, repeat=len(seeds))
     steps = stage_steps(scenario, stage)
@@ -230,31 +244,47 @@ class StageResult:
     evaluations: int
 
 
-def tune(start_cfg, scenario, optimizer="afoa", population=30, iterations=100, seed=1, progress=None):
+class _Counted:
+    """progress(stage, candidates flown, candidates of the run, best cost so far) called as
+    each chunk of an iteration finishes, on whichever worker; the best shown includes the
+    chunks already back (display only: the optimiser gets the whole iteration in order)."""
+
+    def __init__(self, progress, stage, iteration, iterations, population, best):
+        self.progress, self.stage, self.total = progress, stage, iterations * population
+        self.flown, self.best = iteration * population, best
+
+    def __call__(self, bounds, costs):
+        self.flown += bounds[1] - bounds[0]
+        self.best = min(self.best, float(np.min(costs)))
+        self.progress(self.stage, self.flown, self.total, self.best)
+
+
+def tune(start_cfg, scenario, optimizer="afoa", population=30, iterations=100, seed=1, progress=None, pool=None):
     """Section 5.1: the attitude loop first (attitude steps, position loop off), then the
     position loop with the tuned attitude gains (position steps), each on eq. (45) of 5 s
-    flights at the plant's 1 ms, the population flown as one batch per iteration. The best
-    of each stage, never worse than the start (the start is iteration 0). Returns the tuned
-    config (its origin says how it was obtained) and a StageResult per stage."""
+    flights at the plant's 1 ms, each iteration's population flown as one batch, or as
+    chunks across `pool` (offboard.parallel; the same result). The best of each stage, never
+    worse than the start (the start is iteration 0). progress(stage, candidates flown,
+    candidates of the loop, best index so far). Returns the tuned config (its origin says
+    how it was obtained) and a StageResult per stage."""
     cfg, stages = start_cfg, []
     for stage in STAGES:
         space = GainSpace(cfg, loop=stage)
         width = space.upper - space.lower
         x0 = space.encode(cfg)
-        start_cost = float(stage_cost(space, scenario, x0[None, :], stage)[0])
+        start_cost = float(stage_cost(space, scenario, x0[None, :], stage, pool)[0])
         best_x, best_cost, curve = x0, start_cost, [start_cost]
         opt = make_optimizer(optimizer, (x0 - space.lower) / width, population, seed)
         for k in range(iterations):
             z = opt.ask()
             x = space.lower + z * width
-            costs = stage_cost(space, scenario, x, stage)
+            costs = stage_cost(space, scenario, x, stage, pool,
+                               progress and _Counted(progress, stage, k, iterations, population, best_cost))
             opt.tell(z, costs)
             i = int(np.argmin(costs))
             if costs[i] < best_cost:
                 best_x, best_cost = x[i], float(costs[i])
             curve.append(best_cost)
-            if progress:
-                progress(stage, k + 1, iterations, best_cost)
         stages.append(StageResult(stage, space.names(), start_cost, best_cost, curve, population * iterations))
         cfg = space.decode(best_x)
     origin = (f"offboard tune: {optimizer} (seed {seed}), population {population} x {iterations} iterations per "
@@ -301,44 +331,68 @@ def risk(costs, robust_cfg):
     return np.sort(costs, axis=1)[:, -worst_k:].mean(axis=1)
 
 
-def robust_cost(space, draws, vectors, seeds, robust_cfg, weights=CostWeights()):
-    """Risk over the draws of each candidate's tracking cost (mean over seeds), each draw
-    flown as one batch of the whole population, each flight `duration_s` long."""
+def robust_cost(space, draws, vectors, seeds, robust_cfg, weights=CostWeights(), pool=None, done=None):
+    """Risk over the draws of each candidate's tracking cost (mean over seeds), each flight
+    `duration_s` long; each draw flown as one batch of the whole population in this process
+    (pool None), or across `pool` (offboard.parallel) as one task per draw and chunk of the
+    population, as few chunks as give every slot a task; the same costs either way.
+    done((start, stop), risk of those candidates) as a chunk's last draw finishes.
+    Returns (risk (P,), costs (P, draws))."""
     vectors = np.atleast_2d(vectors)
-    cfg = space.decode(vectors, repeat=len(seeds))
-    batch_seeds = [s for _ in range(len(vectors)) for s in seeds]
+    pool = pool or parallel.InProcess()
+    chunks = parallel.split(len(vectors), math.ceil(pool.slots / len(draws)))
+    tasks = [(chunk, j) for chunk in chunks for j in range(len(draws))]
     costs = np.empty((len(vectors), len(draws)))
-    with np.errstate(all="ignore"):
-        for j, scenario in enumerate(draws):
-            result = simulate(scenario, cfg, seeds=batch_seeds, duration_s=robust_cfg.duration_s, log_internals=False)
-            costs[:, j] = flight_costs(result, weights).reshape(len(vectors), len(seeds)).mean(axis=1)
+    left = {chunk: len(draws) for chunk in chunks}
+
+    def finished(i, part):
+        (a, b), j = tasks[i]
+        costs[a:b, j] = part
+        left[(a, b)] -= 1
+        if done and not left[(a, b)]:
+            done((a, b), risk(costs[a:b], robust_cfg))
+
+    pool.map(robust_batch, [(space, draws[j], vectors[a:b], seeds, robust_cfg.duration_s, weights)
+                            for (a, b), j in tasks], finished)
     return risk(costs, robust_cfg), costs
 
 
-def tune_robust(start_cfg, scenario, optimizer="cma", population=16, iterations=30, seed=1, progress=None):
+def robust_batch(space, scenario, vectors, seeds, duration_s, weights=CostWeights()):
+    """Each candidate's tracking cost (mean over seeds) on one draw, candidates (P, D)
+    flown as one batch (a pool's task)."""
+    cfg = space.decode(vectors, repeat=len(seeds))
+    with np.errstate(all="ignore"):
+        result = simulate(scenario, cfg, seeds=[s for _ in range(len(vectors)) for s in seeds], duration_s=duration_s,
+                          log_internals=False)
+        return flight_costs(result, weights).reshape(len(vectors), len(seeds)).mean(axis=1)
+
+
+def tune_robust(start_cfg, scenario, optimizer="cma", population=16, iterations=30, seed=1, progress=None,
+                pool=None):
     """All gains of both loops at once on the risk of the tracking cost over the scenario's
-    draws (`tuning.robust`), each candidate flying every draw on the tuning seeds. The best
-    candidate, never worse than the start (iteration 0). Returns (config, StageResult)."""
+    draws (`tuning.robust`), each candidate flying every draw on the tuning seeds, across
+    `pool` (offboard.parallel; None: in this process; the same result). The best candidate,
+    never worse than the start (iteration 0). progress("robust", candidates flown,
+    candidates of the run, best risk so far). Returns (config, StageResult)."""
     rc = scenario.tuning.robust
     draws = robust_draws(scenario)
     seeds = scenario.tuning.seeds
     space = GainSpace(start_cfg)
     width = space.upper - space.lower
     x0 = space.encode(start_cfg)
-    start_cost = float(robust_cost(space, draws, x0[None, :], seeds, rc)[0][0])
+    start_cost = float(robust_cost(space, draws, x0[None, :], seeds, rc, pool=pool)[0][0])
     best_x, best_cost, curve = x0, start_cost, [start_cost]
     opt = make_optimizer(optimizer, (x0 - space.lower) / width, population, seed)
     for k in range(iterations):
         z = opt.ask()
         x = space.lower + z * width
-        costs, _ = robust_cost(space, draws, x, seeds, rc)
+        costs, _ = robust_cost(space, draws, x, seeds, rc, pool=pool,
+                               done=progress and _Counted(progress, "robust", k, iterations, population, best_cost))
         opt.tell(z, costs)
         i = int(np.argmin(costs))
         if costs[i] < best_cost:
             best_x, best_cost = x[i], float(costs[i])
         curve.append(best_cost)
-        if progress:
-            progress("robust", k + 1, iterations, best_cost)
     result = StageResult("robust", space.names(), start_cost, best_cost, curve, population * iterations)
     origin = (f"offboard tune --robust: {optimizer} (seed {seed}), population {population} x {iterations} iterations, "
               f"{rc.risk}{f' {rc.cvar_share:g}' if rc.risk == 'cvar' else ''} of the tracking cost over {len(draws)} "
