@@ -14,6 +14,18 @@ from offboard import metrics
 from offboard.arguments import EXIT_BAD_INPUT, OneLineParser, non_negative, positive, positive_int, seed, signing_key
 from offboard.config import PLANT_RATE_HZ, ConfigError, load_controller, load_scenario
 from offboard.logfile import LogError, write_sim_log
+from offboard.parallel import ClusterError
+
+
+def add_pool_arguments(parser):
+    """--workers N | --scheduler ADDRESS: where `tune` and `sweep` fly their batches."""
+    g = parser.add_mutually_exclusive_group()
+    g.add_argument("--workers", type=positive_int, metavar="N",
+                   help="local processes to fly on (default: all cores, os.cpu_count(); 1: this process alone); "
+                        "the results are the same for any N")
+    g.add_argument("--scheduler", metavar="ADDRESS",
+                   help="fly on a Dask cluster instead: its scheduler, tcp://host:port (`dask scheduler`, "
+                        "`dask worker ADDRESS`; needs the cluster extra: pip install '.[cluster]')")
 
 
 def build_parser():
@@ -73,6 +85,7 @@ def build_parser():
                         "scenario's tuning.robust section (default scenario then paper-lissajous)")
     t.add_argument("--out", help="controller YAML to write (default runs/tune/CONTROLLER-OPTIMIZER-seedN.yaml); "
                    "the iteration curves go beside it as .iterations.csv and .iterations.png")
+    add_pool_arguments(t)
 
     w = sub.add_parser("sweep", help="robustness: controllers x gusts x mass mismatch x GPS delay, over seeds")
     w.add_argument("--controllers", nargs="+", default=["ladrc-cism", "ladrc", "pid"], metavar="NAME|PATH")
@@ -87,6 +100,7 @@ def build_parser():
     w.add_argument("--seeds", type=positive_int, default=3, help="flights per cell, seeds 1..N")
     w.add_argument("--broken-m", type=positive, default=2.0, help="a cell breaks when a flight's error exceeds this")
     w.add_argument("--out", default="runs/sweep", help="directory for sweep.csv and the heatmaps")
+    add_pool_arguments(w)
     return p
 
 
@@ -210,28 +224,39 @@ def cmd_report(args):
 
 
 class Progress:
-    """A progress bar on stderr, redrawn in place on a terminal; elsewhere a line per tenth."""
+    """A progress bar on stderr, redrawn in place on a terminal; elsewhere a line each time
+    a tenth more is done. `done` counts the work finished on any worker, in steps of any
+    size (a chunk of candidates, a cell), so a tenth is crossed rather than hit."""
 
     def __init__(self, value_label="best F", stream=sys.stderr):
         self.stream = stream
         self.value_label = value_label
         self.tty = stream.isatty()
         self.t0 = time.perf_counter()
+        self.tenths = {}  # the last tenth written, per stage
 
     def __call__(self, stage, done, total, value):
         bar = "#" * (20 * done // total)
         line = (f"{stage:<8} [{bar:<20}] {done:>4}/{total} {self.value_label} {value:.5g}  "
                 f"{time.perf_counter() - self.t0:5.0f} s")
+        tenth = 10 * done // total
         if self.tty:
             self.stream.write("\r" + line + ("\n" if done == total else ""))
-        elif done == total or done % max(total // 10, 1) == 0:
+        elif tenth > self.tenths.get(stage, 0) or done == total:
             self.stream.write(line + "\n")
+        self.tenths[stage] = tenth
         self.stream.flush()
+
+
+def open_pool(args):
+    """The pool of `--workers` / `--scheduler` (offboard.parallel); ClusterError if none."""
+    from offboard.parallel import open_pool as _open
+    return _open(args.workers, args.scheduler)
 
 
 def cmd_tune(args):
     from offboard.config import write_controller_yaml
-    from offboard.tuning import stage_steps, tune, tune_robust
+    from offboard.tuning import stage_steps, tune
     scenario = load_scenario(args.scenario or ("paper-lissajous" if args.robust else "paper-step"))
     start = load_controller(args.controller)
     if args.robust:
@@ -248,20 +273,14 @@ def cmd_tune(args):
             import cma  # noqa: F401
         except ImportError:
             raise ConfigError("--optimizer cma needs the cma package: pip install '.[tune]'") from None
-    if args.robust:
-        rc = scenario.tuning.robust
-        print(f"offboard tune --robust: {start.name} from {start.path}, {args.optimizer}, population {args.population} x "
-              f"{args.iterations} iterations, {rc.risk} over {rc.draws} draws of {scenario.name}", file=sys.stderr)
-        cfg, result = tune_robust(start, scenario, args.optimizer, args.population, args.iterations, args.seed,
-                                  Progress())
-        write_controller_yaml(cfg, out)
-        print(f"robust: risk {result.start_cost:.5g} -> {result.best_cost:.5g} ({result.evaluations} candidates)")
-        print(f"wrote {out}")
-        return 0
-    print(f"offboard tune: {start.name} from {start.path}, {args.optimizer}, population {args.population} x "
-          f"{args.iterations} iterations per loop, on {scenario.name} (seeds {list(scenario.tuning.seeds)})",
-          file=sys.stderr)
-    cfg, stages = tune(start, scenario, args.optimizer, args.population, args.iterations, args.seed, Progress())
+    with open_pool(args) as pool:
+        if args.robust:
+            return _tune_robust(args, start, scenario, out, pool)
+        print(f"offboard tune: {start.name} from {start.path}, {args.optimizer}, population {args.population} x "
+              f"{args.iterations} iterations per loop, on {scenario.name} (seeds {list(scenario.tuning.seeds)}), "
+              f"{pool.describe()}", file=sys.stderr)
+        cfg, stages = tune(start, scenario, args.optimizer, args.population, args.iterations, args.seed, Progress(),
+                           pool=pool)
     write_controller_yaml(cfg, out)
     curves = out.with_suffix(".iterations.csv")
     with open(curves, "w") as f:
@@ -280,6 +299,21 @@ def cmd_tune(args):
     return 0
 
 
+def _tune_robust(args, start, scenario, out, pool):
+    from offboard.config import write_controller_yaml
+    from offboard.tuning import tune_robust
+    rc = scenario.tuning.robust
+    print(f"offboard tune --robust: {start.name} from {start.path}, {args.optimizer}, population {args.population} x "
+          f"{args.iterations} iterations, {rc.risk} over {rc.draws} draws of {scenario.name}, {pool.describe()}",
+          file=sys.stderr)
+    cfg, result = tune_robust(start, scenario, args.optimizer, args.population, args.iterations, args.seed,
+                              Progress(), pool=pool)
+    write_controller_yaml(cfg, out)
+    print(f"robust: risk {result.start_cost:.5g} -> {result.best_cost:.5g} ({result.evaluations} candidates)")
+    print(f"wrote {out}")
+    return 0
+
+
 def cmd_sweep(args):
     import csv
 
@@ -293,8 +327,14 @@ def cmd_sweep(args):
         steps = PLANT_RATE_HZ / rate
         if rate > PLANT_RATE_HZ or abs(steps - round(steps)) > 1e-9:
             raise ConfigError(f"--gps-rate-hz {rate:g}: must divide {PLANT_RATE_HZ:g} Hz (the plant rate)")
-    rows = sweep(controllers, scenario, args.gust_m_s, args.mass_scale, args.gps_delay_s,
-                 range(1, args.seeds + 1), args.broken_m, Progress("cell e_mse"), rates=args.gps_rate_hz)
+    with open_pool(args) as pool:
+        cells = len(controllers) * len(args.gust_m_s) * len(args.mass_scale) * len(args.gps_delay_s) * len(
+            args.gps_rate_hz or [scenario.gps.rate_hz])
+        print(f"offboard sweep: {cells} cells (controllers x gusts x masses x delays x rates), {args.seeds} seeds each, "
+              f"{pool.describe()}", file=sys.stderr)
+        rows = sweep(controllers, scenario, args.gust_m_s, args.mass_scale, args.gps_delay_s,
+                     range(1, args.seeds + 1), args.broken_m, Progress("cell e_mse"), rates=args.gps_rate_hz,
+                     pool=pool)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "sweep.csv", "w", newline="") as f:
@@ -323,7 +363,7 @@ def main(argv=None):
     try:
         return {"sim": cmd_sim, "fly": cmd_fly, "check": cmd_check, "report": cmd_report, "tune": cmd_tune,
                 "sweep": cmd_sweep}[args.command](args)
-    except (ConfigError, LogError) as exc:
+    except (ConfigError, LogError, ClusterError) as exc:
         print(f"offboard {args.command}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
 
