@@ -112,7 +112,7 @@ class DaskCluster(InProcess):
         except ImportError:
             raise ClusterError("--scheduler needs dask's distributed package: pip install '.[cluster]'") from None
         self._distributed = distributed
-        self.address = address
+        self.address = _checked_address(address)
         try:
             self.client = distributed.Client(address, timeout=timeout_s, set_as_default=False)
         except (OSError, TimeoutError, ValueError) as exc:
@@ -150,6 +150,25 @@ class DaskCluster(InProcess):
 
     def close(self):
         self.client.close()
+
+
+def _checked_address(address):
+    """The address if it is a scheduler's (scheme://host:port, the scheme tcp when left out);
+    checked before connecting, since distributed.Client waits past its timeout on some bad
+    ones (a port that is not a number)."""
+    from distributed.comm import registry
+    from distributed.comm.addressing import parse_address, parse_host_port
+    try:
+        scheme, location = parse_address(address)
+        host, port = parse_host_port(location)
+    except ValueError as exc:
+        raise ClusterError(f"--scheduler {address}: not a scheduler address, tcp://host:port ({exc})") from None
+    if scheme not in registry.backends:
+        raise ClusterError(f"--scheduler {address}: unknown protocol {scheme}:// (Dask has "
+                           f"{', '.join(sorted(registry.backends))})")
+    if not host or not 0 < port < 65536:
+        raise ClusterError(f"--scheduler {address}: not a scheduler address, tcp://host:port")
+    return address
 
 
 def open_pool(workers=None, scheduler=None, timeout_s=CONNECT_TIMEOUT_S):

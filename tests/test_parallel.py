@@ -139,6 +139,15 @@ def test_scheduler_without_distributed_is_one_line_and_exit_2(monkeypatch, capsy
     assert "pip install '.[cluster]'" in err and len(err.strip().splitlines()) == 1
 
 
+@pytest.mark.parametrize("address, expected", [
+    ("nonsense", "not a scheduler address"), ("tcp://127.0.0.1:notaport", "not a scheduler address"),
+    ("tcp://:8786", "not a scheduler address"), ("http://127.0.0.1:8786", "unknown protocol")])
+def test_a_malformed_scheduler_address_is_refused_before_connecting(address, expected):
+    pytest.importorskip("distributed")
+    with pytest.raises(parallel.ClusterError, match=expected):
+        parallel.open_pool(scheduler=address, timeout_s=1.0)
+
+
 def test_a_scheduler_that_does_not_answer_is_one_line():
     pytest.importorskip("distributed")
     with pytest.raises(parallel.ClusterError, match="no Dask scheduler answered") as exc:
