@@ -1,0 +1,95 @@
+#!/usr/bin/env python3
+"""Speed of `offboard sweep --workers 2` against `--workers 1` (issue 13's goal: at least 1.7x),
+printed; not a test.
+
+    python tools/bench_parallel.py [--workers 1 2] [--repeats 1] [--tune] [-- SWEEP ARGS ...]
+
+Runs `offboard sweep` with its defaults (3 controllers x 27 cells x 3 seeds of the 20 s
+paper-lissajous), or with the sweep arguments after `--`, once per worker count (each as
+its own process, the way a user runs it; alternated when repeated), and prints the wall
+time of each, the CPU time its processes used, the speedup over the first worker count,
+and whether every sweep.csv is byte-identical to the first. With --tune, the same for a
+short `offboard tune` (population 30, 3 iterations per loop; its tuned YAML compared).
+The load average before and after each run is printed beside it: on a shared machine
+the others' load takes cores from the workers, so read the speedup with it.
+"""
+import argparse
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def load():
+    return "/".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def run(args, workers, out, label):
+    """(wall s, CPU s of the command's processes) of one `offboard ...` run."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    load_before = load()
+    t0 = time.perf_counter()
+    r = subprocess.run([sys.executable, "-m", "offboard.cli", *args, "--workers", str(workers), "--out", str(out)],
+                       cwd=ROOT, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if r.returncode != 0:
+        sys.exit(f"bench_parallel: {label} --workers {workers} failed (exit {r.returncode}): {r.stderr.strip()[-500:]}")
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    print(f"  {label} --workers {workers}: {wall:7.1f} s wall, {cpu:7.1f} s CPU "
+          f"(load average 1/5/15 min before {load_before}, after {load()})", flush=True)
+    return wall, cpu
+
+
+def bench(label, args, workers_list, repeats, result_file, tmp):
+    """Time the command with each worker count; True if every run wrote the same result file."""
+    walls = {w: [] for w in workers_list}
+    texts = {w: [] for w in workers_list}
+    for k in range(repeats):
+        for w in (workers_list if k % 2 == 0 else workers_list[::-1]):
+            out = Path(tmp) / f"{label}-w{w}-r{k}"
+            wall, _ = run(args, w, out if label == "sweep" else out / result_file, label)
+            walls[w].append(wall)
+            texts[w].append((out / result_file).read_text())
+    reference = texts[workers_list[0]][0]
+    base = min(walls[workers_list[0]])
+    for w in workers_list:
+        same = all(t == reference for t in texts[w])
+        print(f"{label} --workers {w}: best of {repeats} {min(walls[w]):.1f} s, speedup {base / min(walls[w]):.2f}x "
+              f"over --workers {workers_list[0]}; {result_file} {'identical' if same else 'DIFFERENT'}")
+    return all(t == reference for w in workers_list for t in texts[w])
+
+
+def main():
+    argv = sys.argv[1:]
+    extra = []
+    if "--" in argv:
+        i = argv.index("--")
+        argv, extra = argv[:i], argv[i + 1:]
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--repeats", type=int, default=1)
+    ap.add_argument("--tune", action="store_true", help="also time a short offboard tune")
+    args = ap.parse_args(argv)
+    print(f"bench_parallel: {os.cpu_count()} cores, load average {load()}; uptime: "
+          f"{subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip()}")
+    identical = True
+    with tempfile.TemporaryDirectory(prefix="bench_parallel-") as tmp:
+        sweep_args = ["sweep", *extra]
+        print(f"offboard {' '.join(sweep_args)} (the defaults unless given after --):")
+        identical &= bench("sweep", sweep_args, args.workers, args.repeats, "sweep.csv", tmp)
+        if args.tune:
+            tune_args = ["tune", "--controller", "ladrc-cism", "--population", "30", "--iterations", "3"]
+            print(f"offboard {' '.join(tune_args)}:")
+            identical &= bench("tune", tune_args, args.workers, args.repeats, "tuned.yaml", tmp)
+    print(f"after: load average {load()}")
+    return 0 if identical else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
