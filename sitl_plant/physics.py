@@ -205,21 +205,33 @@ physics_step = _make_physics_step(_rigid_body_rates)
 INPUT_SIZE = 14
 
 
+_jit_step = None  # physics_step as numba compiles it (rates registered as jitable), set once
+
+
 def _compiled_batch_step():
     """The same physics_step source compiled by numba and looped over the batch's columns.
 
     numba is optional: without it the batch runs physics_step on numpy rows, slower.
+    The functions the step calls are registered as jitable, not wrapped as dispatchers:
+    numba keys its on-disk cache of a closure by its pickled free variables, and a
+    dispatcher pickles differently in every process, so each process compiled again (and
+    added an entry to the cache); plain functions pickle by name, the same everywhere, so a
+    new process (a worker of `tune` or `sweep`) loads the compiled step instead.
     """
     try:
         import numba
+        from numba.extending import register_jitable
     except ImportError:
         return None
-    step = numba.njit(cache=True)(_make_physics_step(numba.njit(cache=True)(_rigid_body_rates)))
+    global _jit_step
+    if _jit_step is None:
+        register_jitable(_rigid_body_rates)
+        _jit_step = register_jitable(_make_physics_step(_rigid_body_rates))
 
     @numba.njit(cache=True)
     def batch_step(X, U, C, h):
         for i in range(X.shape[1]):
-            step(X[:, i], U[:, i], C[:, i], h)
+            _jit_step(X[:, i], U[:, i], C[:, i], h)
     return batch_step
 
 
