@@ -226,25 +226,28 @@ def cmd_report(args):
 class Progress:
     """A progress bar on stderr, redrawn in place on a terminal; elsewhere a line each time
     a tenth more is done. `done` counts the work finished on any worker, in steps of any
-    size (a chunk of candidates, a cell), so a tenth is crossed rather than hit."""
+    size (a chunk of candidates, a cell), so a tenth is crossed rather than hit; a count
+    that falls back starts a new bar (tune's second loop)."""
 
     def __init__(self, value_label="best F", stream=sys.stderr):
         self.stream = stream
         self.value_label = value_label
         self.tty = stream.isatty()
         self.t0 = time.perf_counter()
-        self.tenths = {}  # the last tenth written, per stage
+        self.done = self.tenth = 0  # the last count, and the tenth it had reached
 
     def __call__(self, stage, done, total, value):
         bar = "#" * (20 * done // total)
         line = (f"{stage:<8} [{bar:<20}] {done:>4}/{total} {self.value_label} {value:.5g}  "
                 f"{time.perf_counter() - self.t0:5.0f} s")
+        if done < self.done:
+            self.tenth = 0
         tenth = 10 * done // total
         if self.tty:
             self.stream.write("\r" + line + ("\n" if done == total else ""))
-        elif tenth > self.tenths.get(stage, 0) or done == total:
+        elif tenth > self.tenth or done == total:
             self.stream.write(line + "\n")
-        self.tenths[stage] = tenth
+        self.done, self.tenth = done, tenth
         self.stream.flush()
 
 

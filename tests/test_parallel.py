@@ -114,6 +114,11 @@ def test_progress_writes_a_line_each_tenth_crossed_in_steps_of_any_size():
     assert len([line for line in lines if line.startswith("attitude")]) == 10
     assert [re.search(r"\d+/\d+", line).group() for line in lines if line.startswith("position")] == [
         "4/13", "6/13", "9/13", "13/13"]
+    stream = io.StringIO()
+    progress = cli.Progress("cell e_mse", stream=stream)
+    for done, label in enumerate(["pid"] * 4 + ["ladrc"] + ["pid"] + ["ladrc"] * 4, start=1):  # the sweep's labels
+        progress(label, done, 10, 0.1)
+    assert len(stream.getvalue().splitlines()) == 10
 
 
 # ----------------------------------------------------------------------------- bad input

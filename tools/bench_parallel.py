@@ -9,7 +9,8 @@ paper-lissajous), or with the sweep arguments after `--`, once per worker count 
 its own process, the way a user runs it; alternated when repeated), and prints the wall
 time of each, the CPU time its processes used, the speedup over the first worker count,
 and whether every sweep.csv is byte-identical to the first. With --tune, the same for a
-short `offboard tune` (population 30, 3 iterations per loop; its tuned YAML compared).
+short `offboard tune` (population 30, 3 iterations per loop) and `tune --robust`
+(population 16, 2 iterations, the 8 draws of paper-lissajous), their tuned YAML compared.
 The load average before and after each run is printed beside it: on a shared machine
 the others' load takes cores from the workers, so read the speedup with it.
 """
@@ -84,9 +85,12 @@ def main():
         print(f"offboard {' '.join(sweep_args)} (the defaults unless given after --):")
         identical &= bench("sweep", sweep_args, args.workers, args.repeats, "sweep.csv", tmp)
         if args.tune:
-            tune_args = ["tune", "--controller", "ladrc-cism", "--population", "30", "--iterations", "3"]
-            print(f"offboard {' '.join(tune_args)}:")
-            identical &= bench("tune", tune_args, args.workers, args.repeats, "tuned.yaml", tmp)
+            for label, tune_args in (
+                    ("tune", ["tune", "--controller", "ladrc-cism", "--population", "30", "--iterations", "3"]),
+                    ("robust", ["tune", "--controller", "ladrc-cism", "--robust", "--population", "16",
+                                "--iterations", "2"])):
+                print(f"offboard {' '.join(tune_args)}:")
+                identical &= bench(label, tune_args, args.workers, args.repeats, "tuned.yaml", tmp)
     print(f"after: load average {load()}")
     return 0 if identical else 1
 
