@@ -11,8 +11,9 @@ time of each, the CPU time its processes used, the speedup over the first worker
 and whether every sweep.csv is byte-identical to the first. With --tune, the same for a
 short `offboard tune` (population 30, 3 iterations per loop) and `tune --robust`
 (population 16, 2 iterations, the 8 draws of paper-lissajous), their tuned YAML compared.
-The load average before and after each run is printed beside it: on a shared machine
-the others' load takes cores from the workers, so read the speedup with it.
+The load average before and after each run is printed beside it, and after each command
+the speedup that N pure-Python processes get at that moment over one (its ceiling): on a
+shared machine the others' load takes cores from the workers, so read the speedup with it.
 """
 import argparse
 import os
@@ -28,6 +29,24 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def load():
     return "/".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+SPIN = "x = 0\nfor i in range(20_000_000):\n    x += i\n"
+
+
+def ceiling(workers):
+    """How much faster `workers` CPU-bound processes at once get through work than one, now:
+    a pure-Python loop run alone, then `workers` copies of it at once. On a shared machine
+    the others' load (and CPUs that share a core) put this below `workers`; a speedup
+    measured beside it cannot be more."""
+    def spin(n):
+        t0 = time.perf_counter()
+        procs = [subprocess.Popen([sys.executable, "-c", SPIN]) for _ in range(n)]
+        for p in procs:
+            p.wait()
+        return time.perf_counter() - t0
+    one = spin(1)
+    return workers * one / spin(workers)
 
 
 def run(args, workers, out, label):
@@ -51,6 +70,8 @@ def bench(label, args, workers_list, repeats, result_file, tmp):
     """Time the command with each worker count; True if every run wrote the same result file."""
     walls = {w: [] for w in workers_list}
     texts = {w: [] for w in workers_list}
+    top = max(workers_list)
+    before = ceiling(top)
     for k in range(repeats):
         for w in (workers_list if k % 2 == 0 else workers_list[::-1]):
             out = Path(tmp) / f"{label}-w{w}-r{k}"
@@ -58,6 +79,8 @@ def bench(label, args, workers_list, repeats, result_file, tmp):
             walls[w].append(wall)
             texts[w].append((out / result_file).read_text())
     reference = texts[workers_list[0]][0]
+    print(f"  {top} CPU-bound processes at once did {before:.2f}x the work of one before these runs, "
+          f"{ceiling(top):.2f}x after (the ceiling of the speedup on this machine at its load)")
     base = min(walls[workers_list[0]])
     for w in workers_list:
         same = all(t == reference for t in texts[w])
