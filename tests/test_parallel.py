@@ -17,7 +17,7 @@ import yaml
 from offboard import cli, metrics, parallel, tuning
 from offboard.config import load_controller, load_scenario
 from offboard.sim import simulate
-from offboard.sweep import fly_cell, sweep
+from offboard.sweep import sweep
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CLUSTER_TIMEOUT_S = 60
