@@ -92,12 +92,21 @@ class LadrcPosition:
         gains = self._gains_for(dt_meas_s)
         advance, correct, command = laws.leso_advance, laws.leso_correct_with, laws.ladrc_command
         dv, dp = delayed
-        out = []
-        for i in range(3):  # eq. (13): predict to this measurement's time, correct; then to now
-            zi = z[i] = correct(advance(z[i], dt_meas_s, dv[i], dp[i], b0[i]), pos[i], gains[i])
-            zn = self.z_now[i] = advance(zi, horizon_s, now[0][i], now[1][i], b0[i]) if horizon_s else zi
-            out.append(command(zn, r[i], rd[i], rdd[i], wc[i], b0[i]))
-        return out
+        zn = self.z_now
+        # eq. (13): predict to this measurement's time and correct there (three channels written
+        # out: this runs on every position sample)
+        z[0] = correct(advance(z[0], dt_meas_s, dv[0], dp[0], b0[0]), pos[0], gains[0])
+        z[1] = correct(advance(z[1], dt_meas_s, dv[1], dp[1], b0[1]), pos[1], gains[1])
+        z[2] = correct(advance(z[2], dt_meas_s, dv[2], dp[2], b0[2]), pos[2], gains[2])
+        if horizon_s:  # then on to when the command acts
+            (nv, np_) = now
+            zn[0] = advance(z[0], horizon_s, nv[0], np_[0], b0[0])
+            zn[1] = advance(z[1], horizon_s, nv[1], np_[1], b0[1])
+            zn[2] = advance(z[2], horizon_s, nv[2], np_[2], b0[2])
+        else:
+            zn[0], zn[1], zn[2] = z
+        return (command(zn[0], r[0], rd[0], rdd[0], wc[0], b0[0]), command(zn[1], r[1], rd[1], rdd[1], wc[1], b0[1]),
+                command(zn[2], r[2], rd[2], rdd[2], wc[2], b0[2]))
 
     def applied(self, acc_applied):
         pass  # the history keeps what was applied

@@ -78,7 +78,11 @@ class AccelerationHistory:
 
     def _integrals_at(self, t_s):
         """(A1, A2) at t_s, inside the segment that holds it (before the first: the first)."""
-        k = max(bisect_right(self.times, t_s, lo=self.first) - 1, self.first)
+        times = self.times
+        if t_s >= times[-1]:  # "now" lies past the last record: no search
+            k = len(times) - 1
+        else:
+            k = max(bisect_right(times, t_s, lo=self.first) - 1, self.first)
         s = t_s - self.times[k]
         a, a1, a2 = self.acc[k], self.a1[k], self.a2[k]
         half_s2 = 0.5 * s * s
