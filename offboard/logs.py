@@ -23,6 +23,14 @@ What each format gives (the reference minus the measurement is eq. (46)'s l_i):
   and not older than REFERENCE_STALE_S (PX4 logs setpoints at 5 Hz and more, and stops
   publishing trajectory_setpoint where nothing controls position). Phase: `track` where
   vehicle_status.nav_state is OFFBOARD, else the nav state's name. thrust_n is NaN.
+  A ULog of a `fly` flight: PX4 logs the STATUSTEXTs of its own system, so the companion's
+  "offboard: phase NAME" (and controller, scenario) are in it, at PX4's time of arrival.
+  Then the phases are the companion's, as in its tlog (PX4's nav state stays OFFBOARD from
+  the climb to the landing and returns to it after the disarm). In an attitude or rate
+  flight PX4 logs no trajectory_setpoint: the position reference of the track phase is then
+  the announced scenario's trajectory from the "phase track" text's time, as `fly` flies it
+  (`fly` starts the trajectory at the sample whose setpoint carried that text, so the text
+  arrives within a few ms of it; at 0.5 m/s, 4 ms is 2 mm).
 """
 import contextlib
 import io
@@ -405,4 +413,39 @@ def read_ulog(path):
     meta = {"source": "ulg"}
     if ulog.msg_info_dict.get("sys_name"):
         meta["autopilot"] = ulog.msg_info_dict["sys_name"]
+    texts = [((m.timestamp - ulog.start_timestamp) / 1e6, m.message.strip()) for m in ulog.logged_messages
+             if m.message.startswith("offboard: ")]
+    marks = [(ts, text[len(PHASE_TEXT):].strip()) for ts, text in texts if text.startswith(PHASE_TEXT)]
+    for _, text in texts:
+        for key in ("controller", "scenario"):
+            if text.startswith(f"offboard: {key} "):
+                meta[key] = text[len(f"offboard: {key} "):].strip()
+    if marks:  # the companion's phases, as in its tlog
+        names = ["other"] + [name for _, name in marks]
+        phases = [names[k] for k in np.searchsorted(np.array([ts for ts, _ in marks]), t, side="right")]
+        _mission_reference(ref_pos, t, phases, marks, meta.get("scenario"))
     return meta, _row_columns(t, pos, vel, att, ref_pos, ref_att), phases
+
+
+def _mission_reference(ref_pos, t, phases, marks, scenario):
+    """Where PX4 logged no position reference in the track phase (an attitude or rate
+    flight), fill it in place (NED) from the announced scenario's trajectory, timed from the
+    "phase track" text; left NaN when the scenario is not a shipped one or the track phase
+    already has PX4's own reference."""
+    track = np.array([p == "track" for p in phases])
+    starts = [ts for ts, name in marks if name == "track"]
+    if not starts or not track.any() or np.isfinite(ref_pos[0][track]).any() or not scenario:
+        return
+    from offboard.config import ConfigError, load_scenario
+    from offboard.trajectory import Trajectory
+    try:
+        sc = load_scenario(scenario)
+    except ConfigError:
+        return
+    traj = Trajectory(sc.trajectory)
+    starts = np.array(starts)
+    for i in np.nonzero(track)[0]:  # each row from the latest "phase track" at or before it
+        since = starts[max(np.searchsorted(starts, t[i], side="right") - 1, 0)]
+        ned = frames.enu_to_ned(*traj.at(min(max(t[i] - since, 0.0), sc.duration_s))[0])
+        for axis in range(3):
+            ref_pos[axis][i] = ned[axis]

@@ -154,6 +154,28 @@ def test_ulog_outside_offboard_needs_phase_all(run_offboard, sim_log, tmp_path):
     assert _json(run_offboard("report", ulg, "--json", "--phase", "all"))["logs"][0]["samples"] == 1001
 
 
+def test_ulog_of_an_attitude_flight_takes_the_companions_phases_and_mission(run_offboard, sim_log, tmp_path):
+    """A ULog as PX4 writes one of `fly --setpoint attitude`: no trajectory_setpoint, the
+    companion's STATUSTEXTs logged, nav_state OFFBOARD before the track and after it (as PX4
+    stays in OFFBOARD from the climb through the landing, and returns to it after the
+    disarm). The report takes the companion's phases and the announced scenario's
+    trajectory from the "phase track" text: the CSV's numbers over the track rows."""
+    meta, columns, phases = read_csv_log(sim_log)
+    n = len(columns["t"])
+    topics = {k: v for k, v in FLIGHT_TOPICS.items() if k != "trajectory_setpoint"}
+    texts = [(0, "offboard: controller ladrc-cism"), (0, "offboard: scenario paper-lissajous"),
+             (0, "offboard: phase track"), (n - 100, "offboard: phase return")]
+    ulg = write_flight_ulog(tmp_path / "attitude.ulg", columns, topics=topics, texts=texts)
+    entry = _json(run_offboard("report", ulg, "--json"))["logs"][0]
+    assert (entry["controller"], entry["scenario"]) == ("ladrc-cism", "paper-lissajous")
+    assert entry["samples"] == n - 100
+    csv_entry = _json(run_offboard("report", sim_log, "--json", "--to", float(columns["t"][n - 101])))["logs"][0]
+    _assert_same_axes(entry["axes"], csv_entry["axes"])
+    # without the texts, the nav state's OFFBOARD rows have no position reference to score
+    plain = write_flight_ulog(tmp_path / "plain.ulg", columns, topics=topics)
+    _bad(run_offboard("report", plain), "plain.ulg", "x_ref", "never given")
+
+
 @pytest.mark.skipif(PX4_SAMPLE is None, reason="PX4_SAMPLE_ULOG is not set (the path of a PX4 SITL .ulg, "
                     "px4-sitl-sample.ulg; CI sets it)")
 def test_px4_sample_ulog(run_offboard):

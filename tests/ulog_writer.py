@@ -45,6 +45,11 @@ class ULogWriter:
         """One sample of a topic, its fields in the order of the format (arrays flattened)."""
         self.file.write(_message("D", struct.pack("<H", self.ids[name]) + self.packers[name].pack(*values)))
 
+    def log_message(self, timestamp_us, text, level=b"6"):
+        """A logged message ('L'), as PX4 writes its own and the STATUSTEXTs of its system
+        (level '6', info)."""
+        self.file.write(_message("L", level + struct.pack("<Q", timestamp_us) + text.encode()))
+
     def close(self):
         self.file.close()
 
@@ -59,27 +64,35 @@ FLIGHT_TOPICS = {
 }
 
 
-def write_flight_ulog(path, columns, start_us=1_000_000, nav_state=14, topics=FLIGHT_TOPICS):
+def write_flight_ulog(path, columns, start_us=1_000_000, nav_state=14, topics=FLIGHT_TOPICS, texts=()):
     """A ULog of a log's rows (columns as read_csv_log gives them, ENU): each row becomes a
     vehicle_local_position, vehicle_attitude, trajectory_setpoint and
-    vehicle_attitude_setpoint sample at t (NED/FRD, as PX4 logs them); one vehicle_status
-    with nav_state at the first row. The header's timestamp is the first row's, so the
-    report's t (seconds since the log's start) is the log's t minus its first t."""
+    vehicle_attitude_setpoint sample at t (NED/FRD, as PX4 logs them; each only if in
+    `topics`); one vehicle_status with nav_state at the first row. The header's timestamp is
+    the first row's, so the report's t (seconds since the log's start) is the log's t minus
+    its first t. texts: (row index, text) logged messages, as PX4 logs the companion's
+    STATUSTEXTs, each just before that row's samples."""
     t_us = start_us + np.round((columns["t"] - columns["t"][0]) * 1e6).astype(np.int64)
     w = ULogWriter(path, int(t_us[0]), topics)
     if "vehicle_status" in topics:
         w.write("vehicle_status", int(t_us[0]), nav_state)
+    texts = sorted(texts)
     for i, ts in enumerate(t_us):
         ts = int(ts)
+        for _, text in [x for x in texts if x[0] == i]:
+            w.log_message(ts, text)
         c = {k: float(v[i]) for k, v in columns.items()}
         if "vehicle_local_position" in topics:
             w.write("vehicle_local_position", ts, *frames.enu_to_ned(c["x"], c["y"], c["z"]),
                     *frames.enu_to_ned(c["vx"], c["vy"], c["vz"]), True, True)
-        w.write("vehicle_attitude", ts,
-                *frames.quat_enu_flu_to_ned_frd(frames.euler_to_quat(c["roll"], c["pitch"], c["yaw"])))
-        w.write("trajectory_setpoint", ts, *frames.enu_to_ned(c["x_ref"], c["y_ref"], c["z_ref"]),
-                frames.yaw_enu_to_ned(c["yaw_ref"]))
-        w.write("vehicle_attitude_setpoint", ts, *frames.quat_enu_flu_to_ned_frd(
-            frames.euler_to_quat(c["roll_ref"], c["pitch_ref"], c["yaw_ref"])))
+        if "vehicle_attitude" in topics:
+            w.write("vehicle_attitude", ts,
+                    *frames.quat_enu_flu_to_ned_frd(frames.euler_to_quat(c["roll"], c["pitch"], c["yaw"])))
+        if "trajectory_setpoint" in topics:
+            w.write("trajectory_setpoint", ts, *frames.enu_to_ned(c["x_ref"], c["y_ref"], c["z_ref"]),
+                    frames.yaw_enu_to_ned(c["yaw_ref"]))
+        if "vehicle_attitude_setpoint" in topics:
+            w.write("vehicle_attitude_setpoint", ts, *frames.quat_enu_flu_to_ned_frd(
+                frames.euler_to_quat(c["roll_ref"], c["pitch_ref"], c["yaw_ref"])))
     w.close()
     return path
