@@ -1,0 +1,189 @@
+"""`offboard fly` and `offboard check` against real PX4 SITL with SIH, PX4's own simulator
+(issue 11). Marked `px4`: skipped, saying why, unless PX4_SITL_DIR names the folder that
+holds run.sh and, beside it, PX4-Autopilot/ with its px4_sitl_default build (kept outside
+the repository). `run.sh SPEED INSTANCE` starts PX4 with SIH's quadrotor (sihsim_quadx) and
+fresh default parameters, PX4_PARAM_NAME=VALUE in its environment setting more; it logs
+from arming to disarming into PX4-Autopilot/build/px4_sitl_default/rootfs/INSTANCE/log/.
+
+Each test starts PX4 fresh (run.sh SPEED INSTANCE: default parameters, SIH's quadrotor),
+waits for its heartbeat and a 3D fix (bounded), and stops it (SIGTERM to its process group,
+bounded, then SIGKILL) however the test ends. PX4 instance PX4_SITL_INSTANCE (default 3)
+talks on udp 127.0.0.1:14583 -> 14543, so sitl-plant on its defaults (14580 -> 14540) or
+another PX4 on instance 0 can run beside it. The speed (PX4_SIM_SPEED_FACTOR) is
+PX4_SITL_SPEED, default 3: PX4 kept 2.94 s of its clock a second here on 2 busy cores.
+
+Two PX4 parameters are set, to what `offboard check` asks and a real vehicle has: PX4's
+SITL startup sets COM_OF_LOSS_T to 3 s (check: NO-GO over 2 s, set 1), and with no RC
+(run.sh sets COM_RC_IN_MODE 4) COM_OBL_RC_ACT 0 (Position mode) leaves nobody to fly it after
+an offboard loss (check: NO-GO, set 4, Land). The companion is not told anything else.
+
+Bounds, from the flights of 2026-12-15 (ladrc-cism on px4-sih-lissajous at speed 3, track
+e_mse / e_max [m]): attitude x 0.088 / 0.218, y 0.054 / 0.142, z 0.019 / 0.046; rates x
+0.077 / 0.140, y 0.053 / 0.115, z 0.018 / 0.051. The test allows 1.5 x the worse of the two
+plus 0.02 m (e_mse) and 0.1 m (e_max). The ULog's score of the attitude flight (PX4's
+vehicle_local_position at 125 Hz against the mission, offboard.logs) is the CSV's within
+5% per position axis (measured: the same to 0.5%).
+"""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, _env
+from offboard import metrics
+from offboard.logfile import read_csv_log
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil  # noqa: E402
+
+pytestmark = [pytest.mark.px4, pytest.mark.slow]
+
+SPEED = os.environ.get("PX4_SITL_SPEED", "3")
+INSTANCE = int(os.environ.get("PX4_SITL_INSTANCE", "3"))
+URL = f"udpin:127.0.0.1:{14540 + INSTANCE}"
+PARAMS = {"PX4_PARAM_COM_OF_LOSS_T": "1", "PX4_PARAM_COM_OBL_RC_ACT": "4"}
+SCENARIO = "px4-sih-lissajous"
+READY_TIMEOUT_S = 90      # PX4's boot, its heartbeat and EKF2's 3D fix, wall time
+FLIGHT_TIMEOUT_S = 240    # the mission is about 50 s of PX4's clock
+STOP_TIMEOUT_S = 15
+MEASURED = {"x": (0.088, 0.218), "y": (0.054, 0.142), "z": (0.019, 0.051)}  # worse of the two interfaces
+BOUNDS = {a: (1.5 * mse + 0.02, 1.5 * emax + 0.1) for a, (mse, emax) in MEASURED.items()}
+ULOG_MATCH = 0.05
+
+
+class Px4:
+    """PX4 SITL started by run.sh in a session of its own; stop() ends the whole group."""
+
+    def __init__(self, folder, out_path):
+        self.folder = Path(folder)
+        self.log_dir = self.folder / "PX4-Autopilot" / "build" / "px4_sitl_default" / "rootfs" / str(INSTANCE) / "log"
+        self.started = time.time()
+        self.out_path = out_path
+        self.out = open(out_path, "w")
+        env = dict(_env(), **PARAMS)
+        self.proc = subprocess.Popen(["bash", str(self.folder / "run.sh"), SPEED, str(INSTANCE)],
+                                     cwd=str(self.folder), env=env, stdin=subprocess.DEVNULL,
+                                     stdout=self.out, stderr=subprocess.STDOUT, start_new_session=True)
+
+    def output(self):
+        self.out.flush()
+        return Path(self.out_path).read_text(errors="replace")
+
+    def wait_ready(self, timeout_s=READY_TIMEOUT_S):
+        """Until PX4's heartbeat and a 3D fix arrive on the companion's port (then the port is
+        closed again for `offboard`)."""
+        deadline = time.monotonic() + timeout_s
+        conn = mavutil.mavlink_connection(URL, source_system=1, source_component=191)
+        try:
+            seen_heartbeat = False
+            while time.monotonic() < deadline:
+                if self.proc.poll() is not None:
+                    pytest.fail(f"PX4 exited ({self.proc.returncode}) before it was ready:\n{self.output()[-3000:]}")
+                msg = conn.recv_match(type=["HEARTBEAT", "GPS_RAW_INT"], blocking=True, timeout=0.5)
+                if msg is None:
+                    continue
+                if msg.get_type() == "HEARTBEAT" and msg.get_srcComponent() == 1:
+                    seen_heartbeat = True
+                elif msg.get_type() == "GPS_RAW_INT" and seen_heartbeat and msg.fix_type >= 3:
+                    return
+            pytest.fail(f"PX4: no heartbeat and 3D fix on {URL} within {timeout_s} s "
+                        f"(heartbeat seen: {seen_heartbeat}):\n{self.output()[-3000:]}")
+        finally:
+            conn.close()
+
+    def stop(self):
+        if self.proc.poll() is None:
+            for sig, wait_s in ((signal.SIGTERM, STOP_TIMEOUT_S), (signal.SIGKILL, STOP_TIMEOUT_S)):
+                try:
+                    os.killpg(self.proc.pid, sig)
+                except ProcessLookupError:
+                    break
+                try:
+                    self.proc.wait(timeout=wait_s)
+                    break
+                except subprocess.TimeoutExpired:
+                    continue
+        self.out.close()
+
+    def newest_ulog(self):
+        """The ULog this run wrote (run.sh logs from arming to disarming)."""
+        logs = [p for p in self.log_dir.rglob("*.ulg") if p.stat().st_mtime >= self.started - 1]
+        assert logs, f"no ULog written under {self.log_dir} since PX4 started"
+        return max(logs, key=lambda p: p.stat().st_mtime)
+
+
+@pytest.fixture
+def px4(tmp_path):
+    folder = os.environ["PX4_SITL_DIR"]
+    assert (Path(folder) / "run.sh").is_file(), f"PX4_SITL_DIR={folder}: no run.sh there"
+    p = Px4(folder, tmp_path / "px4.out")
+    try:
+        p.wait_ready()
+        yield p
+    finally:
+        p.stop()
+
+
+def offboard(*args, timeout_s):
+    """`offboard ARGS` (a subprocess); a run past timeout_s is killed and fails the test."""
+    try:
+        return subprocess.run([sys.executable, "-m", "offboard.cli", *map(str, args)], cwd=str(ROOT), env=_env(),
+                              capture_output=True, text=True, timeout=timeout_s)
+    except subprocess.TimeoutExpired as exc:
+        pytest.fail(f"offboard {' '.join(map(str, args))}: still running after {timeout_s} s\n{exc.stdout}\n{exc.stderr}")
+
+
+def fly(log, setpoint):
+    return offboard("fly", "--controller", "ladrc-cism", "--scenario", SCENARIO, "--connect", URL,
+                    "--setpoint", setpoint, "--log", log, timeout_s=FLIGHT_TIMEOUT_S)
+
+
+def report(path, timeout_s=60):
+    proc = offboard("report", path, "--json", timeout_s=timeout_s)
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout)["logs"][0]
+
+
+def assert_tracked(log, proc, px4):
+    assert proc.returncode == 0, f"{proc.stdout[-2000:]}\n{proc.stderr}\nPX4:\n{px4.output()[-3000:]}"
+    meta, columns, phases = read_csv_log(log)
+    assert meta.get("scenario") == SCENARIO
+    for phase in ("takeoff", "settle", "track", "return"):
+        assert phase in phases, phase
+    keep = np.array([p == "track" for p in phases])
+    assert (columns["t"][keep][-1] - columns["t"][keep][0]) >= 19.9  # the whole 20 s
+    m = metrics.axis_metrics({k: v[keep] for k, v in columns.items()})
+    for axis, (mse_bound, max_bound) in BOUNDS.items():
+        assert m[axis]["e_mse"] <= mse_bound, (axis, m[axis])
+        assert m[axis]["e_max"] <= max_bound, (axis, m[axis])
+    return m
+
+
+def test_check_is_go_for_attitude(px4):
+    proc = offboard("check", "--connect", URL, "--setpoint", "attitude", timeout_s=60)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "NO-GO" not in proc.stdout
+
+
+def test_mission_in_attitude_and_its_ulog(px4, tmp_path):
+    log = tmp_path / "attitude.csv"
+    m = assert_tracked(log, fly(log, "attitude"), px4)
+    px4.stop()  # closes the ULog, if the disarm has not yet
+    ulog = report(px4.newest_ulog())
+    csv = report(log)
+    assert ulog["scenario"] == SCENARIO and ulog["controller"] == "ladrc-cism"
+    assert ulog["samples"] >= 2 * csv["samples"]  # EKF2's 125 Hz against the 50 Hz stream
+    for axis in ("x", "y", "z"):
+        assert csv["axes"][axis]["e_mse"] == pytest.approx(m[axis]["e_mse"], rel=1e-6)
+        assert ulog["axes"][axis]["e_mse"] == pytest.approx(csv["axes"][axis]["e_mse"], rel=ULOG_MATCH), axis
+
+
+def test_mission_in_rates(px4, tmp_path):
+    log = tmp_path / "rates.csv"
+    assert_tracked(log, fly(log, "rates"), px4)
