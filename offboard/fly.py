@@ -8,7 +8,11 @@ the wire and ENU/FLU inside; offboard.frames converts, here and nowhere else.
 Sequence: connect, request streams, check GPS fix, home and position, stream setpoints
 for a second, OFFBOARD (confirmed by the heartbeat), arm, take off under our own
 controller to the trajectory's first point, settle, track for duration_s, return to the
-start point, land (PX4's land mode), confirm disarm.
+start point, land (PX4's land mode), confirm disarm. The phases and their references are
+offboard.mission's (a pure state machine on the autopilot's timestamps); this module is
+the link around it: setpoint encoding, fail-safes, log and statistics. Wall time is read
+through one injected clock (Flight's `clock`, time.monotonic by default), so that a test
+can drive it.
 
 Exit codes: 0 completed, 1 failed (link or autopilot), 2 bad input, 3 aborted (a
 failsafe of ours, a mode taken away, a signal: the vehicle was handed to the autopilot).
@@ -26,7 +30,7 @@ from offboard.controllers import Reference, make_controller
 from offboard.laws import GRAVITY_M_S2
 from offboard.link import Link, LinkError, mav
 from offboard.logfile import CsvLogWriter
-from offboard.mission import ATTITUDE_RATE_HZ, POSITION_RATE_HZ, stream_rates
+from offboard.mission import ATTITUDE_RATE_HZ, POSITION_RATE_HZ, SETTLE_MAX_S, SETTLED_M, Mission, stream_rates  # noqa: F401
 from offboard.px4 import MAIN_AUTO as PX4_MAIN_AUTO, MAIN_OFFBOARD as PX4_MAIN_OFFBOARD, \
     MAIN_POSCTL as PX4_MAIN_POSCTL, SUB_AUTO_LOITER as PX4_AUTO_LOITER, split_custom_mode
 from offboard.trajectory import Trajectory
@@ -37,9 +41,7 @@ TIMESYNC_PERIOD_MS = 500        # how often the link's delay is measured (autopi
 LINK_DELAY_SAMPLES = 9          # its median over the last few
 LINK_DELAY_MAX_S = 0.25         # beyond this, a link too slow to fly offboard on; not predicted further
 AUTOPILOT_LOST_S = 0.5
-SETTLED_M = 0.1
 GEOFENCE_ALT_MIN_M = 1.0  # once at the start point, below this is a breach
-SETTLE_MAX_S = 20.0
 RATE_LOOP_TIME_CONSTANT_S = 0.03  # rates interface: demand alpha becomes w_sp = w + tau alpha
 HOVER_REFINE_MIN_ALT_M = 0.5  # on the ground the observer sees the ground, not the thrust
 LOG_COLUMNS = ("t", "phase", "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw",
@@ -56,9 +58,11 @@ class Aborted(Exception):
 
 
 class Telemetry:
-    """The latest state the autopilot reported, ENU/FLU, with its timestamps."""
+    """The latest state the autopilot reported, ENU/FLU, with its timestamps (the autopilot's)
+    and when they arrived (the `clock`'s, wall time)."""
 
-    def __init__(self):
+    def __init__(self, clock=time.monotonic):
+        self.clock = clock
         self.pos = self.vel = None
         self.pos_time_ms = None
         self.pos_wall = None
@@ -79,14 +83,14 @@ class Telemetry:
     def update(self, msg):
         kind = msg.get_type()
         if msg.get_srcComponent() == 1:
-            self.any_wall = time.monotonic()
+            self.any_wall = self.clock()
         if kind == "LOCAL_POSITION_NED":
             values = (msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz)
             if all(map(math.isfinite, values)):  # bad input never becomes a setpoint
                 self.pos = frames.ned_to_enu(msg.x, msg.y, msg.z)
                 self.vel = frames.ned_to_enu(msg.vx, msg.vy, msg.vz)
                 self.pos_time_ms = msg.time_boot_ms
-                self.pos_wall = time.monotonic()
+                self.pos_wall = self.clock()
                 self.rx_wall = getattr(msg, "rx_wall", self.pos_wall)
                 return "position"
         elif kind == "ATTITUDE":
@@ -95,12 +99,13 @@ class Telemetry:
                 self.att = frames.euler_ned_frd_to_enu_flu(msg.roll, msg.pitch, msg.yaw)
                 self.rate = frames.frd_to_flu(msg.rollspeed, msg.pitchspeed, msg.yawspeed)
                 self.att_time_ms = msg.time_boot_ms
-                self.rx_wall = getattr(msg, "rx_wall", time.monotonic())
+                rx_wall = getattr(msg, "rx_wall", None)
+                self.rx_wall = self.clock() if rx_wall is None else rx_wall
                 return "attitude"
         elif kind == "HEARTBEAT" and msg.get_srcComponent() == 1 and msg.autopilot != mav.MAV_AUTOPILOT_INVALID:
             self.main_mode, self.sub_mode = split_custom_mode(msg.custom_mode)
             self.armed = bool(msg.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED)
-            self.heartbeat_wall = time.monotonic()
+            self.heartbeat_wall = self.clock()
         elif kind == "EXTENDED_SYS_STATE":
             self.landed_state = msg.landed_state
         elif kind == "GPS_RAW_INT":
@@ -135,17 +140,24 @@ class Geofence:
 
 
 class Flight:
-    """The mission: phases, references, setpoints, log. The module around the laws."""
+    """The mission flown over a link: the phases and references of offboard.mission, the
+    setpoints encoded and sent, the fail-safes, the log and the statistics.
 
-    def __init__(self, args, scenario, controller_cfg, link, log_writer):
+    clock: wall time [s], read wherever the flight needs it (link timeouts, telemetry
+    arrival, latency, the display); time.monotonic by default. The loops themselves run on
+    the autopilot's timestamps."""
+
+    def __init__(self, args, scenario, controller_cfg, link, log_writer, clock=time.monotonic):
         self.args = args
         self.scenario = scenario
         self.cfg = controller_cfg
         self.link = link
         self.log = log_writer
-        self.tel = Telemetry()
+        self.clock = clock
+        self.tel = Telemetry(clock)
         self.traj = Trajectory(scenario.trajectory)
-        self.yaw_ref = self.traj.yaw_rad
+        self.mission = Mission(self.traj, scenario.duration_s, args.settle_s, args.transit_speed_m_s)
+        self.yaw_ref = self.mission.yaw
         v = scenario.vehicle
         self.mass_kg = v.mass_kg
         self.torque_max = (math.sqrt(0.5) * v.thrust_coeff * v.arm_length_m * v.motor_max_rad_s ** 2,) * 2 + (
@@ -153,14 +165,9 @@ class Flight:
         self.ctrl = make_controller(controller_cfg, v, 1.0 / POSITION_RATE_HZ, 1.0 / ATTITUDE_RATE_HZ,
                                     scenario.estimator.position_delay_s)
         self.hover_thrust = None
-        self.phase = "takeoff"
-        self.phase_start_ms = None
-        self.track_start_ms = None
-        self.settled_since_ms = None
         self.last_pos_ms = None
         self.last_timesync_ms = None
         self.start_pos = None
-        self.ramp_from = None
         self.thrust_norm = 0.0
         self.latencies_ms = []
         self.setpoints_sent = 0
@@ -171,22 +178,34 @@ class Flight:
         self.errors = {a: [] for a in ("x", "y", "z")}
         self.error_now_m = self.error_worst_m = None  # |reference - position|, worst over track
         self.display = None  # offboard.display.StatusDisplay, set by fly()
-        self.start_point = self.traj.at(0.0)[0]  # where the mission climbs to and returns to
+        self.start_point = self.mission.start_point  # where the mission climbs to and returns to
         self.fence = Geofence(self.start_point, args.geofence_radius_m, GEOFENCE_ALT_MIN_M, args.geofence_alt_max_m)
+
+    @property
+    def phase(self):
+        return self.mission.phase
+
+    @phase.setter
+    def phase(self, phase):  # "land": the autopilot lands the vehicle, the mission is over
+        self.mission.phase = phase
+
+    @property
+    def track_start_ms(self):
+        return self.mission.track_start_ms
 
     # ------------------------------------------------------------------ helpers
 
     def pump(self, timeout_s):
         """Receive one message (bounded) and update the telemetry; returns what it was."""
-        self.link.heartbeat(time.monotonic())
+        self.link.heartbeat(self.clock())
         msg = self.link.recv(timeout_s)
         if msg is None:
             return None
         return self.tel.update(msg)
 
     def wait_for(self, what, predicate, timeout_s):
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
+        deadline = self.clock() + timeout_s
+        while self.clock() < deadline:
             self.pump(0.05)
             self._check_autopilot_alive()
             if predicate():
@@ -196,7 +215,7 @@ class Flight:
     def _check_autopilot_alive(self):
         """Link or autopilot gone: nothing at all from it for AUTOPILOT_LOST_S (it streams at
         50 Hz and more), or no heartbeat for three of its periods."""
-        now = time.monotonic()
+        now = self.clock()
         last, hb = self.tel.any_wall, self.tel.heartbeat_wall
         if last is not None and now - last > AUTOPILOT_LOST_S:
             raise LinkError(f"autopilot lost: no message from it for {AUTOPILOT_LOST_S:g} s")
@@ -240,8 +259,8 @@ class Flight:
     def arm_into_offboard(self):
         """Stream setpoints for a second, switch to OFFBOARD, confirm it, arm, confirm it."""
         tel = self.tel
-        t_end = time.monotonic() + 1.2
-        while time.monotonic() < t_end:
+        t_end = self.clock() + 1.2
+        while self.clock() < t_end:
             if self.pump(0.05) == "position":
                 self._send_idle()
         for attempt in range(3):
@@ -264,8 +283,8 @@ class Flight:
         return True
 
     def _stream_until(self, predicate, timeout_s, what):
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
+        deadline = self.clock() + timeout_s
+        while self.clock() < deadline:
             if self.pump(0.05) == "position":
                 self._send_idle()
             if predicate():
@@ -289,13 +308,12 @@ class Flight:
         tel = self.tel
         self.start_pos = tel.pos
         self.ctrl.reset(tel.pos, tel.vel, tel.att)
-        self.phase_start_ms = tel.pos_time_ms
-        self.ramp_from = tel.pos
+        self.mission.start(tel.pos_time_ms, tel.pos)
         for text in (f"controller {self.cfg.name}", f"scenario {self.scenario.name}", f"phase {self.phase}"):
             self.link.send_statustext(f"offboard: {text}")  # the tlog names the flight and its phases
-        while self.phase != "land":
+        while not self.mission.done:
             kind = self.pump(0.1)
-            now = time.monotonic()
+            now = self.clock()
             self._check_autopilot_alive()
             if self._position_lost(now):
                 raise Aborted(f"position telemetry lost for more than {POSITION_LOST_S:g} s")
@@ -315,46 +333,6 @@ class Flight:
             if self.display is not None:
                 self.display.update(self, now)
 
-    def reference(self, t_ms):
-        """The position reference of the current phase, advancing phases on time."""
-        p0 = self.start_point
-        elapsed = (t_ms - self.phase_start_ms) / 1000.0
-        a = self.args
-        if self.phase in ("takeoff", "return"):
-            # smoothstep from where we were to the start point: no velocity step at either end
-            start, target = self.ramp_from, p0
-            duration = max(1.5 * math.dist(start, target) / a.transit_speed_m_s, 0.1)
-            s = min(elapsed / duration, 1.0)
-            blend = s * s * (3.0 - 2.0 * s)
-            rate = 6.0 * s * (1.0 - s) / duration
-            pos = tuple(s0 + (p1 - s0) * blend for s0, p1 in zip(start, target))
-            vel = tuple((p1 - s0) * rate for s0, p1 in zip(start, target))
-            acc = tuple((p1 - s0) * 6.0 * (1.0 - 2.0 * s) / duration ** 2 * (s < 1.0) for s0, p1 in zip(start, target))
-            if s >= 1.0:
-                self._next_phase(t_ms, "settle" if self.phase == "takeoff" else "land")
-            return Reference(pos, vel, acc, self.yaw_ref)
-        if self.phase == "settle":
-            # at least settle_s, then until within SETTLED_M of the start point for 1 s (at most 20 s)
-            err = math.dist(self.tel.pos, p0)
-            self.settled_since_ms = (self.settled_since_ms or t_ms) if err < SETTLED_M else None
-            settled = self.settled_since_ms is not None and t_ms - self.settled_since_ms >= 1000
-            if elapsed >= a.settle_s and (settled or elapsed >= SETTLE_MAX_S):
-                self._next_phase(t_ms, "track")
-                self.track_start_ms = t_ms
-            return Reference(p0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), self.yaw_ref)
-        # track
-        t = (t_ms - self.track_start_ms) / 1000.0
-        if t >= self.scenario.duration_s:
-            self.ramp_from = self.traj.at(self.scenario.duration_s)[0]
-            self._next_phase(t_ms, "return")
-        pos, vel, acc = self.traj.at(min(t, self.scenario.duration_s))
-        return Reference(pos, vel, acc, self.yaw_ref)
-
-    def _next_phase(self, t_ms, phase):
-        self.phase = phase
-        self.phase_start_ms = t_ms
-        self.link.send_statustext(f"offboard: phase {phase}")  # the tlog's phases (offboard.logs)
-
     def on_position(self, now):
         tel = self.tel
         t_ms = tel.pos_time_ms
@@ -365,7 +343,9 @@ class Flight:
             return  # a duplicate or out-of-order sample
         self.last_pos_ms = t_ms
         phase = self.phase
-        ref = self.reference(t_ms)
+        ref = self.mission.update(t_ms, tel.pos)
+        if self.phase != phase:
+            self.link.send_statustext(f"offboard: phase {self.phase}")  # the tlog's phases (offboard.logs)
         self.ctrl.adapt_thrust = tel.pos[2] > HOVER_REFINE_MIN_ALT_M
         target = self.ctrl.update_position(tel.pos, tel.vel, ref, t_ms / 1000.0)  # dt from the timestamps
         self.thrust_norm = self._thrust_norm(target.thrust_n)
@@ -375,7 +355,7 @@ class Flight:
                 raise Aborted("non-finite attitude setpoint (not sent)")
             self.link.send_attitude(t_ms, q, self.thrust_norm)
             self.setpoints_sent += 1
-            self.latencies_ms.append((time.monotonic() - tel.rx_wall) * 1000.0)
+            self.latencies_ms.append((self.clock() - tel.rx_wall) * 1000.0)
         if self.arrivals:
             self.intervals_ms.append((now - self.arrivals[-1][0]) * 1000.0)
         self.arrivals.append((now, t_ms))
@@ -421,7 +401,7 @@ class Flight:
                 raise Aborted("non-finite rate setpoint (not sent)")
             self.link.send_rates(tel.att_time_ms, rates_frd, self.thrust_norm)
         self.setpoints_sent += 1
-        self.latencies_ms.append((time.monotonic() - tel.rx_wall) * 1000.0)
+        self.latencies_ms.append((self.clock() - tel.rx_wall) * 1000.0)
 
     def _thrust_norm(self, thrust_n):
         """Newtons to PX4's normalized thrust through the hover thrust (MPC_THR_HOVER); the
@@ -436,15 +416,15 @@ class Flight:
         result = self.link.command(mav.MAV_CMD_NAV_LAND, (), on_message=self.tel.update)
         if result != mav.MAV_RESULT_ACCEPTED:
             raise LinkError(f"land refused (MAV_RESULT {result})")
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
+        deadline = self.clock() + timeout_s
+        while self.clock() < deadline:
             kind = self.pump(0.1)
             self._check_autopilot_alive()
             if kind == "position":
                 self._log_passive("land")
                 self.phase, self.error_now_m = "land", None  # the autopilot lands: no reference of ours
             if self.display is not None:
-                self.display.update(self, time.monotonic())
+                self.display.update(self, self.clock())
             if not self.tel.armed:
                 return
             if self.stop_requested > 1:
@@ -496,11 +476,14 @@ class Flight:
         return out
 
 
-def fly(args, scenario, controller_cfg):
-    """Run the whole mission; returns the exit code. Everything logged is kept."""
+def fly(args, scenario, controller_cfg, connect=Link, clock=time.monotonic):
+    """Run the whole mission; returns the exit code. Everything logged is kept.
+
+    connect(url, signing_key=, tlog_path=): opens the link (offboard.link.Link; a test may
+    hand in another with its methods); clock: the flight's wall clock (Flight's)."""
     log_path = Path(args.log) if args.log else None
-    link = Link(args.connect, signing_key=args.signing_key,
-                tlog_path=str(log_path.with_suffix(".tlog")) if log_path else None)
+    link = connect(args.connect, signing_key=args.signing_key,
+                   tlog_path=str(log_path.with_suffix(".tlog")) if log_path else None)
     flight = None
     writer = None
     code = EXIT_FAILED
@@ -513,7 +496,7 @@ def fly(args, scenario, controller_cfg):
             raise KeyboardInterrupt
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        flight = Flight(args, scenario, controller_cfg, link, _NullWriter())
+        flight = Flight(args, scenario, controller_cfg, link, _NullWriter(), clock=clock)
         if log_path:  # the laws' internals (observer states, surfaces) follow DESIGN.md's columns
             flight.ctrl.reset((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
             columns = list(LOG_COLUMNS) + list(flight.ctrl.internals())

@@ -5,6 +5,11 @@ stream requests, parameters, setpoint messages, and the .tlog of everything sent
 received. Every wait is bounded and says what it waited for when it runs out.
 Frames: what goes in and out of this module is NED/FRD, as on the wire; the flight code
 converts with offboard.frames.
+
+Every timeout is measured on `clock` (time.monotonic by default). The connection itself is
+touched in three places only: _read (what has arrived), _wait (block until something may
+have) and _writer (send bytes); another transport (a test's in-process link) replaces these
+and keeps the protocol.
 """
 import collections
 import math
@@ -44,18 +49,23 @@ class TlogWriter:
 
 
 class Link:
-    def __init__(self, url=None, signing_key=None, tlog_path=None, baud=SERIAL_DEFAULT_BAUD):
+    def __init__(self, url=None, signing_key=None, tlog_path=None, baud=SERIAL_DEFAULT_BAUD, clock=time.monotonic):
         try:
             self.conn = open_connection(url or DEFAULT_URL, COMPANION_SYSTEM_ID, COMPANION_COMPONENT_ID, baud)
         except (OSError, ValueError) as exc:
             raise LinkError(f"cannot open {url or DEFAULT_URL}: {exc}") from None
-        self.mav = self.conn.mav
-        self.mav.robust_parsing = True
-        self._writer = self.conn.write
-        self.mav.file = self  # every packet sent passes through write(), for the tlog
-        self.tlog = TlogWriter(tlog_path) if tlog_path else None
+        self._attach(self.conn.mav, self.conn.write, tlog_path, clock)
         if signing_key is not None:
             self.conn.setup_signing(signing_key, sign_outgoing=True, allow_unsigned_callback=lambda m, i: False)
+
+    def _attach(self, mav_obj, writer, tlog_path, clock):
+        """The protocol's state over a MAVLink object (its parser and encoder) and a writer."""
+        self.clock = clock
+        self.mav = mav_obj
+        self.mav.robust_parsing = True
+        self._writer = writer
+        self.mav.file = self  # every packet sent passes through write(), for the tlog
+        self.tlog = TlogWriter(tlog_path) if tlog_path else None
         self._pending = collections.deque()
         self.target_system = 1
         self.target_component = 1
@@ -68,13 +78,21 @@ class Link:
             self.tlog.write(buf)
         self._writer(buf)
 
+    def _read(self):
+        """What has arrived, parsed, without blocking."""
+        return read_available(self.conn)
+
+    def _wait(self, timeout_s):
+        """Block until input may have arrived, at most timeout_s."""
+        self.conn.select(timeout_s)
+
     def recv(self, timeout_s=0.0):
         """The next message, or None after timeout_s. Malformed input is skipped."""
-        deadline = time.monotonic() + timeout_s
+        deadline = self.clock() + timeout_s
         while True:
             if not self._pending:
-                rx_wall = time.monotonic()
-                for msg in read_available(self.conn):
+                rx_wall = self.clock()
+                for msg in self._read():
                     msg.rx_wall = rx_wall  # when it came off the socket, for latency figures
                     self._pending.append(msg)
             if self._pending:
@@ -82,10 +100,10 @@ class Link:
                 if self.tlog:
                     self.tlog.write(msg.get_msgbuf())
                 return msg
-            remaining = deadline - time.monotonic()
+            remaining = deadline - self.clock()
             if remaining <= 0:
                 return None
-            self.conn.select(min(remaining, 0.01))
+            self._wait(min(remaining, 0.01))
 
     def close(self):
         if self.tlog:
@@ -106,9 +124,9 @@ class Link:
             self.last_heartbeat_sent = now_s
 
     def wait_autopilot(self, timeout_s, on_message=None):
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            self.heartbeat(time.monotonic())
+        deadline = self.clock() + timeout_s
+        while self.clock() < deadline:
+            self.heartbeat(self.clock())
             msg = self.recv(0.1)
             if msg is None:
                 continue
@@ -127,8 +145,8 @@ class Link:
         try waiting timeout_s; None after `retries` tries. Others go to on_message."""
         for attempt in range(retries):
             send(attempt)
-            deadline = time.monotonic() + timeout_s
-            while time.monotonic() < deadline:
+            deadline = self.clock() + timeout_s
+            while self.clock() < deadline:
                 msg = self.recv(0.05)
                 if msg is None:
                     continue

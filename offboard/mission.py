@@ -1,8 +1,25 @@
-"""The mission's loop rates and the telemetry they need, shared by `offboard fly` (which asks
-for these streams and runs its loops on them) and `offboard check` (which measures them)."""
+"""The mission, as a pure state machine, and its loop rates and the telemetry they need.
+
+`Mission` takes the autopilot's timestamps and positions in and gives phases and references
+out: take off along a ramp to the trajectory's first point, settle there, track the
+trajectory for duration_s, return along a ramp to the first point, land. It reads no clock
+and does no I/O: `offboard fly` feeds it each position sample and sends what it returns, and
+tests feed it synthetic samples. The stream rates are shared by `offboard fly` (which asks
+for these streams and runs its loops on them) and `offboard check` (which measures them).
+"""
+import math
+
+from offboard.controllers import Reference
 
 POSITION_RATE_HZ = 50.0    # the position loop runs on each LOCAL_POSITION_NED
 ATTITUDE_RATE_HZ = 250.0   # the attitude loop (rates, torque) runs on each ATTITUDE
+
+PHASES = ("takeoff", "settle", "track", "return", "land")
+SETTLED_M = 0.1            # settled: within this of the start point ...
+SETTLED_FOR_S = 1.0        # ... for this long, after at least settle_s
+SETTLE_MAX_S = 20.0        # and tracking starts after this much settling whatever the error
+RAMP_MIN_S = 0.1           # a ramp's shortest duration (already at its target)
+RAMP_TIME_FACTOR = 1.5     # a ramp takes 1.5 x distance / transit speed (its peak speed is 1.5 x mean)
 
 
 def stream_rates(setpoint):
@@ -11,3 +28,84 @@ def stream_rates(setpoint):
     clock (attitude). `offboard check` measures these."""
     return {"LOCAL_POSITION_NED": POSITION_RATE_HZ, "EXTENDED_SYS_STATE": 5.0, "GPS_RAW_INT": 5.0,
             "ATTITUDE": ATTITUDE_RATE_HZ if setpoint != "attitude" else POSITION_RATE_HZ}
+
+
+def ramp(start, target, elapsed_s, transit_speed_m_s):
+    """Smoothstep from start to target (positions, ENU): (pos, vel, acc, done). Its velocity
+    is zero at both ends (no velocity step where it joins a hold); it lasts
+    RAMP_TIME_FACTOR x distance / transit speed, at least RAMP_MIN_S."""
+    duration = max(RAMP_TIME_FACTOR * math.dist(start, target) / transit_speed_m_s, RAMP_MIN_S)
+    s = min(elapsed_s / duration, 1.0)
+    blend = s * s * (3.0 - 2.0 * s)
+    rate = 6.0 * s * (1.0 - s) / duration
+    pos = tuple(s0 + (p1 - s0) * blend for s0, p1 in zip(start, target))
+    vel = tuple((p1 - s0) * rate for s0, p1 in zip(start, target))
+    acc = tuple((p1 - s0) * 6.0 * (1.0 - 2.0 * s) / duration ** 2 * (s < 1.0) for s0, p1 in zip(start, target))
+    return pos, vel, acc, s >= 1.0
+
+
+class Mission:
+    """Phases and references from the autopilot's clock [ms] and the position (ENU, m).
+
+    start(t_ms, pos) begins the take-off ramp from where the vehicle is; update(t_ms, pos)
+    gives the reference for that sample and advances the phase on time: the reference
+    returned belongs to the phase the sample was taken in (`phase` before the call), and
+    `phase` after it is the next sample's. Phases: takeoff (ramp to the start point, the
+    trajectory's first point), settle (hold there at least settle_s, then until within
+    SETTLED_M for SETTLED_FOR_S, at most SETTLE_MAX_S), track (the trajectory for
+    duration_s), return (ramp from the trajectory's last point to the start point), land
+    (the autopilot's; no reference of ours)."""
+
+    def __init__(self, trajectory, duration_s, settle_s, transit_speed_m_s):
+        self.traj = trajectory
+        self.duration_s = duration_s
+        self.settle_s = settle_s
+        self.transit_speed_m_s = transit_speed_m_s
+        self.yaw = trajectory.yaw_rad
+        self.start_point = trajectory.at(0.0)[0]  # where the mission climbs to and returns to
+        self.phase = "takeoff"
+        self.phase_start_ms = None
+        self.track_start_ms = None
+        self.settled_since_ms = None
+        self.ramp_from = None
+
+    @property
+    def done(self):
+        return self.phase == "land"
+
+    def start(self, t_ms, pos):
+        """Begin the take-off ramp at t_ms from pos."""
+        self.phase = "takeoff"
+        self.phase_start_ms = t_ms
+        self.ramp_from = tuple(pos)
+        self.track_start_ms = self.settled_since_ms = None
+
+    def update(self, t_ms, pos):
+        """The position reference at t_ms of the current phase, advancing the phase on time."""
+        p0 = self.start_point
+        elapsed = (t_ms - self.phase_start_ms) / 1000.0
+        if self.phase in ("takeoff", "return"):
+            ref_pos, vel, acc, done = ramp(self.ramp_from, p0, elapsed, self.transit_speed_m_s)
+            if done:
+                self._next_phase(t_ms, "settle" if self.phase == "takeoff" else "land")
+            return Reference(ref_pos, vel, acc, self.yaw)
+        if self.phase == "settle":
+            err = math.dist(pos, p0)
+            self.settled_since_ms = (self.settled_since_ms or t_ms) if err < SETTLED_M else None
+            settled = self.settled_since_ms is not None and t_ms - self.settled_since_ms >= SETTLED_FOR_S * 1000
+            if elapsed >= self.settle_s and (settled or elapsed >= SETTLE_MAX_S):
+                self._next_phase(t_ms, "track")
+                self.track_start_ms = t_ms
+            return Reference(p0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), self.yaw)
+        if self.phase == "track":
+            t = (t_ms - self.track_start_ms) / 1000.0
+            if t >= self.duration_s:
+                self.ramp_from = self.traj.at(self.duration_s)[0]
+                self._next_phase(t_ms, "return")
+            ref_pos, vel, acc = self.traj.at(min(t, self.duration_s))
+            return Reference(ref_pos, vel, acc, self.yaw)
+        raise RuntimeError(f"no reference in phase {self.phase!r}")
+
+    def _next_phase(self, t_ms, phase):
+        self.phase = phase
+        self.phase_start_ms = t_ms

@@ -32,9 +32,10 @@ RUNTIME = {"offboard.link", "offboard.fly", "offboard.check", "offboard.display"
 COMMAND = {"offboard.cli"}
 EMULATOR_PHYSICS = {"sitl_plant.physics", "sitl_plant.environment"}
 MISSION = "offboard.fly"
-# the control laws and what they are built on know nothing of MAVLink, sockets, files or clocks
+# the control laws and what they are built on know nothing of MAVLink, sockets, files or clocks;
+# nor does the mission's state machine (runtime, but fed the autopilot's timestamps)
 PURE = {"offboard.ops", "offboard.frames", "offboard.laws", "offboard.controllers", "offboard.prediction",
-        "offboard.trajectory", "offboard.metrics", "offboard.px4"}
+        "offboard.trajectory", "offboard.metrics", "offboard.px4", "offboard.mission"}
 IO_MODULES = {"pymavlink", "serial", "socket", "subprocess", "time", "os", "io", "pathlib", "yaml", "sys"}
 
 

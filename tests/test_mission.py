@@ -1,0 +1,169 @@
+"""The mission's state machine (offboard.mission.Mission) on synthetic samples: no socket, no
+clock but the timestamps it is given. Phase order, the ramps' continuity, the settle rules,
+the track's length and the return."""
+import math
+
+import pytest
+
+from offboard.config import TrajectoryConfig
+from offboard.mission import PHASES, SETTLE_MAX_S, SETTLED_M, Mission, ramp
+from offboard.trajectory import Trajectory
+
+PERIOD_MS = 20  # 50 Hz position samples
+LISSAJOUS = TrajectoryConfig(type="lissajous", center_m=(0.0, 0.0, 9.5), amplitude_m=(1.0, 1.0, 0.0),
+                             omega_rad_s=(0.5, 0.25, 0.0), phase_rad=(0.0, 0.0, 0.0), yaw_rad=0.3, step_time_s=0.0)
+GROUND = (0.2, -0.1, 0.05)
+
+
+def mission(duration_s=20.0, settle_s=3.0, speed=1.0):
+    return Mission(Trajectory(LISSAJOUS), duration_s, settle_s, speed)
+
+
+def fly(m, position=None, t0_ms=1000, start=GROUND, limit_s=200.0):
+    """Feed m samples every PERIOD_MS until it lands; position(t_ms, ref_before) gives each
+    sample's position (default: where the last reference was). Returns rows of
+    (t_ms, phase the sample was taken in, reference)."""
+    m.start(t0_ms, start)
+    rows, pos, t = [], start, t0_ms
+    while not m.done:
+        assert t - t0_ms < limit_s * 1000, "the mission did not end"
+        phase = m.phase
+        ref = m.update(t, pos)
+        rows.append((t, phase, ref))
+        t += PERIOD_MS
+        pos = ref.pos if position is None else position(t, ref)
+    return rows
+
+
+def runs(rows):
+    """[(phase, first t_ms, sample count)] in order."""
+    out = []
+    for t, phase, _ in rows:
+        if out and out[-1][0] == phase:
+            out[-1][2] += 1
+        else:
+            out.append([phase, t, 1])
+    return [tuple(r) for r in out]
+
+
+def test_phase_order_and_the_end():
+    m = mission()
+    assert m.phase == "takeoff" and not m.done
+    rows = fly(m)
+    assert [r[0] for r in runs(rows)] == ["takeoff", "settle", "track", "return"]
+    assert m.phase == "land" and m.done and PHASES[-1] == "land"
+    with pytest.raises(RuntimeError):
+        m.update(rows[-1][0] + PERIOD_MS, m.start_point)  # no reference of ours while the autopilot lands
+
+
+def test_the_ramps_are_continuous_and_start_and_end_at_rest():
+    m = mission()
+    rows = fly(m)
+    p0 = m.start_point
+    assert p0 == pytest.approx((0.0, 0.0, 9.5))
+    takeoff = [r for r in rows if r[1] == "takeoff"]
+    ret = [r for r in rows if r[1] == "return"]
+    last_track = [r for r in rows if r[1] == "track"][-1][2]
+    for ramp_rows, start in ((takeoff, GROUND), (ret, last_track.pos)):
+        # the first sample of the return is one period into its ramp, the take-off's at its start
+        first, last = ramp_rows[0][2], ramp_rows[-1][2]
+        assert first.pos == pytest.approx(start, abs=1e-3) and last.pos == pytest.approx(p0)
+        assert math.hypot(*first.vel) < 0.06 and last.vel == pytest.approx((0.0, 0.0, 0.0))
+        assert ramp(start, p0, 0.0, 1.0)[:3] == (tuple(start), (0.0, 0.0, 0.0), tuple(
+            (p - s0) * 6.0 / (1.5 * math.dist(start, p0)) ** 2 for s0, p in zip(start, p0)))  # at rest
+        assert last.acc == (0.0, 0.0, 0.0)  # the hold after it asks for none either
+        for (_, _, a), (_, _, b) in zip(ramp_rows, ramp_rows[1:]):
+            step = math.dist(a.pos, b.pos)
+            mean_vel = [(pa + pb) / 2 for pa, pb in zip(a.vel, b.vel)]
+            # the position moves as its velocity says: no jump anywhere along it
+            assert step == pytest.approx(math.hypot(*mean_vel) * PERIOD_MS / 1000.0, abs=2e-4)
+            assert max(abs(va - vb) for va, vb in zip(a.vel, b.vel)) < 0.05  # no velocity step
+        peak = max(math.hypot(*r[2].vel) for r in ramp_rows)
+        assert peak == pytest.approx(1.0, rel=0.02)  # 1.5 x the mean of the transit speed, 1 m/s
+    # the return ramp starts where the track ended, at the trajectory's last point
+    assert last_track.pos == pytest.approx(Trajectory(LISSAJOUS).at(20.0)[0])
+    assert all(r[2].yaw == 0.3 for r in rows)
+
+
+def test_ramp_duration_and_an_empty_ramp():
+    pos, vel, acc, done = ramp((0.0, 0.0, 0.0), (0.0, 0.0, 3.0), 2.25, 1.0)  # 1.5 x 3 m / 1 m/s = 4.5 s
+    assert pos == pytest.approx((0.0, 0.0, 1.5)) and vel[2] == pytest.approx(1.0) and not done
+    assert ramp((0.0, 0.0, 0.0), (0.0, 0.0, 3.0), 4.5, 1.0)[3]
+    assert ramp((1.0, 1.0, 1.0), (1.0, 1.0, 1.0), 0.1, 1.0) == ((1.0, 1.0, 1.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), True)
+
+
+def test_settle_takes_at_least_settle_s_when_settled_at_once():
+    m = mission(settle_s=3.0)
+    settle = [r for r in runs(fly(m)) if r[0] == "settle"][0]
+    assert settle[2] * PERIOD_MS == 3000  # from the end of the take-off ramp: 3.0 s of samples
+
+
+def test_settle_waits_to_be_within_tolerance_for_a_second():
+    offset_until_ms = {}
+
+    def position(t, ref):
+        # 0.3 m off the start point for the first 5 s of settling, then within 0.05 m
+        if m.phase != "settle":
+            return ref.pos
+        start = offset_until_ms.setdefault("t", t)
+        off = 0.3 if t - start < 5000 else 0.05
+        assert off > SETTLED_M or off < SETTLED_M
+        return (ref.pos[0] + off, ref.pos[1], ref.pos[2])
+
+    m = mission(settle_s=3.0)
+    settle = [r for r in runs(fly(m, position)) if r[0] == "settle"][0]
+    # within tolerance from 5 s on: tracking starts 1 s later
+    assert settle[2] * PERIOD_MS == pytest.approx(6000, abs=PERIOD_MS)
+
+
+def test_settle_is_left_after_at_most_20_s_whatever_the_error():
+    def position(t, ref):
+        return (ref.pos[0], ref.pos[1] + (0.5 if m.phase == "settle" else 0.0), ref.pos[2])
+
+    m = mission(settle_s=3.0)
+    settle = [r for r in runs(fly(m, position)) if r[0] == "settle"][0]
+    assert settle[2] * PERIOD_MS == SETTLE_MAX_S * 1000
+
+
+def test_settle_resets_when_the_vehicle_drifts_out():
+    def position(t, ref):
+        if m.phase != "settle":
+            return ref.pos
+        start = seen.setdefault("t", t)
+        # in from the start, out for a moment at 2.5 s (before settle_s is up), in again
+        off = 0.2 if 2500 <= t - start < 2600 else 0.0
+        return (ref.pos[0] + off, ref.pos[1], ref.pos[2])
+
+    seen = {}
+    m = mission(settle_s=3.0)
+    settle = [r for r in runs(fly(m, position)) if r[0] == "settle"][0]
+    assert settle[2] * PERIOD_MS == pytest.approx(3600, abs=2 * PERIOD_MS)  # a second in again after 2.6 s
+
+
+@pytest.mark.parametrize("duration_s", [20.0, 7.5])
+def test_track_lasts_duration_s(duration_s):
+    m = mission(duration_s=duration_s)
+    rows = fly(m)
+    track = [r for r in rows if r[1] == "track"]
+    assert len(track) == round(duration_s * 1000 / PERIOD_MS)  # 1000 rows at 50 Hz for 20 s
+    traj = Trajectory(LISSAJOUS)
+    t0 = m.track_start_ms
+    for t, _, ref in track[::97]:
+        pos, vel, acc = traj.at((t - t0) / 1000.0)
+        assert ref.pos == pytest.approx(pos) and ref.vel == pytest.approx(vel) and ref.acc == pytest.approx(acc)
+
+
+def test_timestamps_not_sample_counts_drive_it():
+    """Samples at 10 Hz with gaps: the phases last as long by the timestamps."""
+    m = mission(duration_s=5.0, settle_s=1.0)
+    m.start(0, GROUND)
+    t, pos, phases = 0, GROUND, {}
+    while not m.done:
+        phase = m.phase
+        ref = m.update(t, pos)
+        phases.setdefault(phase, [t, t])[1] = t
+        pos = ref.pos
+        t += 100 if (t // 100) % 7 else 300  # a gap now and then
+    track_start, track_end = phases["track"]
+    assert 4700 <= track_end - track_start <= 5000
+    assert phases["settle"][1] - phases["settle"][0] >= 1000
