@@ -1,7 +1,8 @@
-"""The emulated PX4 autopilot's rules, without sockets: sitl_plant.server.Emulator stepped
-directly (Emulator.step(), no run()), which is deterministic and runs ~30x faster than real
-time. Messages are built as pymavlink objects and fed to Emulator.handle(), the path a
-packet takes after it is decoded; COMMAND_ACKs are captured instead of sent.
+"""The emulated PX4 autopilot's rules, without sockets: sitl_plant.server.Emulator with no
+transport (out=: its bytes go nowhere) stepped directly (Emulator.step(), no run()), which
+is deterministic and runs ~30x faster than real time. Messages are built as pymavlink
+objects and fed to Emulator.handle(), the path a packet takes after it is decoded;
+COMMAND_ACKs are captured from the protocol (sitl_plant.protocol) instead of sent.
 
 Times are the emulator's (plant steps of 1 ms; the autopilot's rules tick at 100 Hz).
 """
@@ -31,13 +32,12 @@ class Sim:
     """One Emulator stepped by hand; its acks recorded in self.acks as (command, result)."""
 
     def __init__(self, scenario="paper-lissajous-calm", **params):
-        # a UDP server on a port of its own that no client knows: nothing is ever sent
-        self.emu = Emulator(load_scenario(scenario), url="udpin:127.0.0.1:0")
+        self.emu = Emulator(load_scenario(scenario), out=_Nowhere())
         self.ap = self.emu.ap
         for name, value in params.items():
             self.emu.params.values[name] = value
         self.acks = []
-        self.emu.ack = lambda msg, command, result: self.acks.append((command, result))
+        self.emu.protocol.ack = lambda msg, command, result: self.acks.append((command, result))
         self.yaw_ned = None  # attitude setpoints hold this heading (NED)
         self.motor_log = []
 
@@ -107,6 +107,11 @@ class Sim:
         assert self.set_mode("OFFBOARD") == ACCEPTED
         assert self.ap.mode == "OFFBOARD"
         self.run(0.5, stream=self.hover_stream)
+
+
+class _Nowhere:
+    def write(self, buf):
+        pass
 
 
 def px4_yaw_ned(yaw_enu):
