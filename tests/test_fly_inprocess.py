@@ -1,0 +1,168 @@
+"""`offboard fly` against the emulator in one process (tests/inprocess.py): the whole mission
+on the emulator's clock, no socket, faster than real time and the same every run. Here are
+the tracking-accuracy checks of the flights; tests/test_fly.py keeps a few flights between
+processes over loopback (one per interface, the fail-safes, signing) as smoke tests.
+
+Bounds come from the in-process results (README, `tools/fair_compare.py compare`,
+ladrc-cism on paper-lissajous over seeds 1-10, measured e_mse / e_max: x 0.039 / 0.18,
+y 0.030 / 0.11, z 0.023 / 0.078 m): the MAVLink path may be a little worse (it climbs to
+the start and settles instead of starting in perfect hover, and it flies on telemetry), so
+e_mse <= 1.6 x sim + 0.01 m and e_max <= 2 x sim + 0.05 m. Measured here (seed 1):
+attitude x 0.051 / 0.19, y 0.033 / 0.10, z 0.023 / 0.072 m.
+"""
+import json
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from inprocess import InProcessEmulator, fly_in_process
+from offboard import metrics
+from offboard.config import load_scenario
+from offboard.logfile import read_csv_log
+
+from pymavlink import mavutil  # noqa: E402  (MAVLINK20 set by inprocess)
+
+SIM = {"x": (0.039, 0.18), "y": (0.030, 0.11), "z": (0.023, 0.078)}  # e_mse, e_max
+BOUNDS = {a: (1.6 * mse + 0.01, 2.0 * emax + 0.05) for a, (mse, emax) in SIM.items()}
+PHASES = ["takeoff", "settle", "track", "return", "land"]
+
+
+def track_metrics(log):
+    meta, columns, phases = read_csv_log(log)
+    keep = np.array([p == "track" for p in phases])
+    return metrics.axis_metrics({k: v[keep] for k, v in columns.items()}), phases
+
+
+def assert_within(m, scale=1.0):
+    for axis, (mse_bound, max_bound) in BOUNDS.items():
+        assert m[axis]["e_mse"] <= scale * mse_bound and m[axis]["e_max"] <= scale * max_bound, (axis, m[axis])
+
+
+def phase_runs(phases):
+    return [p for i, p in enumerate(phases) if i == 0 or phases[i - 1] != p]
+
+
+def stats_of(log):
+    return json.loads(log.with_suffix(".stats.json").read_text())
+
+
+def scenario_file(tmp_path, name, old, new, base="paper-lissajous"):
+    text = (ROOT / "configs" / "scenarios" / f"{base}.yaml").read_text()
+    assert old in text
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(text.replace(old, new))
+    return path
+
+
+@pytest.mark.parametrize("setpoint", ["attitude", "rates", "torque"])
+def test_full_mission_in_gusts(tmp_path, setpoint):
+    log = tmp_path / "flight.csv"
+    code, wire = fly_in_process(setpoint=setpoint, log=log)
+    assert code == 0
+    assert not wire.emu.ap.armed and wire.emu.ap.landed  # landed and disarmed by the autopilot
+    m, phases = track_metrics(log)
+    assert_within(m)
+    assert phase_runs(phases) == PHASES
+    assert phases.count("track") == 1000  # 20 s at 50 Hz
+    stats = stats_of(log)
+    assert stats["loop_rate_hz"] == pytest.approx(50.0, rel=0.01)  # by the autopilot's clock
+    assert stats["setpoint_interface"] == setpoint
+    assert stats["setpoints_per_sample"] == pytest.approx(1.0, abs=0.01)
+    for axis in "xyz":  # the stats' figures are the log's
+        assert stats["track"][axis]["e_mse"] == pytest.approx(m[axis]["e_mse"], rel=1e-3, abs=1e-5)
+    # the stream, both ways, readable by pymavlink as mavlogdump reads it
+    tlog = mavutil.mavlink_connection(str(log.with_suffix(".tlog")))
+    kinds = set()
+    while (msg := tlog.recv_match()) is not None:
+        kinds.add(msg.get_type())
+    sent = {"attitude": "SET_ATTITUDE_TARGET", "rates": "SET_ATTITUDE_TARGET", "torque": "SET_ACTUATOR_CONTROL_TARGET"}
+    assert {"HEARTBEAT", "LOCAL_POSITION_NED", "COMMAND_ACK", "TIMESYNC", sent[setpoint]} <= kinds
+
+
+def test_the_same_flight_every_run(tmp_path):
+    """The in-process flight is deterministic: the same log, row for row, and the same stats."""
+    scenario = scenario_file(tmp_path, "short", "duration_s: 20", "duration_s: 4")
+    logs = [tmp_path / f"run{i}.csv" for i in range(2)]
+    for log in logs:
+        code, _ = fly_in_process(scenario=scenario, log=log)
+        assert code == 0
+    rows = [log.read_text().splitlines() for log in logs]
+    assert len(rows[0]) > 200 and rows[0] == rows[1]
+    assert stats_of(logs[0]) == stats_of(logs[1])
+
+
+@pytest.mark.parametrize("mass_ratio", [0.7, 1.3])
+def test_a_plant_30_percent_off_the_model_still_flies(tmp_path, mass_ratio):
+    """The plant is 30% lighter or heavier than the model the companion flies with (and the
+    emulator's MPC_THR_HOVER is the model's): the observer absorbs the mismatch and the hover
+    thrust is refined from it to the true ratio."""
+    mass = round(1.515 * mass_ratio, 4)
+    scenario = scenario_file(tmp_path, f"mass-{mass_ratio}", "plant_overrides: {}",
+                             f"plant_overrides: {{mass_kg: {mass}}}")
+    log = tmp_path / "mismatch.csv"
+    code, _ = fly_in_process(scenario=scenario, log=log)
+    assert code == 0
+    m, phases = track_metrics(log)
+    assert_within(m, 1.5)
+    _, cols, _ = read_csv_log(log)
+    track = np.array([p == "track" for p in phases])
+    assert cols["thrust_scale"][track][-1] == pytest.approx(mass_ratio, rel=0.03)
+
+
+def test_an_airframe_with_another_hover_thrust_setting_still_flies(tmp_path):
+    """The autopilot says MPC_THR_HOVER = 0.5 (PX4's default) while this airframe hovers at
+    0.393: the companion believes it, and the refinement finds the truth (scale 0.786)."""
+    wire = InProcessEmulator(load_scenario("paper-lissajous"))
+    wire.set_param("MPC_THR_HOVER", 0.5)
+    log = tmp_path / "other-airframe.csv"
+    code, _ = fly_in_process(log=log, wire=wire)
+    assert code == 0
+    m, phases = track_metrics(log)
+    assert_within(m, 1.5)
+    _, cols, _ = read_csv_log(log)
+    track = np.array([p == "track" for p in phases])
+    assert cols["thrust_scale"][track][-1] == pytest.approx(0.393 / 0.5, rel=0.03)
+
+
+def test_ten_percent_loss_keeps_the_tracking(tmp_path):
+    """Lost position samples (and lost setpoints, commands and acks): the observers coast
+    over them and the requests are retried. Loss seed 2: with seed 1 three heartbeats in a
+    row are lost during the landing (1 in 1000 per heartbeat at 10%, a few percent of
+    flights), which fly rightly calls the autopilot lost (exit 1); over loopback that was a
+    flake of the same odds."""
+    log = tmp_path / "lossy.csv"
+    code, wire = fly_in_process(log=log, loss_pct=10, seed=2)
+    assert code == 0
+    assert wire.faults.dropped_out > 0 and wire.faults.dropped_in > 0
+    m, phases = track_metrics(log)
+    assert 850 < phases.count("track") < 950  # lost samples are missing rows, not a shorter flight
+    assert_within(m, 1.5)
+
+
+def test_ten_percent_loss_and_30_ms_latency_still_complete(tmp_path):
+    """10% loss and 30 ms each way on top of the 0.1 s GPS delay: the mission completes
+    (before the delays were predicted over, the position loop oscillated: x e_mse 0.6 m)."""
+    log = tmp_path / "lossy-late.csv"
+    code, _ = fly_in_process(log=log, loss_pct=10, latency_ms=30)
+    assert code == 0
+    m, phases = track_metrics(log)
+    assert phases.count("track") > 800
+    for axis in "xyz":
+        assert m[axis]["e_max"] < 2.0, (axis, m[axis])
+
+
+def test_30_ms_latency_each_way_is_measured_and_predicted_over(tmp_path):
+    """30 ms each way: the companion measures the delay from a sample's timestamp to its
+    setpoint's arrival with TIMESYNC (60 ms, and the plant step it was read in) and predicts
+    over it as well as over the GPS delay, so the paper mission tracks to x and y e_mse
+    0.08 m (the position the companion received, 0.1 s late, scored)."""
+    log = tmp_path / "late.csv"
+    code, _ = fly_in_process(log=log, latency_ms=30)
+    assert code == 0
+    stats = stats_of(log)
+    assert 55.0 <= stats["link_delay_ms_median"] <= 100.0, stats["link_delay_ms_median"]
+    m, _ = track_metrics(log)
+    for axis in "xy":
+        assert m[axis]["e_mse"] <= 0.08, (axis, m[axis])
+
