@@ -1,14 +1,13 @@
-"""`offboard fly` against `sitl-plant` on loopback: the whole mission in each setpoint
-interface, and the faults it must survive. Both run at --speed 4 (the emulator's clock;
-the companion runs on the autopilot's timestamps); every wait is bounded, every process
-started is stopped.
+"""`offboard fly` against `sitl-plant` on loopback, two processes: smoke flights of the whole
+mission in each setpoint interface (the attitude one over 30 ms of added latency each way),
+and the fail-safes and faults it must survive (the companion or the emulator killed, the
+mode taken away, SIGINT, the geofence, the position lost, signing). Both run at --speed 4
+(the emulator's clock; the companion runs on the autopilot's timestamps); every wait is
+bounded, every process started is stopped.
 
-Bounds come from the in-process results (README, `tools/fair_compare.py compare`,
-ladrc-cism on paper-lissajous over seeds 1-10, measured e_mse / e_max: x 0.039 / 0.18,
-y 0.030 / 0.11, z 0.023 / 0.078 m): the MAVLink path may be a little worse (it climbs to
-the start and settles instead of starting in perfect hover; the link adds latency), so
-e_mse <= 1.6 x sim + 0.01 m and e_max <= 2 x sim + 0.05 m. Measured here: e.g. torque
-x 0.036 / 0.20, y 0.033 / 0.11, z 0.034 / 0.11 m.
+How well the flights track (the bounds on e_mse and e_max, the mass mismatch, another
+hover thrust, loss and latency) is checked in one process, deterministically, by
+tests/test_fly_inprocess.py; here a flight need only fly the trajectory (e_max under 1 m).
 """
 import json
 import os
@@ -31,8 +30,7 @@ from pymavlink import mavutil  # noqa: E402
 pytestmark = pytest.mark.slow  # MAVLink flights: two processes each
 
 SPEED = "4"
-SIM = {"x": (0.039, 0.18), "y": (0.030, 0.11), "z": (0.023, 0.078)}  # e_mse, e_max
-BOUNDS = {a: (1.6 * mse + 0.01, 2.0 * emax + 0.05) for a, (mse, emax) in SIM.items()}
+FLOWN_M = 1.0  # a smoke flight flew the trajectory: e_max under this on every axis (the Lissajous is 1 m wide)
 FLIGHT_TIMEOUT_S = 120
 
 
@@ -70,21 +68,26 @@ def track_metrics(log):
     return metrics.axis_metrics({k: v[keep] for k, v in columns.items()}), phases
 
 
+LATENCY_MS = {"attitude": 30}  # the transport's added latency, measured by TIMESYNC over the socket
+
+
 @pytest.mark.parametrize("setpoint", ["attitude", "rates", "torque"])
 def test_full_mission_in_gusts(sitl, tmp_path, setpoint):
-    emulator = sitl("--scenario", "paper-lissajous", "--speed", SPEED)
+    latency = LATENCY_MS.get(setpoint, 0)
+    emulator = sitl("--scenario", "paper-lissajous", "--speed", SPEED, "--latency-ms", latency)
     log = tmp_path / "flight.csv"
     code, out, err = finish(start_fly(emulator.port, log, "--setpoint", setpoint))
     assert code == 0, out + err
     m, phases = track_metrics(log)
-    for axis, (mse_bound, max_bound) in BOUNDS.items():
-        assert m[axis]["e_mse"] <= mse_bound, (axis, m[axis])
-        assert m[axis]["e_max"] <= max_bound, (axis, m[axis])
+    for axis in "xyz":
+        assert m[axis]["e_max"] < FLOWN_M, (axis, m[axis])
     assert [p for i, p in enumerate(phases) if i == 0 or phases[i - 1] != p] == \
         ["takeoff", "settle", "track", "return", "land"]
     assert phases.count("track") == 1000  # 20 s at 50 Hz
     stats = json.loads(log.with_suffix(".stats.json").read_text())
     assert stats["loop_rate_hz"] == pytest.approx(50.0, rel=0.01)  # by the autopilot's clock
+    if latency:  # sample timestamp -> setpoint arrival: both ways, about 60 ms
+        assert 1.8 * latency <= stats["link_delay_ms_median"] <= 3.3 * latency, stats["link_delay_ms_median"]
     # the raw stream, both ways, readable by pymavlink as mavlogdump reads it
     tlog = mavutil.mavlink_connection(str(log.with_suffix(".tlog")))
     kinds = set()
@@ -92,47 +95,6 @@ def test_full_mission_in_gusts(sitl, tmp_path, setpoint):
         kinds.add(msg.get_type())
     sent = {"attitude": "SET_ATTITUDE_TARGET", "rates": "SET_ATTITUDE_TARGET", "torque": "SET_ACTUATOR_CONTROL_TARGET"}
     assert {"HEARTBEAT", "LOCAL_POSITION_NED", "COMMAND_ACK", sent[setpoint]} <= kinds
-
-
-def test_ten_percent_loss_keeps_the_tracking(sitl, tmp_path):
-    """Lost position samples: the observers coast over them (measured x e_mse 0.068 m)."""
-    emulator = sitl("--scenario", "paper-lissajous", "--speed", SPEED, "--loss", "10")
-    log = tmp_path / "lossy.csv"
-    code, out, err = finish(start_fly(emulator.port, log, "--setpoint", "attitude"))
-    assert code == 0, out + err
-    m, _ = track_metrics(log)
-    for axis, (mse_bound, max_bound) in BOUNDS.items():
-        assert m[axis]["e_mse"] <= 1.5 * mse_bound and m[axis]["e_max"] <= 1.5 * max_bound, (axis, m[axis])
-
-
-def test_ten_percent_loss_and_30_ms_latency_still_complete(sitl, tmp_path):
-    """10% loss and 30 ms each way (emulator time) on top of the 0.1 s GPS delay: the mission
-    completes (before the delays were predicted over, the position loop oscillated: x e_mse
-    0.6 m)."""
-    emulator = sitl("--scenario", "paper-lissajous", "--speed", SPEED, "--loss", "10", "--latency-ms", "30")
-    log = tmp_path / "lossy-late.csv"
-    code, out, err = finish(start_fly(emulator.port, log, "--setpoint", "attitude"))
-    assert code == 0, out + err
-    m, phases = track_metrics(log)
-    assert phases.count("track") > 800  # lost samples are missing rows, not a shorter flight
-    for axis in "xyz":
-        assert m[axis]["e_max"] < 2.0, (axis, m[axis])
-
-
-def test_30_ms_latency_each_way_is_measured_and_predicted_over(sitl, tmp_path):
-    """30 ms each way (emulator time): the companion measures the delay from a sample's
-    timestamp to its setpoint's arrival with TIMESYNC (about 60 ms) and predicts over it as
-    well as over the GPS delay, so the paper mission tracks to x and y e_mse 0.08 m (the
-    position the companion received, 0.1 s late, scored)."""
-    emulator = sitl("--scenario", "paper-lissajous", "--speed", SPEED, "--latency-ms", "30")
-    log = tmp_path / "late.csv"
-    code, out, err = finish(start_fly(emulator.port, log, "--setpoint", "attitude"))
-    assert code == 0, out + err
-    stats = json.loads(log.with_suffix(".stats.json").read_text())
-    assert 55.0 <= stats["link_delay_ms_median"] <= 100.0, stats["link_delay_ms_median"]
-    m, _ = track_metrics(log)
-    for axis in "xy":
-        assert m[axis]["e_mse"] <= 0.08, (axis, m[axis])
 
 
 def test_companion_killed_the_emulator_fails_safe_and_lands(sitl, tmp_path):
@@ -226,27 +188,6 @@ def test_signing_both_sides_and_a_wrong_key_is_refused(sitl, tmp_path):
     assert "heartbeat" in out or "COMMAND_ACK" in out, out
 
 
-@pytest.mark.parametrize("mass_ratio", [0.7, 1.3])
-def test_a_plant_30_percent_off_the_model_still_flies(sitl, tmp_path, mass_ratio):
-    """The plant is 30% lighter or heavier than the model the companion flies with (and the
-    emulator's MPC_THR_HOVER is the model's): the observer absorbs the mismatch and the hover
-    thrust is refined from it to the true ratio (measured x e_mse 0.040 / 0.044 m)."""
-    base = (ROOT / "configs" / "scenarios" / "paper-lissajous.yaml").read_text()
-    mass = round(1.515 * mass_ratio, 4)
-    scenario = tmp_path / f"mass-{mass_ratio}.yaml"
-    scenario.write_text(base.replace("plant_overrides: {}", f"plant_overrides: {{mass_kg: {mass}}}"))
-    emulator = sitl("--scenario", scenario, "--speed", SPEED)
-    log = tmp_path / "mismatch.csv"
-    code, out, err = finish(start_fly(emulator.port, log, scenario=scenario))
-    assert code == 0, out + err
-    m, phases = track_metrics(log)
-    for axis, (mse_bound, max_bound) in BOUNDS.items():
-        assert m[axis]["e_mse"] <= 1.5 * mse_bound and m[axis]["e_max"] <= 1.5 * max_bound, (axis, m[axis])
-    _, cols, _ = read_csv_log(log)
-    track = np.array([p == "track" for p in phases])
-    assert cols["thrust_scale"][track][-1] == pytest.approx(mass_ratio, rel=0.03)
-
-
 def _gcs(port):
     """A ground station on the emulator's UDP server (system 255, component 190), announced."""
     gcs = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=255, source_component=190)
@@ -297,36 +238,6 @@ def test_position_lost_stops_the_stream_and_hands_over(tmp_path):
         code, out, err = finish(fly, timeout_s=20)
         assert code == 3, out + err
         assert "position telemetry lost" in out, out
-    finally:
-        if gcs is not None:
-            gcs.close()
-        _stop(fly, emulator.proc)
-
-
-def test_an_airframe_with_another_hover_thrust_setting_still_flies(tmp_path):
-    """The autopilot says MPC_THR_HOVER = 0.5 (PX4's default) while this airframe hovers at
-    0.393: the companion believes it, and the refinement finds the truth (scale 0.786)."""
-    emulator = SitlProcess(("--speed", SPEED, "--scenario", "paper-lissajous"))
-    port = emulator.port
-    gcs = fly = None
-    try:
-        gcs = _gcs(port)
-        deadline = time.monotonic() + 10
-        echoed = None
-        while echoed is None and time.monotonic() < deadline:
-            gcs.mav.heartbeat_send(6, 8, 0, 0, 0)
-            gcs.mav.param_set_send(1, 1, b"MPC_THR_HOVER", 0.5, 9)
-            echoed = gcs.recv_match(type="PARAM_VALUE", blocking=True, timeout=0.5)
-        assert echoed is not None and echoed.param_value == pytest.approx(0.5)
-        log = tmp_path / "other-airframe.csv"
-        code, out, err = finish(start_fly(port, log))
-        assert code == 0, out + err
-        m, phases = track_metrics(log)
-        for axis, (mse_bound, max_bound) in BOUNDS.items():
-            assert m[axis]["e_mse"] <= 1.5 * mse_bound and m[axis]["e_max"] <= 1.5 * max_bound, (axis, m[axis])
-        _, cols, _ = read_csv_log(log)
-        track = np.array([p == "track" for p in phases])
-        assert cols["thrust_scale"][track][-1] == pytest.approx(0.393 / 0.5, rel=0.03)
     finally:
         if gcs is not None:
             gcs.close()
