@@ -3,7 +3,10 @@ mission in each setpoint interface (the attitude one over 30 ms of added latency
 and the fail-safes and faults it must survive (the companion or the emulator killed, the
 mode taken away, SIGINT, the geofence, the position lost, signing). Both run at --speed 4
 (the emulator's clock; the companion runs on the autopilot's timestamps); every wait is
-bounded, every process started is stopped.
+bounded, every process started is stopped. The emulator flies paper-lissajous (its gusts,
+its GPS); the companion flies the same trajectory 3 m up instead of 9.5 m (a shorter climb
+and landing), and the full missions track for 5 s instead of 20 (the fail-safe tests act
+while it tracks, so theirs keep the 20 s): all that the plumbing between two processes needs.
 
 How well the flights track (the bounds on e_mse and e_max, the mass mismatch, another
 hover thrust, loss and latency) is checked in one process, deterministically, by
@@ -32,10 +35,26 @@ pytestmark = pytest.mark.slow  # MAVLink flights: two processes each
 SPEED = "4"
 FLOWN_M = 1.0  # a smoke flight flew the trajectory: e_max under this on every axis (the Lissajous is 1 m wide)
 FLIGHT_TIMEOUT_S = 120
+SMOKE_TRACK_S = 5  # the full missions' tracking [s]: 250 samples at 50 Hz
 
 
-def start_fly(port, log, *extra, scenario="paper-lissajous"):
-    """`offboard fly` connected to the emulator listening on 127.0.0.1:port."""
+def smoke_scenario(directory, duration_s=20):
+    """paper-lissajous 3 m up instead of 9.5 m (a shorter climb and landing), tracking for
+    duration_s; written into `directory`, its path returned."""
+    text = (ROOT / "configs" / "scenarios" / "paper-lissajous.yaml").read_text()
+    for old, new in (("duration_s: 20\n", f"duration_s: {duration_s}\n"),
+                     ("center_m: [0.0, 0.0, 9.5]", "center_m: [0.0, 0.0, 3.0]")):
+        assert text.count(old) == 1, old
+        text = text.replace(old, new)
+    path = directory / f"smoke-{duration_s}s.yaml"
+    path.write_text(text)
+    return path
+
+
+def start_fly(port, log, *extra, scenario=None):
+    """`offboard fly` connected to the emulator listening on 127.0.0.1:port; the companion's
+    scenario is the smoke one (written beside the log) unless one is given."""
+    scenario = scenario or smoke_scenario(log.parent)
     return subprocess.Popen(
         [sys.executable, "-m", "offboard.cli", "fly", "--controller", "ladrc-cism", "--scenario", str(scenario),
          "--connect", f"udpout:127.0.0.1:{port}", "--log", str(log), *map(str, extra)],
@@ -76,14 +95,15 @@ def test_full_mission_in_gusts(sitl, tmp_path, setpoint):
     latency = LATENCY_MS.get(setpoint, 0)
     emulator = sitl("--scenario", "paper-lissajous", "--speed", SPEED, "--latency-ms", latency)
     log = tmp_path / "flight.csv"
-    code, out, err = finish(start_fly(emulator.port, log, "--setpoint", setpoint))
+    code, out, err = finish(start_fly(emulator.port, log, "--setpoint", setpoint,
+                                      scenario=smoke_scenario(tmp_path, SMOKE_TRACK_S)))
     assert code == 0, out + err
     m, phases = track_metrics(log)
     for axis in "xyz":
         assert m[axis]["e_max"] < FLOWN_M, (axis, m[axis])
     assert [p for i, p in enumerate(phases) if i == 0 or phases[i - 1] != p] == \
         ["takeoff", "settle", "track", "return", "land"]
-    assert phases.count("track") == 1000  # 20 s at 50 Hz
+    assert phases.count("track") == SMOKE_TRACK_S * 50  # at 50 Hz
     stats = json.loads(log.with_suffix(".stats.json").read_text())
     assert stats["loop_rate_hz"] == pytest.approx(50.0, rel=0.01)  # by the autopilot's clock
     if latency:  # sample timestamp -> setpoint arrival: both ways, about 60 ms

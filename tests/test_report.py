@@ -12,14 +12,13 @@ import json
 import math
 import os
 import struct
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest import ROOT, SitlProcess, _env
+from conftest import ROOT
+from inprocess import fly_in_process
 from offboard import metrics
 from offboard.logfile import read_csv_log
 from offboard.logs import read_log
@@ -172,22 +171,16 @@ def test_px4_sample_ulog(run_offboard):
 
 @pytest.fixture(scope="module")
 def flight(tmp_path_factory):
-    """One emulated mission (the attitude interface, about 15 s at --speed 4): its CSV and tlog."""
+    """One emulated mission (the attitude interface, `fly` against the emulator in this
+    process on its clock: tests/inprocess.py): its CSV and tlog, as `offboard fly --log`
+    writes them."""
     log = tmp_path_factory.mktemp("flight") / "flight.csv"
-    emulator = SitlProcess(("--scenario", "paper-lissajous", "--speed", "4"))
-    try:
-        proc = subprocess.run(
-            [sys.executable, "-m", "offboard.cli", "fly", "--controller", "ladrc-cism", "--scenario",
-             "paper-lissajous", "--connect", emulator.url, "--log", str(log)],
-            cwd=str(ROOT), env=_env(), capture_output=True, text=True, timeout=120)
-    finally:
-        emulator.stop()
-    assert log.exists() and log.with_suffix(".tlog").exists(), proc.stdout + proc.stderr
-    assert "track" in read_csv_log(log)[2], proc.stdout + proc.stderr  # it flew the trajectory, at least in part
+    code, _ = fly_in_process("paper-lissajous", "ladrc-cism", "attitude", log=log)
+    assert code == 0 and log.exists() and log.with_suffix(".tlog").exists()
+    assert "track" in read_csv_log(log)[2]  # it flew the trajectory
     return log, log.with_suffix(".tlog")
 
 
-@pytest.mark.slow  # the `flight` fixture: an emulated MAVLink mission
 @pytest.mark.parametrize("args", [(), ("--phase", "all"), ("--from", 20, "--to", 30)], ids=["track", "all", "window"])
 def test_csv_and_tlog_of_one_flight_score_alike(run_offboard, flight, args):
     csv_log, tlog = flight
@@ -201,7 +194,6 @@ def test_csv_and_tlog_of_one_flight_score_alike(run_offboard, flight, args):
     _assert_same_axes(tlog_entry["axes"], csv_entry["axes"])
 
 
-@pytest.mark.slow  # the `flight` fixture: an emulated MAVLink mission
 def test_tlog_phases_and_rows_are_the_csvs(flight):
     csv_log, tlog = flight
     _, c, csv_phases = read_csv_log(csv_log)
@@ -246,7 +238,6 @@ def _ground_station_tlog(tlog, out, autopilot_targets):
     return out
 
 
-@pytest.mark.slow  # the `flight` fixture: an emulated MAVLink mission
 def test_ground_station_tlog(run_offboard, flight, tmp_path):
     csv_log, tlog = flight
     _, c, csv_phases = read_csv_log(csv_log)
@@ -274,14 +265,12 @@ def _cut_tlog(tlog, out):
     return out
 
 
-@pytest.mark.slow  # the `flight` fixture: an emulated MAVLink mission
 def test_bad_truncated_tlog(run_offboard, flight, tmp_path):
     _, tlog = flight
     cut = _cut_tlog(tlog, tmp_path / "cut.tlog")
     _bad(run_offboard("report", cut), "cut.tlog", "truncated", "byte")
 
 
-@pytest.mark.slow  # the `flight` fixture: an emulated MAVLink mission
 def test_bad_garbled_tlog(run_offboard, flight, tmp_path):
     _, tlog = flight
     data = bytearray(tlog.read_bytes()[:4000])
@@ -291,7 +280,6 @@ def test_bad_garbled_tlog(run_offboard, flight, tmp_path):
     _bad(run_offboard("report", path), "garbled.tlog", "byte")
 
 
-@pytest.mark.slow  # the `flight` fixture: an emulated MAVLink mission
 def test_bad_tlog_crc_is_skipped_and_said(run_offboard, flight, tmp_path):
     csv_log, tlog = flight
     data = bytearray(tlog.read_bytes())

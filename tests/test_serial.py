@@ -12,9 +12,10 @@ default attitude interface: over the pty every byte also passes through socat, a
 process to be scheduled, and on this loaded 2-core machine rates flights over it met
 stalls of 30-100 ms of wall time in two runs of three (the companion's CISM loop does not
 tolerate that; over UDP the same flight is clean), where the attitude interface's 50 Hz
-position loop does. A smoke flight: it flies the trajectory (e_max under 1 m); how well
-the mission tracks is checked in one process (tests/test_fly_inprocess.py), not under the
-pty's scheduling.
+position loop does. A smoke flight, tests/test_fly.py's full mission (the paper's
+trajectory 3 m up, 5 s of it): it flies the trajectory (e_max under 1 m); how well the
+mission tracks is checked in one process (tests/test_fly_inprocess.py), not under the pty's
+scheduling.
 """
 import shutil
 import subprocess
@@ -24,11 +25,11 @@ import time
 import pytest
 
 from conftest import ROOT, _env, stop_process
-from test_fly import FLOWN_M, finish, track_metrics
+from test_fly import FLOWN_M, SMOKE_TRACK_S, finish, smoke_scenario, track_metrics
 
 pytestmark = pytest.mark.slow  # a MAVLink mission over a pty pair: three processes
 
-SPEED = "2"  # emulator time runs twice as fast as the wall: about 35 s for the mission
+SPEED = "2"  # emulator time runs twice as fast as the wall: about 12 s for the mission
 BAUD = 921600
 PHASES = ["takeoff", "settle", "track", "return", "land"]
 
@@ -79,8 +80,8 @@ def test_check_then_the_paper_mission_over_a_921600_baud_line(emulator_on, tmp_p
     assert line.startswith("GO") and "921600 baud = 92.2 kB/s" in line, line
 
     log = tmp_path / "serial.csv"
-    code, out, err = finish(offboard("fly", "--controller", "ladrc-cism", "--scenario", "paper-lissajous",
-                                     "--connect", connect, "--log", log))
+    code, out, err = finish(offboard("fly", "--controller", "ladrc-cism", "--scenario",
+                                     smoke_scenario(tmp_path, SMOKE_TRACK_S), "--connect", connect, "--log", log))
     assert code == 0, out + err
     m, phases = track_metrics(log)
     assert [p for i, p in enumerate(phases) if i == 0 or phases[i - 1] != p] == PHASES
