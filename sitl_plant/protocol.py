@@ -88,6 +88,7 @@ class Protocol:
         self.next_due = {name: 0.0 for name in self.intervals}
         self.stream_bytes = {name: 40 for name in self.intervals}  # measured as each is sent
         self.rate_mult = 1.0
+        self._clock_due = -math.inf  # no clock stream is due before this (a shortcut for each plant step)
 
     def write(self, buf):
         self.bytes_out += len(buf)
@@ -132,7 +133,10 @@ class Protocol:
         has just arrived) whose interval is due. A stream keeps its long-run rate exactly;
         a sample stream slower than its sensor skips samples, one faster sends each once."""
         t = self.t_s
-        for names in (CLOCK_STREAMS, fresh):
+        clock_due = t + 1e-9 >= self._clock_due
+        if not (fresh or clock_due):
+            return
+        for names in ((CLOCK_STREAMS, fresh) if clock_due else (fresh,)):
             for name in names:
                 interval = self.intervals[name]
                 if self.rate_mult != 1.0 and name not in CONST_RATE_STREAMS:
@@ -142,6 +146,9 @@ class Protocol:
                     before = self.bytes_out
                     self.send_message(name)
                     self.stream_bytes[name] = self.bytes_out - before
+        if clock_due:
+            self._clock_due = min((self.next_due[n] for n in CLOCK_STREAMS if self.intervals[n] > 0),
+                                  default=math.inf)
 
     def send_message(self, name):
         m = self.mav
@@ -295,6 +302,7 @@ class Protocol:
         else:
             self.intervals[name] = max(interval_us * 1e-6, MIN_INTERVAL_S)
         self.next_due[name] = self.t_s
+        self._clock_due = -math.inf
         return ap_mod.MAV_RESULT_ACCEPTED
 
     def on_set_attitude_target(self, msg):
