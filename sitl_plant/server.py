@@ -153,14 +153,15 @@ class Emulator:
         f_body = frames.quat_rotate(frames.quat_conjugate(q), f_world)
         self.specific_force_frd = frames.flu_to_frd(*f_body)
 
-    def run(self):
-        """Until stop is set (SIGINT/SIGTERM): real time x speed, against the transport."""
+    def run(self, clock=time.monotonic, sleep=time.sleep):
+        """Until stop is set (SIGINT/SIGTERM): real time x speed, against the transport.
+        clock and sleep: the wall clock and how to wait on it (a test drives its own)."""
         if self.link is None:
             raise RuntimeError("an emulator without a transport is stepped by its caller")
-        wall0 = time.monotonic()
+        wall0 = clock()
         max_steps = int(0.05 / PLANT_DT_S * max(self.speed, 1.0))
         while not self.stop:
-            elapsed = time.monotonic() - wall0
+            elapsed = clock() - wall0
             target = int(elapsed * self.speed / PLANT_DT_S)
             behind = target - self.plant.step_index
             if behind > max_steps:  # cannot keep up: let emulator time slip rather than spiral
@@ -177,7 +178,7 @@ class Emulator:
             self.announce()
             self.link.flush()
             next_wall = wall0 + (self.plant.step_index + 1) * PLANT_DT_S / self.speed
-            time.sleep(min(0.002, max(0.0, next_wall - time.monotonic())))
+            sleep(min(0.002, max(0.0, next_wall - clock())))
         self.link.close()
 
     # ------------------------------------------------------------------ the protocol's

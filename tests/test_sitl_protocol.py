@@ -597,12 +597,62 @@ def test_valid_datagram_after_a_malformed_one_is_read(sitl, client):
 # ----------------------------------------------------------------------------- speed
 
 def test_speed_scales_emulator_time(sitl, client):
+    """Through the socket, emulator time runs ahead of the wall, and never faster than
+    --speed says (a loaded machine can only make it slip behind: how much is not asserted,
+    the exact scaling is test_the_clock_loop_steps_speed_times_the_wall's)."""
     c = client(sitl("--speed", "5", "--loss", "0"))
     c.pump(0.2)
     t0_ms, w0 = c.t_ms, time.monotonic()
     c.pump(2.0)
     ratio = (c.t_ms - t0_ms) / 1000.0 / (time.monotonic() - w0)
-    assert ratio == pytest.approx(5.0, rel=0.15)
+    assert 0.0 < ratio <= 5.0 * 1.05
+
+
+class FakeWall:
+    """A wall clock for the emulator's loop: sleep() advances it; stops the loop at `until`."""
+
+    def __init__(self, emu, until_s):
+        self.t, self.emu, self.until = 100.0, emu, 100.0 + until_s
+
+    def clock(self):
+        return self.t
+
+    def sleep(self, s):
+        self.t += max(s, 1e-4)
+        if self.t >= self.until:
+            self.emu.stop = True
+
+
+def _emulator(speed):
+    from offboard.config import load_scenario
+    from sitl_plant.server import Emulator
+    # a UDP server on a port of its own that no client knows: nothing arrives, nothing is sent
+    return Emulator(load_scenario("paper-lissajous-calm"), url="udpin:127.0.0.1:0", speed=speed)
+
+
+@pytest.mark.parametrize("speed", [1.0, 5.0])
+def test_the_clock_loop_steps_speed_times_the_wall(speed):
+    emu = _emulator(speed)
+    wall = FakeWall(emu, 2.0)
+    emu.run(clock=wall.clock, sleep=wall.sleep)
+    assert emu.t_s == pytest.approx(2.0 * speed, abs=0.003) and emu.slip_s == 0.0
+
+
+def test_the_clock_loop_slips_rather_than_spiral():
+    """A stall of the wall clock (1 s with nothing run): at most 50 ms of wall time is caught
+    up at once, the rest slips (emulator time is not made up)."""
+    emu = _emulator(5.0)
+    wall = FakeWall(emu, 1.5)
+    calls = []
+
+    def stall_once(s):
+        if not calls:
+            wall.t += 1.0  # the first wait takes a second
+        calls.append(s)
+        wall.sleep(s)
+    emu.run(clock=wall.clock, sleep=stall_once)
+    assert emu.slip_s == pytest.approx(1.0 * 5.0 - 0.25, abs=0.003)  # 250 steps caught up of 5000
+    assert emu.t_s == pytest.approx(1.5 * 5.0 - emu.slip_s, abs=0.003)
 
 
 # ----------------------------------------------------------------------------- reconnect
