@@ -34,8 +34,8 @@ SET_INTERVAL = mav.MAV_CMD_SET_MESSAGE_INTERVAL
 HOME_ALT_M = 488.0
 HOVER_THRUST = 0.393
 CONNECT_TIMEOUT_S = 15.0
-ACK_TIMEOUT_S = 0.5        # the rule (test_command_ack_is_addressed_back_to_the_sender)
-WAIT_ACK_S = 2.0           # elsewhere: generous, the machine may be loaded
+WAIT_ACK_S = 2.0           # generous, the machine may be loaded (that the emulator acks in the same
+                           # step it handles a command is tests/test_protocol.py's, on no clock)
 SETPOINT_PERIOD_S = 0.01   # wall; at --speed 5 that is 20 Hz of emulator time
 # Tests whose verdict hangs on an unbroken setpoint stream (no gap of 0.5 s of emulator
 # time) run at --speed 2, so that a client or emulator stalled by a loaded machine for up
@@ -359,8 +359,8 @@ def test_command_ack_is_addressed_back_to_the_sender(sitl, client, sysid, compid
     c.mav.srcSystem, c.mav.srcComponent = sysid, compid
     for cmd, params in ((mav.MAV_CMD_REQUEST_MESSAGE, (mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION,)),
                         (ARM, (0,)), (31999, ())):
-        ack = c.command(cmd, *params, timeout_s=ACK_TIMEOUT_S)  # the wait is bounded by the rule's 0.5 s
-        assert ack is not None, f"no ack for {cmd} in 0.5 s"
+        ack = c.command(cmd, *params)
+        assert ack is not None, f"no ack for {cmd}"
         assert (ack.target_system, ack.target_component) == (sysid, compid)
         if cmd == 31999:
             assert ack.result == UNSUPPORTED
@@ -373,7 +373,7 @@ def test_command_ack_is_addressed_back_to_the_sender(sitl, client, sysid, compid
 ], ids=["do_set_mode", "request_message", "set_message_interval"])
 def test_command_with_non_numeric_parameter_is_still_acked(sitl, client, cmd, params):
     c = client(sitl("--speed", "5", "--loss", "0"))
-    ack = c.command(cmd, *params, timeout_s=ACK_TIMEOUT_S)
+    ack = c.command(cmd, *params)
     assert ack is not None, "no COMMAND_ACK"
     assert ack.result != ACCEPTED
 
@@ -382,7 +382,7 @@ def test_arm_with_nan_in_the_unused_parameters_is_accepted(sitl, client):
     """MAVSDK sends ARM with params 2-7 NaN; PX4 reads param2 == 21196 as a float compare."""
     c = client(sitl("--speed", "5", "--loss", "0"))
     c.pump_emu(1.0)  # GPS fix
-    ack = c.command(ARM, 1, math.nan, math.nan, math.nan, math.nan, math.nan, math.nan, timeout_s=ACK_TIMEOUT_S)
+    ack = c.command(ARM, 1, math.nan, math.nan, math.nan, math.nan, math.nan, math.nan)
     assert ack is not None and ack.result == ACCEPTED
 
 
