@@ -11,7 +11,7 @@ from typing import Tuple
 
 import yaml
 
-from offboard.laws import CISM_RHO, cism_switching_gain
+from offboard.laws import CISM_RHO, GRAVITY_M_S2, cism_switching_gain
 
 
 def _shipped_configs():
@@ -155,6 +155,29 @@ class _Reader:
 
 VEHICLE_KEYS = ("mass_kg", "inertia_kg_m2", "arm_length_m", "thrust_coeff", "moment_coeff",
                 "drag_coeff", "motor_max_rad_s", "motor_min_rad_s", "motor_time_constant_s")
+SQRT_HALF = math.sqrt(0.5)
+
+
+# What follows from a vehicle's parameters, written once: VehicleConfig's properties, and
+# sitl_plant.physics.VehicleModel for floats or per-vehicle arrays (a batch), use these.
+
+def motors_thrust_n(thrust_coeff, motor_rad_s):
+    """The four motors' thrust at one speed [N]: 4 k_t w^2 (at w_max: the thrust limit)."""
+    return 4.0 * thrust_coeff * (motor_rad_s * motor_rad_s)
+
+
+def roll_pitch_lever(thrust_coeff, arm_length_m):
+    """eq. (5): the roll/pitch torque per squared motor speed of one motor on the X frame,
+    k_t L sqrt(1/2) [N m s^2]."""
+    return SQRT_HALF * thrust_coeff * arm_length_m
+
+
+def torque_max_nm(thrust_coeff, arm_length_m, moment_coeff, motor_max_rad_s):
+    """The torque of one normalized unit (roll, pitch, yaw) [N m]: one motor pair's at full
+    speed, k_t L sqrt(1/2) w_max^2 and k_m w_max^2 (PX4's torque setpoints are scaled so)."""
+    speed2 = motor_max_rad_s * motor_max_rad_s
+    lever = roll_pitch_lever(thrust_coeff, arm_length_m)
+    return (lever * speed2, lever * speed2, moment_coeff * speed2)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -169,6 +192,32 @@ class VehicleConfig:
     motor_max_rad_s: float
     motor_min_rad_s: float
     motor_time_constant_s: float
+
+    @property
+    def thrust_max_n(self):
+        """The motors' thrust limit, 4 k_t w_max^2 [N]."""
+        return motors_thrust_n(self.thrust_coeff, self.motor_max_rad_s)
+
+    @property
+    def thrust_min_n(self):
+        """The motors' thrust at their idle speed, 4 k_t w_min^2 [N]."""
+        return motors_thrust_n(self.thrust_coeff, self.motor_min_rad_s)
+
+    @property
+    def hover_thrust_n(self):
+        """The weight, m g [N]."""
+        return self.mass_kg * GRAVITY_M_S2
+
+    @property
+    def hover_thrust(self):
+        """The normalized hover thrust (PX4's MPC_THR_HOVER, thrust taken as linear in the
+        command): m g / (4 k_t w_max^2)."""
+        return self.hover_thrust_n / self.thrust_max_n
+
+    @property
+    def torque_max_nm(self):
+        """(roll, pitch, yaw) torque of one normalized unit [N m] (torque_max_nm())."""
+        return torque_max_nm(self.thrust_coeff, self.arm_length_m, self.moment_coeff, self.motor_max_rad_s)
 
 
 def _vehicle_from(r, name):
@@ -186,7 +235,7 @@ def _vehicle_from(r, name):
     )
     if cfg.motor_min_rad_s >= cfg.motor_max_rad_s:
         raise ConfigError(f"{r.path}: 'motor_min_rad_s' must be below 'motor_max_rad_s'")
-    if 4 * cfg.thrust_coeff * cfg.motor_max_rad_s ** 2 <= cfg.mass_kg * 9.80665:
+    if cfg.thrust_max_n <= cfg.hover_thrust_n:
         raise ConfigError(f"{r.path}: the motors cannot lift the vehicle (4 k_t w_max^2 <= m g)")
     return cfg
 

@@ -27,7 +27,6 @@ from pathlib import Path
 
 from offboard import frames, metrics
 from offboard.controllers import Reference, make_controller
-from offboard.laws import GRAVITY_M_S2
 from offboard.link import Link, LinkError, mav
 from offboard.logfile import CsvLogWriter
 from offboard.mission import ATTITUDE_RATE_HZ, POSITION_RATE_HZ, SETTLE_MAX_S, SETTLED_M, Mission, stream_rates  # noqa: F401
@@ -160,8 +159,8 @@ class Flight:
         self.yaw_ref = self.mission.yaw
         v = scenario.vehicle
         self.mass_kg = v.mass_kg
-        self.torque_max = (math.sqrt(0.5) * v.thrust_coeff * v.arm_length_m * v.motor_max_rad_s ** 2,) * 2 + (
-            v.moment_coeff * v.motor_max_rad_s ** 2,)
+        self.weight_n = v.hover_thrust_n
+        self.torque_max = v.torque_max_nm  # the torque of one normalized unit (PX4's torque setpoints)
         self.ctrl = make_controller(controller_cfg, v, 1.0 / POSITION_RATE_HZ, 1.0 / ATTITUDE_RATE_HZ,
                                     scenario.estimator.position_delay_s)
         self.hover_thrust = None
@@ -406,7 +405,7 @@ class Flight:
     def _thrust_norm(self, thrust_n):
         """Newtons to PX4's normalized thrust through the hover thrust (MPC_THR_HOVER); the
         controller's thrust already carries its in-flight refinement (thrust_scale)."""
-        norm = thrust_n / (self.mass_kg * GRAVITY_M_S2) * self.hover_thrust
+        norm = thrust_n / self.weight_n * self.hover_thrust
         return min(max(norm, 0.0), 1.0) if math.isfinite(norm) else self.hover_thrust
 
     # ------------------------------------------------------------------ the end

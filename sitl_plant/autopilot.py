@@ -17,7 +17,6 @@ import math
 
 from offboard.config import CONFIG_ROOT, load_controller
 from offboard.controllers import AttitudeTarget, Reference, make_controller
-from offboard.laws import GRAVITY_M_S2
 from sitl_plant import physics
 
 MAV_RESULT_ACCEPTED, MAV_RESULT_TEMPORARILY_REJECTED, MAV_RESULT_DENIED, MAV_RESULT_UNSUPPORTED, \
@@ -58,9 +57,9 @@ class Autopilot:
         # whatever the companion's shipped gains become
         controller = controller or str(CONFIG_ROOT / "controllers" / "nominal" / "pid.yaml")
         self.ctrl = make_controller(load_controller(controller), vehicle_cfg, gps_dt_s, imu_dt_s, gps_delay_s)
-        m = self.model
-        self.thrust_max_n = m.thrust_max_n
-        self.torque_max = (m.lever * m.speed2_max, m.lever * m.speed2_max, m.moment_coeff * m.speed2_max)
+        self.thrust_max_n = vehicle_cfg.thrust_max_n
+        self.weight_n = vehicle_cfg.hover_thrust_n
+        self.torque_max = vehicle_cfg.torque_max_nm  # the torque of one normalized unit
         self.mode = "POSCTL"
         self.armed = False
         self.landed = True
@@ -149,7 +148,7 @@ class Autopilot:
                 self.say(SEVERITY_CRITICAL, "Failsafe: no position, descending")
                 self._set_mode("AUTO.LAND", t, "failsafe: no position")
                 self._controller_fresh = False
-                hover_n = self.model.mass_kg * GRAVITY_M_S2
+                hover_n = self.weight_n
                 self.ctrl.set_target(AttitudeTarget(0.0, 0.0, self.att[2], 0.9 * hover_n))
             return
         self.pos, self.vel = pos, vel
@@ -168,7 +167,7 @@ class Autopilot:
             self.ctrl.update_position(pos, vel, ref, t)
             # the autopilot's thrust demand, normalized with MPC_THR_HOVER (see module doc)
             target = self.ctrl.target
-            thrust_norm = target.thrust_n / (self.model.mass_kg * GRAVITY_M_S2) * self.params["MPC_THR_HOVER"]
+            thrust_norm = target.thrust_n / self.weight_n * self.params["MPC_THR_HOVER"]
             target.thrust_n = thrust_norm * self.thrust_max_n
 
     def _position_reference(self, t):
@@ -262,7 +261,7 @@ class Autopilot:
         if self.armed and not self.landed and self.pos is not None:
             low = self.pos[2] < 0.15 and abs(self.vel[2]) < 0.3
             descending_mode = self.mode in ("AUTO.LAND", "AUTO.RTL") or self.ctrl.target is None \
-                or self.ctrl.target.thrust_n < 0.8 * self.model.mass_kg * GRAVITY_M_S2
+                or self.ctrl.target.thrust_n < 0.8 * self.weight_n
             if low and descending_mode:
                 self.ground_since_s = self.ground_since_s if self.ground_since_s is not None else t
                 if t - self.ground_since_s > 1.0:

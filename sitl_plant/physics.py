@@ -12,12 +12,9 @@ Model (DESIGN.md, with the paper's errata):
 The wrench from the motors is held over each 1 ms step (the motor time constant is 30 times
 longer); the motor lag itself is integrated exactly.
 """
-import math
-
 from offboard import ops
+from offboard.config import motors_thrust_n, roll_pitch_lever
 from offboard.laws import GRAVITY_M_S2
-
-SQRT_HALF = math.sqrt(0.5)
 
 # Index of each component in the state vector (a list of floats or of arrays).
 PX, PY, PZ, VX, VY, VZ, QW, QX, QY, QZ, WX, WY, WZ, M1, M2, M3, M4 = range(17)
@@ -38,12 +35,13 @@ class VehicleModel:
         self.motor_max_rad_s = motor_max_rad_s
         self.motor_min_rad_s = motor_min_rad_s
         self.motor_time_constant_s = motor_time_constant_s
-        # eq. (5): roll/pitch lever of one motor's thrust on the X frame
-        self.lever = SQRT_HALF * thrust_coeff * arm_length_m
+        # eq. (5): roll/pitch lever of one motor's thrust on the X frame; the limits as the
+        # vehicle config derives them (offboard.config), here for floats or arrays
+        self.lever = roll_pitch_lever(thrust_coeff, arm_length_m)
         self.speed2_min = motor_min_rad_s * motor_min_rad_s
         self.speed2_max = motor_max_rad_s * motor_max_rad_s
-        self.thrust_max_n = 4.0 * thrust_coeff * self.speed2_max
-        self.thrust_min_n = 4.0 * thrust_coeff * self.speed2_min
+        self.thrust_max_n = motors_thrust_n(thrust_coeff, motor_max_rad_s)
+        self.thrust_min_n = motors_thrust_n(thrust_coeff, motor_min_rad_s)
 
     @property
     def hover_thrust_n(self):

@@ -67,10 +67,9 @@ class Emulator:
         for i in (physics.M1, physics.M2, physics.M3, physics.M4):
             x0[i] = 0.0
         self.plant = Plant(scenario, plant_model, scenario.wind.seed, PLANT_DT_S, x0, ground=True)
-        model = physics.vehicle_model(scenario.vehicle)
         gps_dt = self.plant.gps.period_steps * PLANT_DT_S
         imu_dt = self.plant.imu.period_steps * PLANT_DT_S
-        self.params = px4.Params(px4.param_table(model.hover_thrust_n / model.thrust_max_n, scenario))
+        self.params = px4.Params(px4.param_table(scenario.vehicle.hover_thrust, scenario))
         self.ap = Autopilot(scenario.vehicle, self.params, gps_dt, imu_dt, gps_delay_s=scenario.gps.delay_s)
         self.params.extend(px4.gain_param_table(self.ap.ctrl.cfg))  # the onboard gains, by PX4's names
         self.params.values["SIM_LOSS_PCT"] = float(loss_pct)
