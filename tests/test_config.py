@@ -282,3 +282,38 @@ def test_bad_wind_seed(tmp_path, seed):
     data["environment"]["wind"]["seed"] = seed
     message = _error(load_scenario, _write(tmp_path, "seed.yaml", data))
     assert "environment.wind.seed" in message
+
+
+def test_vehicle_derived_quantities_are_the_ones_everybody_uses():
+    """The thrust limits, the weight, the hover thrust and the torque of one normalized unit
+    are derived on VehicleConfig once; the plant's model, the autopilot and the controller's
+    model knowledge see the same numbers (bit for bit)."""
+    import math
+
+    from offboard.controllers import ModelKnowledge
+    from offboard.px4 import PARAM_REAL32
+    from sitl_plant import physics
+    from sitl_plant.server import Emulator
+
+    v = load_vehicle("x450")
+    w = v.motor_max_rad_s
+    assert v.thrust_max_n == 4.0 * v.thrust_coeff * w ** 2  # as each of them wrote it before
+    assert v.thrust_min_n == 4.0 * v.thrust_coeff * v.motor_min_rad_s ** 2
+    assert v.hover_thrust_n == v.mass_kg * 9.80665
+    assert round(v.hover_thrust, 3) == 0.393  # the X450's MPC_THR_HOVER
+    roll = math.sqrt(0.5) * v.thrust_coeff * v.arm_length_m * w ** 2
+    assert v.torque_max_nm == (roll, roll, v.moment_coeff * w ** 2)
+    m = physics.vehicle_model(v)
+    assert (m.thrust_max_n, m.thrust_min_n, m.hover_thrust_n) == (v.thrust_max_n, v.thrust_min_n, v.hover_thrust_n)
+    assert (m.lever * m.speed2_max, m.moment_coeff * m.speed2_max) == v.torque_max_nm[1:]
+    knowledge = ModelKnowledge(v)  # the controller's own derivation (offboard/controllers.py)
+    assert knowledge.thrust_max_n == v.thrust_max_n
+    emu = Emulator(load_scenario("paper-lissajous"), out=_Sink())
+    assert emu.ap.thrust_max_n == v.thrust_max_n and emu.ap.torque_max == v.torque_max_nm
+    assert emu.params["MPC_THR_HOVER"] == pytest.approx(round(v.hover_thrust, 3))
+    assert PARAM_REAL32 == emu.params.table[emu.params.index["MPC_THR_HOVER"]].kind
+
+
+class _Sink:
+    def write(self, buf):
+        pass
