@@ -26,10 +26,10 @@ import time
 from pathlib import Path
 
 from offboard import frames, metrics
-from offboard.controllers import Reference, make_controller
+from offboard.controllers import make_controller
 from offboard.link import Link, LinkError, mav
 from offboard.logfile import CsvLogWriter
-from offboard.mission import ATTITUDE_RATE_HZ, POSITION_RATE_HZ, SETTLE_MAX_S, SETTLED_M, Mission, stream_rates  # noqa: F401
+from offboard.mission import ATTITUDE_RATE_HZ, POSITION_RATE_HZ, Mission, stream_rates
 from offboard.px4 import MAIN_AUTO as PX4_MAIN_AUTO, MAIN_OFFBOARD as PX4_MAIN_OFFBOARD, \
     MAIN_POSCTL as PX4_MAIN_POSCTL, SUB_AUTO_LOITER as PX4_AUTO_LOITER, split_custom_mode
 from offboard.trajectory import Trajectory
