@@ -81,8 +81,10 @@ def test_full_mission_in_gusts(tmp_path, setpoint):
 
 
 def test_the_same_flight_every_run(tmp_path):
-    """The in-process flight is deterministic: the same log, row for row, and the same stats."""
+    """The in-process flight is deterministic: the same log, row for row, and the same stats
+    (a short mission: the paper's trajectory 3 m up, 4 s of it)."""
     scenario = scenario_file(tmp_path, "short", "duration_s: 20", "duration_s: 4")
+    scenario.write_text(scenario.read_text().replace("center_m: [0.0, 0.0, 9.5]", "center_m: [0.0, 0.0, 3.0]"))
     logs = [tmp_path / f"run{i}.csv" for i in range(2)]
     for log in logs:
         code, _ = fly_in_process(scenario=scenario, log=log)
