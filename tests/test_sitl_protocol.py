@@ -34,8 +34,8 @@ SET_INTERVAL = mav.MAV_CMD_SET_MESSAGE_INTERVAL
 HOME_ALT_M = 488.0
 HOVER_THRUST = 0.393
 CONNECT_TIMEOUT_S = 15.0
-ACK_TIMEOUT_S = 0.5        # the rule (test_command_ack_is_addressed_back_to_the_sender)
-WAIT_ACK_S = 2.0           # elsewhere: generous, the machine may be loaded
+WAIT_ACK_S = 2.0           # generous, the machine may be loaded (that the emulator acks in the same
+                           # step it handles a command is tests/test_protocol.py's, on no clock)
 SETPOINT_PERIOD_S = 0.01   # wall; at --speed 5 that is 20 Hz of emulator time
 # Tests whose verdict hangs on an unbroken setpoint stream (no gap of 0.5 s of emulator
 # time) run at --speed 2, so that a client or emulator stalled by a loaded machine for up
@@ -359,8 +359,8 @@ def test_command_ack_is_addressed_back_to_the_sender(sitl, client, sysid, compid
     c.mav.srcSystem, c.mav.srcComponent = sysid, compid
     for cmd, params in ((mav.MAV_CMD_REQUEST_MESSAGE, (mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION,)),
                         (ARM, (0,)), (31999, ())):
-        ack = c.command(cmd, *params, timeout_s=ACK_TIMEOUT_S)  # the wait is bounded by the rule's 0.5 s
-        assert ack is not None, f"no ack for {cmd} in 0.5 s"
+        ack = c.command(cmd, *params)
+        assert ack is not None, f"no ack for {cmd}"
         assert (ack.target_system, ack.target_component) == (sysid, compid)
         if cmd == 31999:
             assert ack.result == UNSUPPORTED
@@ -373,7 +373,7 @@ def test_command_ack_is_addressed_back_to_the_sender(sitl, client, sysid, compid
 ], ids=["do_set_mode", "request_message", "set_message_interval"])
 def test_command_with_non_numeric_parameter_is_still_acked(sitl, client, cmd, params):
     c = client(sitl("--speed", "5", "--loss", "0"))
-    ack = c.command(cmd, *params, timeout_s=ACK_TIMEOUT_S)
+    ack = c.command(cmd, *params)
     assert ack is not None, "no COMMAND_ACK"
     assert ack.result != ACCEPTED
 
@@ -382,7 +382,7 @@ def test_arm_with_nan_in_the_unused_parameters_is_accepted(sitl, client):
     """MAVSDK sends ARM with params 2-7 NaN; PX4 reads param2 == 21196 as a float compare."""
     c = client(sitl("--speed", "5", "--loss", "0"))
     c.pump_emu(1.0)  # GPS fix
-    ack = c.command(ARM, 1, math.nan, math.nan, math.nan, math.nan, math.nan, math.nan, timeout_s=ACK_TIMEOUT_S)
+    ack = c.command(ARM, 1, math.nan, math.nan, math.nan, math.nan, math.nan, math.nan)
     assert ack is not None and ack.result == ACCEPTED
 
 
@@ -597,12 +597,62 @@ def test_valid_datagram_after_a_malformed_one_is_read(sitl, client):
 # ----------------------------------------------------------------------------- speed
 
 def test_speed_scales_emulator_time(sitl, client):
+    """Through the socket, emulator time runs ahead of the wall, and never faster than
+    --speed says (a loaded machine can only make it slip behind: how much is not asserted,
+    the exact scaling is test_the_clock_loop_steps_speed_times_the_wall's)."""
     c = client(sitl("--speed", "5", "--loss", "0"))
     c.pump(0.2)
     t0_ms, w0 = c.t_ms, time.monotonic()
     c.pump(2.0)
     ratio = (c.t_ms - t0_ms) / 1000.0 / (time.monotonic() - w0)
-    assert ratio == pytest.approx(5.0, rel=0.15)
+    assert 0.0 < ratio <= 5.0 * 1.05
+
+
+class FakeWall:
+    """A wall clock for the emulator's loop: sleep() advances it; stops the loop at `until`."""
+
+    def __init__(self, emu, until_s):
+        self.t, self.emu, self.until = 100.0, emu, 100.0 + until_s
+
+    def clock(self):
+        return self.t
+
+    def sleep(self, s):
+        self.t += max(s, 1e-4)
+        if self.t >= self.until:
+            self.emu.stop = True
+
+
+def _emulator(speed):
+    from offboard.config import load_scenario
+    from sitl_plant.server import Emulator
+    # a UDP server on a port of its own that no client knows: nothing arrives, nothing is sent
+    return Emulator(load_scenario("paper-lissajous-calm"), url="udpin:127.0.0.1:0", speed=speed)
+
+
+@pytest.mark.parametrize("speed", [1.0, 5.0])
+def test_the_clock_loop_steps_speed_times_the_wall(speed):
+    emu = _emulator(speed)
+    wall = FakeWall(emu, 2.0)
+    emu.run(clock=wall.clock, sleep=wall.sleep)
+    assert emu.t_s == pytest.approx(2.0 * speed, abs=0.003) and emu.slip_s == 0.0
+
+
+def test_the_clock_loop_slips_rather_than_spiral():
+    """A stall of the wall clock (1 s with nothing run): at most 50 ms of wall time is caught
+    up at once, the rest slips (emulator time is not made up)."""
+    emu = _emulator(5.0)
+    wall = FakeWall(emu, 1.5)
+    calls = []
+
+    def stall_once(s):
+        if not calls:
+            wall.t += 1.0  # the first wait takes a second
+        calls.append(s)
+        wall.sleep(s)
+    emu.run(clock=wall.clock, sleep=stall_once)
+    assert emu.slip_s == pytest.approx(1.0 * 5.0 - 0.25, abs=0.003)  # 250 steps caught up of 5000
+    assert emu.t_s == pytest.approx(1.5 * 5.0 - emu.slip_s, abs=0.003)
 
 
 # ----------------------------------------------------------------------------- reconnect
