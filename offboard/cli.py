@@ -310,7 +310,7 @@ def _tune_robust(args, start, scenario, out, pool):
           f"{args.iterations} iterations, {rc.risk} over {rc.draws} draws of {scenario.name}, {pool.describe()}",
           file=sys.stderr)
     cfg, result = tune_robust(start, scenario, args.optimizer, args.population, args.iterations, args.seed,
-                              Progress(), pool=pool)
+                              Progress("best risk"), pool=pool)
     write_controller_yaml(cfg, out)
     print(f"robust: risk {result.start_cost:.5g} -> {result.best_cost:.5g} ({result.evaluations} candidates)")
     print(f"wrote {out}")

@@ -259,6 +259,26 @@ class _Counted:
         self.progress(self.stage, self.flown, self.total, self.best)
 
 
+def _minimise(space, x0, stage, optimizer, population, iterations, seed, progress, cost_of):
+    """The optimiser's loop, on the unit box of `space` from x0: cost_of(x (P, D) log-gains,
+    done) -> costs (P,), done counting the candidates flown for the progress bar. The best
+    candidate, never worse than the start (iteration 0). Returns (best log-gains, StageResult)."""
+    width = space.upper - space.lower
+    start_cost = float(cost_of(x0[None, :], None)[0])
+    best_x, best_cost, curve = x0, start_cost, [start_cost]
+    opt = make_optimizer(optimizer, (x0 - space.lower) / width, population, seed)
+    for k in range(iterations):
+        z = opt.ask()
+        x = space.lower + z * width
+        costs = cost_of(x, progress and _Counted(progress, stage, k, iterations, population, best_cost))
+        opt.tell(z, costs)
+        i = int(np.argmin(costs))
+        if costs[i] < best_cost:
+            best_x, best_cost = x[i], float(costs[i])
+        curve.append(best_cost)
+    return best_x, StageResult(stage, space.names(), start_cost, best_cost, curve, population * iterations)
+
+
 def tune(start_cfg, scenario, optimizer="afoa", population=30, iterations=100, seed=1, progress=None, pool=None):
     """Section 5.1: the attitude loop first (attitude steps, position loop off), then the
     position loop with the tuned attitude gains (position steps), each on eq. (45) of 5 s
@@ -270,22 +290,9 @@ def tune(start_cfg, scenario, optimizer="afoa", population=30, iterations=100, s
     cfg, stages = start_cfg, []
     for stage in STAGES:
         space = GainSpace(cfg, loop=stage)
-        width = space.upper - space.lower
-        x0 = space.encode(cfg)
-        start_cost = float(stage_cost(space, scenario, x0[None, :], stage, pool)[0])
-        best_x, best_cost, curve = x0, start_cost, [start_cost]
-        opt = make_optimizer(optimizer, (x0 - space.lower) / width, population, seed)
-        for k in range(iterations):
-            z = opt.ask()
-            x = space.lower + z * width
-            costs = stage_cost(space, scenario, x, stage, pool,
-                               progress and _Counted(progress, stage, k, iterations, population, best_cost))
-            opt.tell(z, costs)
-            i = int(np.argmin(costs))
-            if costs[i] < best_cost:
-                best_x, best_cost = x[i], float(costs[i])
-            curve.append(best_cost)
-        stages.append(StageResult(stage, space.names(), start_cost, best_cost, curve, population * iterations))
+        best_x, result = _minimise(space, space.encode(cfg), stage, optimizer, population, iterations, seed,
+                                   progress, lambda x, done: stage_cost(space, scenario, x, stage, pool, done))
+        stages.append(result)
         cfg = space.decode(best_x)
     origin = (f"offboard tune: {optimizer} (seed {seed}), population {population} x {iterations} iterations per "
               f"loop, eq. (45) on {scenario.name} steps of {scenario.tuning.duration_s:g} s, tuning seeds "
@@ -378,22 +385,9 @@ def tune_robust(start_cfg, scenario, optimizer="cma", population=16, iterations=
     draws = robust_draws(scenario)
     seeds = scenario.tuning.seeds
     space = GainSpace(start_cfg)
-    width = space.upper - space.lower
-    x0 = space.encode(start_cfg)
-    start_cost = float(robust_cost(space, draws, x0[None, :], seeds, rc, pool=pool)[0][0])
-    best_x, best_cost, curve = x0, start_cost, [start_cost]
-    opt = make_optimizer(optimizer, (x0 - space.lower) / width, population, seed)
-    for k in range(iterations):
-        z = opt.ask()
-        x = space.lower + z * width
-        costs, _ = robust_cost(space, draws, x, seeds, rc, pool=pool,
-                               done=progress and _Counted(progress, "robust", k, iterations, population, best_cost))
-        opt.tell(z, costs)
-        i = int(np.argmin(costs))
-        if costs[i] < best_cost:
-            best_x, best_cost = x[i], float(costs[i])
-        curve.append(best_cost)
-    result = StageResult("robust", space.names(), start_cost, best_cost, curve, population * iterations)
+    best_x, result = _minimise(space, space.encode(start_cfg), "robust", optimizer, population, iterations, seed,
+                               progress, lambda x, done: robust_cost(space, draws, x, seeds, rc, pool=pool, done=done)[0])
+    start_cost, best_cost = result.start_cost, result.best_cost
     origin = (f"offboard tune --robust: {optimizer} (seed {seed}), population {population} x {iterations} iterations, "
               f"{rc.risk}{f' {rc.cvar_share:g}' if rc.risk == 'cvar' else ''} of the tracking cost over {len(draws)} "
               f"draws of {scenario.name} (draw seed {rc.seed}; {', '.join(sorted(rc.ranges))}"
