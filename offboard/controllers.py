@@ -148,17 +148,14 @@ class PidPosition:
         self.vel_prev = list(vel)
         self.accel_est = [zero, zero, zero]
         self.excess = [zero, zero, zero]
-        self.pos_now, self.vel_now = tuple(pos), tuple(vel)
 
     def command(self, pos, vel, ref, dt_meas_s, delayed, horizon_s, now):
         if dt_meas_s != self._alpha_dt:
             self.d_alpha = 1.0 - self.m.exp(-2.0 * 3.141592653589793 * self.d_cutoff_hz * dt_meas_s)
             self._alpha_dt = dt_meas_s
-        if horizon_s:
-            (dv, dp), d, h = now, self.disturbance(), horizon_s
-            pos = tuple(pos[i] + h * vel[i] + 0.5 * h * h * d[i] + dp[i] for i in range(3))
-            vel = tuple(vel[i] + h * d[i] + dv[i] for i in range(3))
-        self.pos_now, self.vel_now = pos, vel
+        if horizon_s:  # the LESO's own prediction, the integrators' estimate as its disturbance
+            (dv, dp), d, advance = now, self.disturbance(), laws.leso_advance
+            pos, vel = zip(*(advance((pos[i], vel[i], d[i]), horizon_s, dv[i], dp[i], 1.0)[:2] for i in range(3)))
         acc = []
         for i in range(3):
             g = self.gains[i]
@@ -453,12 +450,9 @@ class CascadeController:
         command stands until then)."""
         if self.history is None or not self.attitude_aided:
             return
-        mm = self.m
-        cr, sr, cp, sp = mm.cos(att[0]), mm.sin(att[0]), mm.cos(att[1]), mm.sin(att[1])
-        cy, sy = mm.cos(att[2]), mm.sin(att[2])
+        bx, by, bz = laws.thrust_direction(att[0], att[1], att[2], self.m)
         a = self.target.thrust_n / (self.model.mass_kg * self.thrust_scale)
-        self.history.record(t_s, (a * (cr * sp * cy + sr * sy), a * (cr * sp * sy - sr * cy),
-                                  a * cr * cp - laws.GRAVITY_M_S2))
+        self.history.record(t_s, (a * bx, a * by, a * bz - laws.GRAVITY_M_S2))
 
     def update_attitude(self, att, rate, t_s=None):
         """Attitude loop towards the last target (from update_position or set_target); t_s:
@@ -483,10 +477,6 @@ class CascadeController:
         self.attitude.applied(limited)
         ix, iy, iz = self.model.inertia_kg_m2
         return (ix * limited[0], iy * limited[1], iz * limited[2])
-
-    def vertical_disturbance(self):
-        """The position law's estimate of the unmodelled vertical acceleration [m/s^2]."""
-        return self.position.disturbance()[2]
 
     def internals(self):
         out = self.position.internals()

@@ -31,13 +31,9 @@ class LesoCoefficients:
     __slots__ = ("dt_s", "b0", "l1", "l2", "l3", "half_dt2")
 
     def __init__(self, omega_o_rad_s, b0, dt_s):
-        beta = ops.exp(-omega_o_rad_s * dt_s)
-        one_minus = 1.0 - beta
         self.dt_s = dt_s
         self.b0 = b0
-        self.l1 = 1.0 - beta * beta * beta
-        self.l2 = 1.5 * one_minus * one_minus * (1.0 + beta) / dt_s
-        self.l3 = one_minus * one_minus * one_minus / (dt_s * dt_s)
+        self.l1, self.l2, self.l3 = leso_gains(omega_o_rad_s, dt_s)
         self.half_dt2 = 0.5 * dt_s * dt_s
 
 
@@ -65,8 +61,8 @@ def leso_predict(z, u_applied, c):
 
 
 def leso_gains(omega_o_rad_s, dt_s, m=ops):
-    """The gains (l1, l2, l3) of LesoCoefficients for a sample interval dt_s that changes
-    from sample to sample (a position loop on the measurements' own timestamps)."""
+    """The gains (l1, l2, l3) of the observer above for sample interval dt_s, formed per
+    interval where it changes (a position loop on the measurements' own timestamps)."""
     beta = m.exp(-omega_o_rad_s * dt_s)
     one_minus = 1.0 - beta
     return 1.0 - beta * beta * beta, 1.5 * one_minus * one_minus * (1.0 + beta) / dt_s, \
@@ -211,11 +207,11 @@ def roll_pitch_from_thrust_direction(fx, fy, fz, yaw, m=ops):
     return roll, pitch
 
 
-def thrust_direction(roll, pitch, yaw):
-    """Unit body z axis in the world, the third column of eq. (3)."""
-    cr, sr = ops.cos(roll), ops.sin(roll)
-    cp, sp = ops.cos(pitch), ops.sin(pitch)
-    cy, sy = ops.cos(yaw), ops.sin(yaw)
+def thrust_direction(roll, pitch, yaw, m=ops):
+    """Unit body z axis in the world, the third column of eq. (3). m: the math functions."""
+    cr, sr = m.cos(roll), m.sin(roll)
+    cp, sp = m.cos(pitch), m.sin(pitch)
+    cy, sy = m.cos(yaw), m.sin(yaw)
     return (cr * sp * cy + sr * sy, cr * sp * sy - sr * cy, cr * cp)
 
 
