@@ -340,19 +340,27 @@ def test_flight_takeoff_offboard_attitude_and_position_land(sitl):
 
             # OFFBOARD, attitude: level, current heading, hover thrust
             att = await next_value(v.telemetry.subscribe_attitude_euler(), "an attitude")
-            alt0 = (await next_value(v.telemetry.subscribe_position(), "a position")).relative_altitude_m
             level = Attitude(roll_deg=0.0, pitch_deg=0.0, yaw_deg=att.yaw_deg, thrust_value=HOVER_THRUST)
             await call(v.offboard.set_attitude(level), "set_attitude")
             await call(v.offboard.start(), "offboard start (attitude)")
             await v.wait_mode(FlightMode.OFFBOARD, timeout=3.0)
             assert await call(v.offboard.is_active(), "is_active") is True
             hold_s = 4.0  # emulator seconds
-            positions = await collect(v.telemetry.subscribe_position(), hold_s / SPEED)
+            track = await collect(v.telemetry.subscribe_position_velocity_ned(), hold_s / SPEED)
             attitudes = await collect(v.telemetry.subscribe_attitude_euler(), 0.5)
-            assert len(positions) > 10, "position telemetry stopped during the attitude hold"
-            alts = [q.relative_altitude_m for q in positions]
-            assert max(abs(a - alt0) for a in alts) < 0.5, \
-                f"altitude did not hold at the hover thrust: from {alt0:.2f} m to {min(alts):.2f}..{max(alts):.2f} m"
+            assert len(track) > 30, "local position telemetry stopped during the attitude hold"
+            # At the true hover thrust the vertical speed stays what it was on entry (HOLD may
+            # still be converging, so the entry speed is not zero and the altitude may creep):
+            # compare the mean vertical speed of the first and the last third of the hold. A 1%
+            # error in the hover thrust would change it by about 0.26 m/s over those 2.7 s.
+            third = len(track) // 3
+            vd_first = sum(pv.velocity.down_m_s for pv in track[:third]) / third
+            vd_last = sum(pv.velocity.down_m_s for pv in track[-third:]) / third
+            assert abs(vd_last - vd_first) < 0.15, \
+                f"the vertical speed changed at the hover thrust: {vd_first:+.2f} -> {vd_last:+.2f} m/s"
+            downs = [pv.position.down_m for pv in track]
+            assert max(downs) - min(downs) < 1.0, \
+                f"altitude did not hold at the hover thrust: down {min(downs):.2f}..{max(downs):.2f} m"
             assert all(abs(a.roll_deg) < 5.0 and abs(a.pitch_deg) < 5.0 for a in attitudes), attitudes[-1]
             assert await v.flight_mode() == FlightMode.OFFBOARD, f"left OFFBOARD {v.said()}"
 
