@@ -563,6 +563,7 @@ class ControllerConfig:
     name: str
     path: str
     reference_feedforward: bool
+    leso_velocity_aided: bool   # LESO laws: the observers correct with the measured velocity too
     position: dict              # axis -> {field: value}
     attitude: dict
     limits: Limits
@@ -574,6 +575,7 @@ class ControllerConfig:
             "controller": self.name,
             "origin": self.origin,
             "reference_feedforward": self.reference_feedforward,
+            **({"leso_velocity_aided": self.leso_velocity_aided} if self.name != "pid" else {}),
             "position": {a: dict(g) for a, g in self.position.items()},
             "attitude": {a: dict(g) for a, g in self.attitude.items()},
             "limits": {"tilt_max_rad": lim.tilt_max_rad, "speed_max_m_s": lim.speed_max_m_s,
@@ -621,6 +623,9 @@ def load_controller(name_or_path):
     cfg = ControllerConfig(
         name=name, path=str(path),
         reference_feedforward=r.flag("reference_feedforward", default=True),
+        # the LESO corrects with the measured velocity too, as PID reads it (false: eq. (10)'s
+        # observer, the position alone); pid has no such key
+        leso_velocity_aided=name != "pid" and r.flag("leso_velocity_aided", default=True),
         position=_gains(r.sub("position"), POSITION_AXES, pos_fields),
         attitude=_gains(r.sub("attitude"), ATTITUDE_AXES, att_fields),
         limits=limits,

@@ -60,16 +60,20 @@ class LadrcPosition:
     measurement delay), with gains for each interval, and their estimate is predicted to
     now with the applied accelerations (offboard.prediction) before the law acts on it.
     The acceleration is turned into thrust and attitude by the exact conversion, whose
-    limited result is what the history records as applied.
+    limited result is what the history records as applied. velocity_aided: the observers
+    correct with the measured velocity too (laws.leso_velocity_aided_gains), not with the
+    position alone as eq. (10): over a long prediction horizon the estimate's velocity and
+    disturbance, differenced from a noisy position, are what makes the command noisy.
     """
     m = ops  # the math functions; CascadeController.reset picks them for its values
 
-    def __init__(self, gains, feedforward):
+    def __init__(self, gains, feedforward, velocity_aided=False):
         self.gains = [gains[a] for a in POSITION_AXES]
         self.omega_o = [g["omega_o_rad_s"] for g in self.gains]
         self.omega_c = [g["omega_c_rad_s"] for g in self.gains]
         self.b0 = [g["b0"] for g in self.gains]
         self.feedforward = feedforward
+        self.velocity_aided = velocity_aided
         self.z = self.z_now = None
         self._gains_dt = None
 
@@ -80,7 +84,8 @@ class LadrcPosition:
     def _gains_for(self, dt_s):
         if dt_s != self._gains_dt:  # the interval rarely changes: form the gains once per value
             m = self.m
-            self._gains = [laws.leso_gains(w, dt_s, m) for w in self.omega_o]
+            form = laws.leso_velocity_aided_gains if self.velocity_aided else laws.leso_gains
+            self._gains = [form(w, dt_s, m) for w in self.omega_o]
             self._gains_dt = dt_s
         return self._gains
 
@@ -90,14 +95,20 @@ class LadrcPosition:
         z, b0, wc, r = self.z, self.b0, self.omega_c, ref.pos
         rd, rdd = (ref.vel, ref.acc) if self.feedforward else (_ZERO3, _ZERO3)
         gains = self._gains_for(dt_meas_s)
-        advance, correct, command = laws.leso_advance, laws.leso_correct_with, laws.ladrc_command
+        advance, command = laws.leso_advance, laws.ladrc_command
         dv, dp = delayed
         zn = self.z_now
         # eq. (13): predict to this measurement's time and correct there (three channels written
         # out: this runs on every position sample)
-        z[0] = correct(advance(z[0], dt_meas_s, dv[0], dp[0], b0[0]), pos[0], gains[0])
-        z[1] = correct(advance(z[1], dt_meas_s, dv[1], dp[1], b0[1]), pos[1], gains[1])
-        z[2] = correct(advance(z[2], dt_meas_s, dv[2], dp[2], b0[2]), pos[2], gains[2])
+        z0, z1, z2 = (advance(z[0], dt_meas_s, dv[0], dp[0], b0[0]), advance(z[1], dt_meas_s, dv[1], dp[1], b0[1]),
+                      advance(z[2], dt_meas_s, dv[2], dp[2], b0[2]))
+        if self.velocity_aided:
+            correct = laws.leso_correct_velocity_aided
+            z[0], z[1], z[2] = (correct(z0, pos[0], vel[0], gains[0]), correct(z1, pos[1], vel[1], gains[1]),
+                                correct(z2, pos[2], vel[2], gains[2]))
+        else:
+            correct = laws.leso_correct_with
+            z[0], z[1], z[2] = correct(z0, pos[0], gains[0]), correct(z1, pos[1], gains[1]), correct(z2, pos[2], gains[2])
         if horizon_s:  # then on to when the command acts
             (nv, np_) = now
             zn[0] = advance(z[0], horizon_s, nv[0], np_[0], b0[0])
@@ -372,7 +383,7 @@ class CascadeController:
             self.position = PidPosition(cfg.position, ff, lim.speed_max_m_s)
             self.attitude = PidAttitude(cfg.attitude, attitude_dt_s, lim.rate_max_rad_s)
         else:
-            self.position = LadrcPosition(cfg.position, ff)
+            self.position = LadrcPosition(cfg.position, ff, cfg.leso_velocity_aided)
             if cfg.name == "ladrc-cism":
                 self.attitude = CismAttitude(cfg.attitude, attitude_dt_s)
             else:

@@ -77,6 +77,26 @@ def leso_correct_with(z, y, gains):
     return (z1 + l1 * err, z2 + l2 * err, z3 + l3 * err)
 
 
+def leso_velocity_aided_gains(omega_o_rad_s, dt_s, m=ops):
+    """Gains (l1, l2, l3) of the observer above when the velocity is measured too (a GPS
+    velocity, or an estimator's): the position error corrects z1 alone (l1), the velocity
+    error corrects z2 and z3 (l2, l3). The error dynamics are then triangular, with all three
+    poles at z = exp(-w_o T) as in leso_gains; z2 and z3 no longer come from differencing the
+    position noise twice."""
+    beta = m.exp(-omega_o_rad_s * dt_s)
+    one_minus = 1.0 - beta
+    return one_minus, 1.0 - beta * beta, one_minus * one_minus / dt_s
+
+
+def leso_correct_velocity_aided(z, y, y_dot, gains):
+    """Measurement update with position y and velocity y_dot (gains from
+    leso_velocity_aided_gains)."""
+    z1, z2, z3 = z
+    l1, l2, l3 = gains
+    err_v = y_dot - z2
+    return (z1 + l1 * (y - z1), z2 + l2 * err_v, z3 + l3 * err_v)
+
+
 def leso_advance(z, h_s, dv, dp, b0):
     """Time update over h_s for any applied command u(t) over the span, given by its
     increments (dv, dp) as offboard.prediction gives them (v and p of a double integrator

@@ -117,6 +117,48 @@ def test_leso_gains_pinned():
     assert c.l3 == pytest.approx(631.4511445691179, rel=1e-12)
 
 
+@pytest.mark.parametrize("T", [0.1, 0.02])
+@pytest.mark.parametrize("wT", [0.1, 1.0, 3.0])
+def test_velocity_aided_leso_error_dynamics_triple_pole_at_exp_minus_wo_T(wT, T):
+    """Position and velocity measured: Phi (I - L H) with H picking z1 and z2 has its three
+    poles where the position-only observer has them."""
+    l1, l2, l3 = laws.leso_velocity_aided_gains(wT / T, T)
+    phi = np.array([[1.0, T, 0.5 * T * T], [0.0, 1.0, T], [0.0, 0.0, 1.0]])
+    L = np.array([[l1, 0.0], [0.0, l2], [0.0, l3]])
+    H = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    beta = math.exp(-wT)
+    np.testing.assert_allclose(np.poly(phi @ (np.eye(3) - L @ H)), np.poly([beta] * 3), rtol=0.0, atol=1e-12)
+
+
+def test_velocity_aided_leso_finds_a_constant_disturbance_and_ignores_more_position_noise():
+    """Fed y'' = d + b0 u with noisy samples of position and velocity: it converges to d, and
+    at 10 Hz its velocity and disturbance estimates are quieter than the position-only
+    observer's (which difference the position noise)."""
+    T, w_o, b0, u, d = 0.1, 6.0, 1.0, 0.5, 2.0
+    rng = np.random.default_rng(3)
+    gains_pv, gains_p = laws.leso_velocity_aided_gains(w_o, T), laws.leso_gains(w_o, T)
+    z_pv = z_p = (0.0, 0.0, 0.0)
+    y, v = 0.3, -0.2
+    z3_pv, z3_p, v_err_pv, v_err_p = [], [], [], []
+    for k in range(400):
+        y_meas, v_meas = y + 0.02 * rng.standard_normal(), v + 0.05 * rng.standard_normal()
+        z_pv = laws.leso_correct_velocity_aided(z_pv, y_meas, v_meas, gains_pv)
+        z_p = laws.leso_correct_with(z_p, y_meas, gains_p)
+        z3_pv.append(z_pv[2])
+        z3_p.append(z_p[2])
+        v_err_pv.append(z_pv[1] - v)
+        v_err_p.append(z_p[1] - v)
+        dv, dp = u * T, 0.5 * u * T * T  # u held over the step
+        z_pv, z_p = laws.leso_advance(z_pv, T, dv, dp, b0), laws.leso_advance(z_p, T, dv, dp, b0)
+        y, v = _plant_step(y, v, d + b0 * u, T)
+    settled_pv, settled_p = np.array(z3_pv[100:]), np.array(z3_p[100:])
+    assert abs(settled_pv.mean() - d) < 0.05
+    # measured: z3 std 0.11 against 0.23 m/s^2, velocity error rms 0.037 against 0.107 m/s
+    assert settled_pv.std() < 0.6 * settled_p.std(), (settled_pv.std(), settled_p.std())
+    rms_pv, rms_p = (float(np.sqrt(np.mean(np.square(e[100:])))) for e in (v_err_pv, v_err_p))
+    assert rms_pv < 0.6 * rms_p, (rms_pv, rms_p)
+
+
 @pytest.mark.parametrize("omega_o,T", [(20.0, 0.02), (75.0, 0.02)])  # w_o T = 0.4 and 1.5 at 50 Hz
 def test_leso_converges_to_constant_disturbance(omega_o, T):
     d, b0, u = 2.0, 2.0, 0.5

@@ -105,6 +105,24 @@ def test_a_late_gps_breaks_the_loop_unless_its_delay_is_compensated(controller):
     assert all(kept[a]["e_mse"] < 0.1 and kept[a]["e_max"] < 0.35 for a in "xyz"), kept
 
 
+def test_the_velocity_aided_observer_keeps_a_slow_late_gps_from_shaking_the_thrust():
+    """10 Hz GPS, 0.3 s late: predicting 0.4 s ahead multiplies the noise in the observers'
+    velocity and disturbance, which eq. (10)'s observer differences from the position. With
+    the measured velocity corrected in (the shipped configs), the thrust is quieter and the
+    tracking better (measured: 3D true e_mse 0.044 against 0.102 m, thrust std 1.4 against 5.5 N)."""
+    scenario = _delayed(load_scenario("paper-lissajous-calm"), 0.3, rate_hz=10)
+    aided = load_controller("ladrc-cism")
+    assert aided.leso_velocity_aided
+    position_only = dataclasses.replace(aided, leso_velocity_aided=False)
+    out = {}
+    for name, cfg in (("aided", aided), ("position only", position_only)):
+        c = simulate(scenario, cfg).columns
+        m = axis_metrics(c, truth=True)
+        out[name] = (math.sqrt(sum(m[a]["e_mse"] ** 2 for a in "xyz")), float(np.std(c["thrust_n"])))
+    assert out["aided"][0] < 0.7 * out["position only"][0], out
+    assert out["aided"][1] < 0.5 * out["position only"][1], out
+
+
 @pytest.mark.parametrize("rate_hz", [5, 10, 20, 100])
 def test_the_position_loop_runs_at_any_gps_rate(rate_hz):
     """dt comes from the samples' times: the same gains track at 5 to 100 Hz."""
