@@ -33,14 +33,14 @@ HOLD_MODES = ("POSCTL", "AUTO.LOITER")
 class Setpoint:
     """An offboard setpoint, ENU/FLU. kind: attitude | rates | torque | position."""
     __slots__ = ("kind", "t_s", "roll", "pitch", "yaw", "rates", "thrust_norm", "torque_norm",
-                 "pos", "vel", "yaw_rate_ff")
+                 "pos", "vel", "acc", "yaw_rate_ff")
 
     def __init__(self, kind, t_s, **fields):
         self.kind, self.t_s = kind, t_s
         self.roll = self.pitch = self.yaw = 0.0
         self.rates = self.torque_norm = (0.0, 0.0, 0.0)
         self.thrust_norm = 0.0
-        self.pos = self.vel = None
+        self.pos = self.vel = self.acc = None
         self.yaw_rate_ff = 0.0
         for k, v in fields.items():
             setattr(self, k, v)
@@ -131,7 +131,7 @@ class Autopilot:
     def on_setpoint(self, sp):
         """A new offboard setpoint; one with a non-finite field is dropped (no signal)."""
         values = [sp.roll, sp.pitch, sp.thrust_norm, sp.yaw_rate_ff, *sp.rates, *sp.torque_norm,
-                  *(sp.pos or ()), *(sp.vel or ())] + ([sp.yaw] if sp.yaw is not None else [])
+                  *(sp.pos or ()), *(sp.vel or ()), *(sp.acc or ())] + ([sp.yaw] if sp.yaw is not None else [])
         if not all(map(math.isfinite, values)):
             return
         t = sp.t_s
@@ -181,7 +181,10 @@ class Autopilot:
             if sp.pos is None and sp.vel is not None:  # velocity only: move the hold point
                 self.hold_point = tuple(h + v * self.gps_dt_s for h, v in zip(self.hold_point, vel))
                 pos = self.hold_point
-            return Reference(pos, vel, (0.0, 0.0, 0.0), sp.yaw if sp.yaw is not None else self.hold_yaw)
+            # the acceleration, when given, is the velocity loop's feedforward (PX4's MPC adds it
+            # to the velocity PID's output), as the velocity is the position loop's
+            acc = sp.acc if sp.acc is not None else (0.0, 0.0, 0.0)
+            return Reference(pos, vel, acc, sp.yaw if sp.yaw is not None else self.hold_yaw)
         if self.landed and self.mode != "AUTO.TAKEOFF":
             return None
         hx, hy, hz = self.hold_point

@@ -15,10 +15,10 @@ parameter's effect outside the autopilot (the plant, the link).
 import math
 
 from offboard import frames
-from offboard.px4 import (ATT_ATTITUDE_IGNORE, ATT_BODY_YAW_RATE_IGNORE, ATT_THRUST_BODY_SET, ATT_THRUST_IGNORE,
+from offboard.px4 import (ATT_ATTITUDE_IGNORE, ATT_BODY_RATES_IGNORE, ATT_BODY_YAW_RATE_IGNORE, ATT_THRUST_BODY_SET, ATT_THRUST_IGNORE,
                           CAP_COMMAND_INT, CAP_MAVLINK2, CAP_PARAM_ENCODE_BYTEWISE, CAP_SET_ACTUATOR_TARGET,
-                          CAP_SET_ATTITUDE_TARGET, CAP_SET_POSITION_TARGET_LOCAL_NED, POS_POSITION_IGNORE,
-                          POS_VELOCITY_IGNORE, POS_YAW_IGNORE)
+                          CAP_SET_ATTITUDE_TARGET, CAP_SET_POSITION_TARGET_LOCAL_NED, POS_ACCELERATION_IGNORE,
+                          POS_FORCE_SET, POS_POSITION_IGNORE, POS_VELOCITY_IGNORE, POS_YAW_IGNORE)
 from offboard.transport import mav
 from sitl_plant import autopilot as ap_mod
 from sitl_plant import px4
@@ -34,6 +34,7 @@ DEFAULT_INTERVALS = {
     "LOCAL_POSITION_NED": 0.02, "GLOBAL_POSITION_INT": 0.02, "GPS_RAW_INT": 0.02,
     "HIGHRES_IMU": 0.02, "BATTERY_STATUS": 1.0, "EXTENDED_SYS_STATE": 0.2,
     "HOME_POSITION": 2.0, "ALTITUDE": 0.1, "SYSTEM_TIME": 1.0,
+    "ATTITUDE_TARGET": 0.0,  # the onboard cascade's attitude target: off until asked for (PX4 onboard: 10 Hz)
 }
 MIN_INTERVAL_S = 0.004  # 250 Hz at most
 # Streams PX4 sends at their rate whatever the link's budget (its const_rate streams).
@@ -210,6 +211,12 @@ class Protocol:
         elif name == "ALTITUDE":
             z = v.est_pos[2]
             m.altitude_send(self.time_usec(), HOME_ALT_M + z, HOME_ALT_M + z, z, z, math.nan, -1.0)
+        elif name == "ATTITUDE_TARGET":
+            target = a.ctrl.target
+            if target is not None and a.armed:  # as PX4, which publishes it once its controllers run
+                q = frames.quat_enu_flu_to_ned_frd(frames.euler_to_quat(target.roll, target.pitch, target.yaw))
+                m.attitude_target_send(self.time_boot_ms(), ATT_BODY_RATES_IGNORE, q, 0.0, 0.0, 0.0,
+                                       min(max(target.thrust_n / a.thrust_max_n, 0.0), 1.0))
         elif name == "SYSTEM_TIME":
             m.system_time_send(int((v.unix_at_boot + self.t_s) * 1e6), self.time_boot_ms())
         elif name == "AUTOPILOT_VERSION":
@@ -336,12 +343,15 @@ class Protocol:
         mask = msg.type_mask
         pos = None if mask & POS_POSITION_IGNORE == POS_POSITION_IGNORE else frames.ned_to_enu(msg.x, msg.y, msg.z)
         vel = None if mask & POS_VELOCITY_IGNORE == POS_VELOCITY_IGNORE else frames.ned_to_enu(msg.vx, msg.vy, msg.vz)
+        # an acceleration (a force, with FORCE_SET, PX4 does not take) only when its bits say so
+        acc = None if mask & POS_ACCELERATION_IGNORE == POS_ACCELERATION_IGNORE or mask & POS_FORCE_SET \
+            else frames.ned_to_enu(msg.afx, msg.afy, msg.afz)
         yaw = None if mask & POS_YAW_IGNORE else frames.yaw_ned_to_enu(msg.yaw)
         if pos is None and vel is None:
             return
-        if not all(math.isfinite(v) for v in (pos or ()) + (vel or ())):
+        if not all(math.isfinite(v) for v in (pos or ()) + (vel or ()) + (acc or ())):
             return
-        self.ap.on_setpoint(Setpoint("position", self.t_s, pos=pos, vel=vel, yaw=yaw))
+        self.ap.on_setpoint(Setpoint("position", self.t_s, pos=pos, vel=vel, acc=acc, yaw=yaw))
 
     def on_set_actuator_control_target(self, msg):
         if msg.group_mlx != 0:

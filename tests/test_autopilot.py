@@ -375,3 +375,67 @@ def test_offboard_loss_action_com_obl_rc_act(action, mode, armed):
         assert sim.ap.mode == "AUTO.LAND"
         assert sim.run(20.0, until=lambda: not sim.ap.armed)
         assert sim.z < 0.15
+
+
+# ----------------------------------------------------------------------------- position setpoints
+
+def position_setpoint(sim, pos_enu, vel_enu=(0.0, 0.0, 0.0), acc_enu=(0.0, 0.0, 0.0), type_mask=None):
+    """SET_POSITION_TARGET_LOCAL_NED as `offboard fly --setpoint position` sends it (yaw east)."""
+    from offboard import frames
+    from offboard.px4 import position_target_mask
+    mask = position_target_mask() if type_mask is None else type_mask
+    sim.emu.handle(mav.MAVLink_set_position_target_local_ned_message(
+        sim.emu.time_boot_ms(), 1, 1, mav.MAV_FRAME_LOCAL_NED, mask, *frames.enu_to_ned(*pos_enu),
+        *frames.enu_to_ned(*vel_enu), *frames.enu_to_ned(*acc_enu), px4_yaw_ned(0.0), 0.0))
+
+
+@pytest.mark.parametrize("type_mask, kept", [(None, True), (mav.POSITION_TARGET_TYPEMASK_AX_IGNORE
+                                                             | mav.POSITION_TARGET_TYPEMASK_AY_IGNORE
+                                                             | mav.POSITION_TARGET_TYPEMASK_AZ_IGNORE, False),
+                                             (mav.POSITION_TARGET_TYPEMASK_FORCE_SET, False)],
+                         ids=["acceleration", "acceleration ignored", "force"])
+def test_a_position_setpoint_keeps_its_acceleration_when_its_bits_say_so(type_mask, kept):
+    sim = Sim()
+    sim.run(0.1)
+    position_setpoint(sim, (1.0, 2.0, 3.0), (0.1, 0.2, 0.3), (0.5, -0.25, 0.125),
+                      type_mask=None if type_mask is None else mav.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE | type_mask)
+    sp = sim.ap.setpoint
+    assert sp.kind == "position" and sp.pos == pytest.approx((1.0, 2.0, 3.0)) and sp.vel == pytest.approx((0.1, 0.2, 0.3))
+    assert (sp.acc == pytest.approx((0.5, -0.25, 0.125))) if kept else sp.acc is None
+
+
+def _track_a_sine_in_offboard_position(feedforward):
+    """In OFFBOARD on position setpoints (20 Hz), x = sin(t) m (up to 1 m/s^2) at 3 m: the
+    rms of the true x error over two periods after one, with the acceleration feedforward
+    used or its bits set to ignore."""
+    sim = Sim()
+    sim.take_off(3.0)
+    x0, y0 = sim.emu.plant.x[physics.PX], sim.emu.plant.x[physics.PY]
+    t0 = sim.t + 1.5  # start the sine after 1.5 s of hold in OFFBOARD
+
+    def ref(t):
+        s = max(t - t0, 0.0)
+        return (x0 + math.sin(s), y0, 3.0), (math.cos(s), 0.0, 0.0), (-math.sin(s) if t > t0 else 0.0, 0.0, 0.0)
+    mask = None if feedforward else mav.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE | (
+        mav.POSITION_TARGET_TYPEMASK_AX_IGNORE | mav.POSITION_TARGET_TYPEMASK_AY_IGNORE
+        | mav.POSITION_TARGET_TYPEMASK_AZ_IGNORE)
+    stream = lambda: position_setpoint(sim, *ref(sim.t), type_mask=mask)  # noqa: E731
+    sim.run(1.2, stream=stream)
+    assert sim.set_mode("OFFBOARD") == ACCEPTED
+    errors = []
+
+    def record():
+        if sim.t > t0 + 2 * math.pi:
+            errors.append(ref(sim.t)[0][0] - sim.emu.plant.x[physics.PX])
+        return False
+    sim.run(t0 - sim.t + 6 * math.pi, stream=lambda: (stream(), record()))
+    assert sim.ap.mode == "OFFBOARD" and len(errors) > 200
+    return math.sqrt(sum(e * e for e in errors) / len(errors))
+
+
+def test_the_acceleration_feedforward_of_a_position_setpoint_tracks_better():
+    """As PX4's multicopter position controller, the onboard cascade adds the setpoint's
+    acceleration to the velocity loop's output. Measured (2026-12-15, calm, GPS noise): true x
+    rms 0.040 m with it, 0.127 m without (the velocity PID lags a moving reference)."""
+    with_ff, without = _track_a_sine_in_offboard_position(True), _track_a_sine_in_offboard_position(False)
+    assert with_ff < 0.5 * without, (with_ff, without)
