@@ -14,6 +14,7 @@ from offboard import metrics
 from offboard.arguments import EXIT_BAD_INPUT, OneLineParser, non_negative, positive, positive_int, seed, signing_key
 from offboard.config import PLANT_RATE_HZ, ConfigError, load_controller, load_scenario
 from offboard.logfile import LogError, write_sim_log
+from offboard.mission import SETPOINTS
 from offboard.parallel import ClusterError
 
 
@@ -40,13 +41,16 @@ def build_parser():
     s.add_argument("--seed", type=seed, help="reseed every random process of the scenario")
 
     f = sub.add_parser("fly", help="fly the scenario's mission offboard over MAVLink (PX4 or sitl-plant)")
-    f.add_argument("--controller", required=True, help="ladrc-cism | ladrc | pid, or a controller YAML path")
+    f.add_argument("--controller", help="ladrc-cism | ladrc | pid, or a controller YAML path (needed for attitude, "
+                   "rates, torque; refused with position, where the autopilot's own controller flies)")
     f.add_argument("--scenario", required=True, help="the trajectory to fly and the vehicle model")
     f.add_argument("--connect", metavar="URL", help="pymavlink connection string (default udpin:0.0.0.0:14540); "
                    "serial as DEVICE,BAUD, e.g. /dev/ttyAMA0,921600")
-    f.add_argument("--setpoint", choices=("attitude", "rates", "torque"), default="attitude",
+    f.add_argument("--setpoint", choices=SETPOINTS, default="attitude",
                    help="attitude: SET_ATTITUDE_TARGET attitude+thrust; rates: body rates+thrust (CISM on the "
-                        "companion); torque: SET_ACTUATOR_CONTROL_TARGET (PX4 <= 1.13, sitl-plant)")
+                        "companion); torque: SET_ACTUATOR_CONTROL_TARGET (PX4 <= 1.13, sitl-plant); position: "
+                        "SET_POSITION_TARGET_LOCAL_NED of the mission's reference (position, velocity, acceleration, "
+                        "yaw), flown by the autopilot's own controller (the baseline; no --controller)")
     f.add_argument("--log", help="CSV log; PATH.tlog and PATH.stats.json are written beside it")
     f.add_argument("--signing-key", type=signing_key, metavar="HEX", help="MAVLink 2 signing key, 64 hex digits")
     f.add_argument("--no-arm", action="store_true", help="rehearse everything short of arming")
@@ -57,7 +61,7 @@ def build_parser():
 
     c = sub.add_parser("check", help="go/no-go: the autopilot's failsafe settings and the link's real rates for offboard")
     c.add_argument("--connect", metavar="URL", help="as for fly (default udpin:0.0.0.0:14540); serial as DEVICE,BAUD")
-    c.add_argument("--setpoint", choices=("attitude", "rates", "torque"), default="attitude",
+    c.add_argument("--setpoint", choices=SETPOINTS, default="attitude",
                    help="the interface to check for (rates and torque need ATTITUDE at 250 Hz)")
     c.add_argument("--signing-key", type=signing_key, metavar="HEX", help="MAVLink 2 signing key, 64 hex digits")
 
@@ -153,7 +157,7 @@ def cmd_fly(args):
     if scenario.trajectory.attitude_step_rad is not None:
         raise ConfigError(f"{scenario.path}: attitude steps (trajectory.attitude_step_rad) are flown by `offboard sim` "
                           "only: a mission needs a position reference")
-    controller = load_controller(args.controller)
+    controller = fly_controller(args)
     from offboard.fly import fly
     from offboard.link import LinkError
     try:
@@ -161,6 +165,20 @@ def cmd_fly(args):
     except LinkError as exc:
         print(f"offboard fly: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+
+
+def fly_controller(args):
+    """The companion's controller for `fly`: --controller, required in attitude, rates and
+    torque; refused in position (the autopilot's own cascade flies, and a log that named our
+    controller would mislead), rather than silently ignored. None in position."""
+    if args.setpoint == "position":
+        if args.controller is not None:
+            raise ConfigError(f"--controller {args.controller}: not used with --setpoint position (the autopilot's "
+                              "own controller flies the reference); leave it out")
+        return None
+    if args.controller is None:
+        raise ConfigError(f"--setpoint {args.setpoint} needs --controller (ladrc-cism | ladrc | pid, or a YAML path)")
+    return load_controller(args.controller)
 
 
 def cmd_check(args):

@@ -25,11 +25,12 @@ import statistics
 import time
 from pathlib import Path
 
-from offboard import frames, metrics
-from offboard.controllers import make_controller
+from offboard import frames, metrics, px4
+from offboard.controllers import AttitudeTarget, make_controller
 from offboard.link import Link, LinkError, mav
 from offboard.logfile import CsvLogWriter
-from offboard.mission import ATTITUDE_RATE_HZ, POSITION_RATE_HZ, Mission, stream_rates
+from offboard.mission import (ATTITUDE_RATE_HZ, AUTOPILOT_CONTROLLER, POSITION_RATE_HZ, POSITION_RATE_SETPOINTS,
+                              Mission, stream_rates)
 from offboard.px4 import MAIN_AUTO as PX4_MAIN_AUTO, MAIN_OFFBOARD as PX4_MAIN_OFFBOARD, \
     MAIN_POSCTL as PX4_MAIN_POSCTL, SUB_AUTO_LOITER as PX4_AUTO_LOITER, split_custom_mode
 from offboard.trajectory import Trajectory
@@ -40,6 +41,7 @@ TIMESYNC_PERIOD_MS = 500        # how often the link's delay is measured (autopi
 LINK_DELAY_SAMPLES = 9          # its median over the last few
 LINK_DELAY_MAX_S = 0.25         # beyond this, a link too slow to fly offboard on; not predicted further
 AUTOPILOT_LOST_S = 0.5
+ATTITUDE_TARGET_STALE_S = 0.5  # `position`: an autopilot attitude target older than this is not logged as the reference
 GEOFENCE_ALT_MIN_M = 1.0  # once at the start point, below this is a breach
 RATE_LOOP_TIME_CONSTANT_S = 0.03  # rates interface: demand alpha becomes w_sp = w + tau alpha
 HOVER_REFINE_MIN_ALT_M = 0.5  # on the ground the observer sees the ground, not the thrust
@@ -69,6 +71,9 @@ class Telemetry:
         self.att = (0.0, 0.0, 0.0)
         self.rate = (0.0, 0.0, 0.0)
         self.att_time_ms = None
+        self.att_target = None            # the autopilot's own attitude target (roll, pitch, yaw ENU/FLU)
+        self.att_target_thrust_norm = None
+        self.att_target_time_ms = None
         self.main_mode = self.sub_mode = None
         self.armed = False
         self.heartbeat_wall = None
@@ -101,6 +106,12 @@ class Telemetry:
                 rx_wall = getattr(msg, "rx_wall", None)
                 self.rx_wall = self.clock() if rx_wall is None else rx_wall
                 return "attitude"
+        elif kind == "ATTITUDE_TARGET" and msg.get_srcComponent() == 1:
+            values = (*msg.q, msg.thrust)
+            if not msg.type_mask & px4.ATT_ATTITUDE_IGNORE and all(map(math.isfinite, values)):
+                self.att_target = frames.quat_to_euler(frames.quat_ned_frd_to_enu_flu(tuple(msg.q)))
+                self.att_target_thrust_norm = msg.thrust
+                self.att_target_time_ms = msg.time_boot_ms
         elif kind == "HEARTBEAT" and msg.get_srcComponent() == 1 and msg.autopilot != mav.MAV_AUTOPILOT_INVALID:
             self.main_mode, self.sub_mode = split_custom_mode(msg.custom_mode)
             self.armed = bool(msg.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED)
@@ -138,6 +149,27 @@ class Geofence:
         return None
 
 
+class AutopilotCascade:
+    """The controller of a `--setpoint position` flight: the autopilot's own cascade tracks
+    the mission's reference, the companion computes nothing. What Flight uses of a controller
+    (offboard.controllers.CascadeController) with nothing in it: no state to reset, no
+    prediction, no internals for the log."""
+    name = AUTOPILOT_CONTROLLER
+
+    def __init__(self):
+        self.actuation_delay_s = 0.0  # measured (stats) but not predicted over: nothing here predicts
+        self.adapt_thrust = False
+
+    def reset(self, pos, vel, att):
+        pass
+
+    def observe_attitude(self, att, t_s):
+        pass
+
+    def internals(self):
+        return {}
+
+
 class Flight:
     """The mission flown over a link: the phases and references of offboard.mission, the
     setpoints encoded and sent, the fail-safes, the log and the statistics.
@@ -161,8 +193,9 @@ class Flight:
         self.mass_kg = v.mass_kg
         self.weight_n = v.hover_thrust_n
         self.torque_max = v.torque_max_nm  # the torque of one normalized unit (PX4's torque setpoints)
-        self.ctrl = make_controller(controller_cfg, v, 1.0 / POSITION_RATE_HZ, 1.0 / ATTITUDE_RATE_HZ,
-                                    scenario.estimator.position_delay_s)
+        self.position_setpoint = args.setpoint == "position"  # the autopilot's cascade flies the reference
+        self.ctrl = AutopilotCascade() if self.position_setpoint else make_controller(
+            controller_cfg, v, 1.0 / POSITION_RATE_HZ, 1.0 / ATTITUDE_RATE_HZ, scenario.estimator.position_delay_s)
         self.hover_thrust = None
         self.last_pos_ms = None
         self.last_timesync_ms = None
@@ -297,6 +330,12 @@ class Flight:
             self._send_idle()
 
     def _send_idle(self):
+        """Before take-off: level at zero thrust, or in `position` the current position held
+        (as PX4 users stream before OFFBOARD), at the mission's yaw."""
+        if self.position_setpoint:
+            self.link.send_position(self.tel.pos_time_ms or 0, frames.enu_to_ned(*self.tel.pos),
+                                    frames.yaw_enu_to_ned(self.yaw_ref))
+            return
         q = frames.quat_enu_flu_to_ned_frd(frames.euler_to_quat(0.0, 0.0, self.yaw_ref))
         self.link.send_attitude(self.tel.pos_time_ms or 0, q, 0.0)
 
@@ -308,7 +347,7 @@ class Flight:
         self.start_pos = tel.pos
         self.ctrl.reset(tel.pos, tel.vel, tel.att)
         self.mission.start(tel.pos_time_ms, tel.pos)
-        for text in (f"controller {self.cfg.name}", f"scenario {self.scenario.name}", f"phase {self.phase}"):
+        for text in (f"controller {self.ctrl.name}", f"scenario {self.scenario.name}", f"phase {self.phase}"):
             self.link.send_statustext(f"offboard: {text}")  # the tlog names the flight and its phases
         while not self.mission.done:
             kind = self.pump(0.1)
@@ -325,7 +364,7 @@ class Flight:
             elif kind == "timesync":  # the link's delay, into the prediction horizon
                 self.ctrl.actuation_delay_s = min(statistics.median(tel.link_delays_s), LINK_DELAY_MAX_S)
             elif kind == "attitude":
-                if self.args.setpoint == "attitude":  # the autopilot flies it; the history hears it
+                if self.args.setpoint in POSITION_RATE_SETPOINTS:  # the autopilot flies it; the history hears it
                     self.ctrl.observe_attitude(tel.att, tel.att_time_ms / 1000.0)
                 else:
                     self.on_attitude()
@@ -345,9 +384,19 @@ class Flight:
         ref = self.mission.update(t_ms, tel.pos)
         if self.phase != phase:
             self.link.send_statustext(f"offboard: phase {self.phase}")  # the tlog's phases (offboard.logs)
-        self.ctrl.adapt_thrust = tel.pos[2] > HOVER_REFINE_MIN_ALT_M
-        target = self.ctrl.update_position(tel.pos, tel.vel, ref, t_ms / 1000.0)  # dt from the timestamps
-        self.thrust_norm = self._thrust_norm(target.thrust_n)
+        if self.position_setpoint:
+            values = ref.pos + ref.vel + ref.acc + (ref.yaw,)
+            if not all(map(math.isfinite, values)):
+                raise Aborted("non-finite position setpoint (not sent)")
+            self.link.send_position(t_ms, frames.enu_to_ned(*ref.pos), frames.yaw_enu_to_ned(ref.yaw),
+                                    frames.enu_to_ned(*ref.vel), frames.enu_to_ned(*ref.acc))
+            self.setpoints_sent += 1
+            self.latencies_ms.append((self.clock() - tel.rx_wall) * 1000.0)
+            target, self.thrust_norm = self._autopilot_target(t_ms)
+        else:
+            self.ctrl.adapt_thrust = tel.pos[2] > HOVER_REFINE_MIN_ALT_M
+            target = self.ctrl.update_position(tel.pos, tel.vel, ref, t_ms / 1000.0)  # dt from the timestamps
+            self.thrust_norm = self._thrust_norm(target.thrust_n)
         if self.args.setpoint == "attitude":
             q = frames.quat_enu_flu_to_ned_frd(frames.euler_to_quat(target.roll, target.pitch, target.yaw))
             if not all(map(math.isfinite, q)):
@@ -373,12 +422,26 @@ class Flight:
                 self.errors[a].append(ref.pos[i] - tel.pos[i])
             self.error_worst_m = max(self.error_worst_m or 0.0, self.error_now_m)
 
+    def _autopilot_target(self, t_ms):
+        """`position`: the autopilot's own attitude target as it last reported it (its cascade
+        makes it; the log's attitude reference) and its normalized thrust, that thrust in
+        newtons through MPC_THR_HOVER as _thrust_norm converts; NaN when none is fresher than
+        ATTITUDE_TARGET_STALE_S by the autopilot's clock."""
+        tel = self.tel
+        if tel.att_target is None or t_ms - tel.att_target_time_ms > ATTITUDE_TARGET_STALE_S * 1000.0:
+            return AttitudeTarget(math.nan, math.nan, math.nan, math.nan), math.nan
+        norm = tel.att_target_thrust_norm
+        return AttitudeTarget(*tel.att_target, norm / self.hover_thrust * self.weight_n), norm
+
     def _send_references(self, t_ms, ref, target):
         """This sample's position and attitude references on the link (so into the tlog),
-        tagged with its time; a non-finite one is not sent (the CSV row shows it)."""
-        values = ref.pos + ref.vel + ref.acc + (ref.yaw, target.roll, target.pitch, target.yaw, self.thrust_norm)
+        tagged with its time; a non-finite position reference is not sent, a non-finite
+        attitude reference goes as 'attitude ignored' (the CSV row shows NaN for either)."""
+        values = ref.pos + ref.vel + ref.acc + (ref.yaw,)
         if all(map(math.isfinite, values)):
-            q = frames.quat_enu_flu_to_ned_frd(frames.euler_to_quat(target.roll, target.pitch, target.yaw))
+            attitude = (target.roll, target.pitch, target.yaw, self.thrust_norm)
+            q = frames.quat_enu_flu_to_ned_frd(frames.euler_to_quat(*attitude[:3])) \
+                if all(map(math.isfinite, attitude)) else None
             self.link.send_references(t_ms, frames.enu_to_ned(*ref.pos), frames.enu_to_ned(*ref.vel),
                                       frames.enu_to_ned(*ref.acc), frames.yaw_enu_to_ned(ref.yaw), q, self.thrust_norm)
 
@@ -467,7 +530,7 @@ class Flight:
             "setpoints_sent": self.setpoints_sent,
             # the loop's own rate against the rate of the telemetry it runs on
             "setpoints_per_sample": self.setpoints_sent / max(
-                self.attitude_samples if self.args.setpoint != "attitude" else len(self.arrivals), 1),
+                self.attitude_samples if self.args.setpoint not in POSITION_RATE_SETPOINTS else len(self.arrivals), 1),
         }
         if all(self.errors[a] for a in "xyz"):
             out["track"] = {a: dict(zip(("e_max", "e_mse"), map(float, metrics.e_max_mse(self.errors[a]))))
@@ -500,7 +563,7 @@ def fly(args, scenario, controller_cfg, connect=Link, clock=time.monotonic):
             flight.ctrl.reset((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
             columns = list(LOG_COLUMNS) + list(flight.ctrl.internals())
             writer = flight.log = CsvLogWriter(log_path, columns, {
-                "controller": controller_cfg.name, "scenario": scenario.name, "source": "fly",
+                "controller": flight.ctrl.name, "scenario": scenario.name, "source": "fly",
                 "setpoint": args.setpoint})
         from offboard.display import StatusDisplay
         flight.display = StatusDisplay()

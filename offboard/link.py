@@ -197,6 +197,15 @@ class Link:
         self.mav.set_attitude_target_send(time_boot_ms, self.target_system, self.target_component, mask,
                                           [1.0, 0.0, 0.0, 0.0], rates_frd[0], rates_frd[1], rates_frd[2], thrust_norm)
 
+    def send_position(self, time_boot_ms, pos_ned, yaw_ned, vel_ned=None, acc_ned=None):
+        """SET_POSITION_TARGET_LOCAL_NED: position and yaw, with the velocity and acceleration
+        feedforward when given (None: their type_mask bits say ignore, the fields are zero)."""
+        mask = px4.position_target_mask(velocity=vel_ned is not None, acceleration=acc_ned is not None)
+        self.mav.set_position_target_local_ned_send(time_boot_ms, self.target_system, self.target_component,
+                                                    mav.MAV_FRAME_LOCAL_NED, mask, *pos_ned,
+                                                    *(vel_ned or (0.0, 0.0, 0.0)), *(acc_ned or (0.0, 0.0, 0.0)),
+                                                    yaw_ned, 0.0)
+
     def send_torque(self, time_usec, torque_frd_norm, thrust_norm):
         controls = [torque_frd_norm[0], torque_frd_norm[1], torque_frd_norm[2], thrust_norm, 0.0, 0.0, 0.0, 0.0]
         self.mav.set_actuator_control_target_send(time_usec, 0, self.target_system, self.target_component, controls)
@@ -205,14 +214,16 @@ class Link:
 
     def send_references(self, time_boot_ms, pos_ned, vel_ned, acc_ned, yaw_ned, q_ned_frd, thrust_norm):
         """The references of one position sample, for the tlog and whoever listens: a
-        POSITION_TARGET_LOCAL_NED and an ATTITUDE_TARGET tagged with the sample's time.
+        POSITION_TARGET_LOCAL_NED and an ATTITUDE_TARGET tagged with the sample's time
+        (q_ned_frd None: no attitude reference, sent as 'attitude ignored').
         PX4 acts only on the SET_ forms of these; it ignores these two (mavlink_receiver
         has no handler for them), and so does the emulator."""
-        self.mav.position_target_local_ned_send(time_boot_ms, mav.MAV_FRAME_LOCAL_NED,
-                                                px4.POS_YAW_RATE_IGNORE,
+        self.mav.position_target_local_ned_send(time_boot_ms, mav.MAV_FRAME_LOCAL_NED, px4.position_target_mask(),
                                                 *pos_ned, *vel_ned, *acc_ned, yaw_ned, 0.0)
-        self.mav.attitude_target_send(time_boot_ms, px4.ATT_BODY_RATES_IGNORE, list(q_ned_frd), 0.0, 0.0, 0.0,
-                                      thrust_norm)  # rates unset
+        mask = px4.ATT_BODY_RATES_IGNORE | (px4.ATT_ATTITUDE_IGNORE if q_ned_frd is None else 0)
+        thrust = thrust_norm if math.isfinite(thrust_norm) else 0.0
+        self.mav.attitude_target_send(time_boot_ms, mask, list(q_ned_frd or (1.0, 0.0, 0.0, 0.0)), 0.0, 0.0, 0.0,
+                                      thrust)  # rates unset
 
     def send_statustext(self, text, severity=mav.MAV_SEVERITY_INFO):
         self.mav.statustext_send(severity, text.encode()[:50])

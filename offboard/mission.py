@@ -22,12 +22,27 @@ RAMP_MIN_S = 0.1           # a ramp's shortest duration (already at its target)
 RAMP_TIME_FACTOR = 1.5     # a ramp takes 1.5 x distance / transit speed (its peak speed is 1.5 x mean)
 
 
+SETPOINTS = ("attitude", "rates", "torque", "position")  # `fly --setpoint`
+# the interfaces whose setpoints go out on each position sample (the others on each attitude sample)
+POSITION_RATE_SETPOINTS = ("attitude", "position")
+AUTOPILOT_CONTROLLER = "autopilot"  # the controller a `position` flight's log names: PX4's own cascade
+
+
+def setpoint_rate_hz(setpoint):
+    """How often the flight sends setpoints in this interface [Hz]."""
+    return POSITION_RATE_HZ if setpoint in POSITION_RATE_SETPOINTS else ATTITUDE_RATE_HZ
+
+
 def stream_rates(setpoint):
     """The telemetry streams the flight asks for [Hz]: position at the position loop's rate,
     attitude at the attitude loop's (rates, torque) or for the log and the position-loss
-    clock (attitude). `offboard check` measures these."""
-    return {"LOCAL_POSITION_NED": POSITION_RATE_HZ, "EXTENDED_SYS_STATE": 5.0, "GPS_RAW_INT": 5.0,
-            "ATTITUDE": ATTITUDE_RATE_HZ if setpoint != "attitude" else POSITION_RATE_HZ}
+    clock (attitude, position); in `position`, the autopilot's attitude target too (the log's
+    attitude reference: its own cascade makes it). `offboard check` measures these."""
+    rates = {"LOCAL_POSITION_NED": POSITION_RATE_HZ, "EXTENDED_SYS_STATE": 5.0, "GPS_RAW_INT": 5.0,
+             "ATTITUDE": setpoint_rate_hz(setpoint)}
+    if setpoint == "position":
+        rates["ATTITUDE_TARGET"] = POSITION_RATE_HZ
+    return rates
 
 
 def ramp(start, target, elapsed_s, transit_speed_m_s):

@@ -78,6 +78,13 @@ POS_POSITION_IGNORE = POS_X_IGNORE | POS_Y_IGNORE | POS_Z_IGNORE
 POS_VELOCITY_IGNORE = POS_VX_IGNORE | POS_VY_IGNORE | POS_VZ_IGNORE
 POS_ACCELERATION_IGNORE = POS_AX_IGNORE | POS_AY_IGNORE | POS_AZ_IGNORE
 
+
+def position_target_mask(velocity=True, acceleration=True):
+    """SET_POSITION_TARGET_LOCAL_NED.type_mask for a position and yaw setpoint, with the
+    velocity and acceleration feedforward used or not (yaw rate always left to the autopilot)."""
+    return (POS_YAW_RATE_IGNORE | (0 if velocity else POS_VELOCITY_IGNORE)
+            | (0 if acceleration else POS_ACCELERATION_IGNORE))
+
 # ----------------------------------------------------------------------------- capabilities
 
 # AUTOPILOT_VERSION.capabilities (MAV_PROTOCOL_CAPABILITY)

@@ -18,8 +18,8 @@ from collections import deque
 
 os.environ.setdefault("MAVLINK20", "1")
 
-from offboard.cli import build_parser  # noqa: E402
-from offboard.config import load_controller, load_scenario  # noqa: E402
+from offboard.cli import build_parser, fly_controller  # noqa: E402
+from offboard.config import load_scenario  # noqa: E402
 from offboard.fly import fly  # noqa: E402
 from offboard.link import COMPANION_COMPONENT_ID, COMPANION_SYSTEM_ID, Link  # noqa: E402
 from offboard.transport import mav  # noqa: E402
@@ -116,7 +116,8 @@ class InProcessLink(Link):
 
 def fly_args(scenario="paper-lissajous", controller="ladrc-cism", setpoint="attitude", log=None, *extra):
     """The arguments `offboard fly` would have (its parser's defaults)."""
-    argv = ["fly", "--controller", str(controller), "--scenario", str(scenario), "--setpoint", setpoint]
+    argv = ["fly", "--scenario", str(scenario), "--setpoint", setpoint] + (
+        ["--controller", str(controller)] if controller is not None else [])
     if log is not None:
         argv += ["--log", str(log)]
     return build_parser().parse_args(argv + [str(a) for a in extra])
@@ -125,8 +126,9 @@ def fly_args(scenario="paper-lissajous", controller="ladrc-cism", setpoint="atti
 def fly_in_process(scenario="paper-lissajous", controller="ladrc-cism", setpoint="attitude", log=None, extra=(),
                    wire=None, **faults):
     """`offboard fly` with these arguments against an emulator of the same scenario (or
-    `wire`, an InProcessEmulator set up by the caller), in this process. faults: loss_pct,
-    latency_ms (emulator time, each way), seed. Returns (exit code, the wire)."""
+    `wire`, an InProcessEmulator set up by the caller), in this process (controller None:
+    no --controller, as `position` wants). faults: loss_pct, latency_ms (emulator time, each
+    way), seed. Returns (exit code, the wire)."""
     args = fly_args(scenario, controller, setpoint, log, *extra)
     scenario_cfg = load_scenario(args.scenario)
     wire = wire or InProcessEmulator(scenario_cfg, **faults)
@@ -134,5 +136,5 @@ def fly_in_process(scenario="paper-lissajous", controller="ladrc-cism", setpoint
     def connect(url, signing_key=None, tlog_path=None):
         return InProcessLink(wire, signing_key=signing_key, tlog_path=tlog_path)
 
-    code = fly(args, scenario_cfg, load_controller(args.controller), connect=connect, clock=wire.now)
+    code = fly(args, scenario_cfg, fly_controller(args), connect=connect, clock=wire.now)
     return code, wire
