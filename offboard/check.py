@@ -20,13 +20,19 @@ from dataclasses import dataclass, field
 
 from offboard import px4
 from offboard.link import LinkError, mav
-from offboard.mission import ATTITUDE_RATE_HZ, POSITION_RATE_HZ, stream_rates
+from offboard.mission import POSITION_RATE_SETPOINTS, setpoint_rate_hz, stream_rates
 
 GO, WARN, NO_GO = "GO", "WARN", "NO-GO"
 OF_LOSS_T_MAX_S = 2.0
 POSITION_MIN_HZ = 45.0                  # the position loop runs at 50 Hz
-ATTITUDE_MIN_HZ = {"attitude": 20.0,    # logging and the position-loss clock only
+ATTITUDE_MIN_HZ = {"attitude": 20.0, "position": 20.0,  # logging and the position-loss clock only
                    "rates": 225.0, "torque": 225.0}  # the attitude loop runs on it (250 Hz)
+ATTITUDE_TARGET_MIN_HZ = 20.0           # position: the log's attitude reference (a warning: flying needs it not)
+# the setpoint message of each interface, and the AUTOPILOT_VERSION capability that says it is taken
+SETPOINT_MESSAGES = {"attitude": ("SET_ATTITUDE_TARGET", px4.CAP_SET_ATTITUDE_TARGET),
+                     "rates": ("SET_ATTITUDE_TARGET", px4.CAP_SET_ATTITUDE_TARGET),
+                     "torque": ("SET_ACTUATOR_CONTROL_TARGET", px4.CAP_SET_ACTUATOR_TARGET),
+                     "position": ("SET_POSITION_TARGET_LOCAL_NED", px4.CAP_SET_POSITION_TARGET_LOCAL_NED)}
 STATE_MIN_HZ = 2.0                      # EXTENDED_SYS_STATE, GPS_RAW_INT (asked at 5 Hz)
 LINE_USE_MAX = 0.9                      # of a serial line's capacity, each way
 RATE_CAP_BINDING = 0.85                 # measured bytes / MAV_1_RATE budget: the cap is thinning streams
@@ -72,10 +78,6 @@ class Facts:
     rc_present: bool = False
     capabilities: int = None
     version: str = None
-
-
-def setpoint_rate_hz(setpoint):
-    return POSITION_RATE_HZ if setpoint == "attitude" else ATTITUDE_RATE_HZ
 
 
 # ----------------------------------------------------------------------------- judging (pure)
@@ -214,14 +216,16 @@ def _interface_lines(f):
         if not 0.05 < hover < 0.95:
             out.append(Line(NO_GO, "MPC_THR_HOVER", f"{hover:.3f}", "not a usable hover thrust: fly refuses it",
                             "set this airframe's hover thrust (docs/real-x450.md: from a hover log)"))
+        elif f.setpoint == "position":
+            out.append(Line(GO, "MPC_THR_HOVER", f"{hover:.3f}", "the autopilot's own position controller flies on "
+                            "it (PX4's hover-thrust estimator refines it); fly only logs thrust through it"))
         elif abs(hover - 0.5) < 1e-6:
             out.append(Line(WARN, "MPC_THR_HOVER", f"{hover:.3f}", "PX4's default, not a measured value: fly takes "
                             "off from it and refines the scale in flight", "fit it from a hover log "
                             "(docs/real-x450.md)"))
         else:
             out.append(Line(GO, "MPC_THR_HOVER", f"{hover:.3f}", "fly's thrust scale starts from it"))
-    need = px4.CAP_SET_ACTUATOR_TARGET if f.setpoint == "torque" else px4.CAP_SET_ATTITUDE_TARGET
-    msg = "SET_ACTUATOR_CONTROL_TARGET" if f.setpoint == "torque" else "SET_ATTITUDE_TARGET"
+    msg, need = SETPOINT_MESSAGES[f.setpoint]
     if f.capabilities is None:
         out.append(Line(WARN, f"--setpoint {f.setpoint}", "unknown", "no AUTOPILOT_VERSION: support for "
                         f"{msg} not confirmed"))
@@ -241,10 +245,12 @@ def _stream_lines(f):
                         "check the firmware (PX4 accepts it on every MAVLink port)"))
     needs = {"LOCAL_POSITION_NED": (POSITION_MIN_HZ, "the position loop runs on it (50 Hz)"),
              "ATTITUDE": (ATTITUDE_MIN_HZ[f.setpoint],
-                          "the attitude loop runs on it (250 Hz)" if f.setpoint != "attitude" else
+                          "the attitude loop runs on it (250 Hz)" if f.setpoint not in POSITION_RATE_SETPOINTS else
                           "for the log and the position-loss clock"),
              "EXTENDED_SYS_STATE": (STATE_MIN_HZ, "landed state"),
              "GPS_RAW_INT": (STATE_MIN_HZ, "GPS fix")}
+    if f.setpoint == "position":
+        needs["ATTITUDE_TARGET"] = (ATTITUDE_TARGET_MIN_HZ, "the log's attitude reference (the autopilot's own)")
     cap_binding = _rate_cap_binding(f)
     for name, (minimum, why) in needs.items():
         hz = f.rates_hz.get(name, 0.0)
@@ -255,7 +261,9 @@ def _stream_lines(f):
         else:
             fix = "raise MAV_1_RATE (see its line)" if cap_binding else \
                 "a lossy or slow link: check the wiring, baud rate (SER_TEL2_BAUD) and radio"
-            out.append(Line(NO_GO, name, value, f"below the {minimum:g} Hz needed: {why}", fix))
+            # without its attitude target a position flight flies as well; its log lacks roll_ref ...
+            status = WARN if name == "ATTITUDE_TARGET" else NO_GO
+            out.append(Line(status, name, value, f"below the {minimum:g} Hz needed: {why}", fix))
     return out
 
 
@@ -396,6 +404,9 @@ def _setpoint_size(link, setpoint):
     m = link.mav
     if setpoint == "torque":
         msg = m.set_actuator_control_target_encode(0, 0, 1, 1, [0.1] * 4 + [0.0] * 4)
+    elif setpoint == "position":
+        msg = m.set_position_target_local_ned_encode(0, 1, 1, mav.MAV_FRAME_LOCAL_NED, px4.position_target_mask(),
+                                                     *[0.1] * 11)
     else:
         msg = m.set_attitude_target_encode(0, 1, 1, 0, [1.0, 0.1, 0.1, 0.1], 0.1, 0.1, 0.1, 0.5)
     return len(msg.pack(m)) + (13 if m.signing.sign_outgoing else 0)

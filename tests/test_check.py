@@ -135,6 +135,39 @@ def test_torque_without_the_capability_is_a_no_go():
     assert not no_go(judge(good_facts("rates", capabilities=px4.CAP_SET_ATTITUDE_TARGET)))
 
 
+def position_facts(**changes):
+    rates = {"LOCAL_POSITION_NED": 50.0, "ATTITUDE": 50.0, "ATTITUDE_TARGET": 50.0, "EXTENDED_SYS_STATE": 5.0,
+             "GPS_RAW_INT": 5.0}
+    return good_facts("position", **dict(dict(rates_hz=rates, capabilities=px4.CAP_SET_POSITION_TARGET_LOCAL_NED),
+                                         **changes))
+
+
+def test_position_needs_the_position_setpoint_capability_and_the_position_stream():
+    lines = judge(position_facts())
+    assert not no_go(lines), check.format_table(lines)
+    s = statuses(lines)
+    assert s["--setpoint position"] == GO and s["ATTITUDE_TARGET"] == GO
+    line = next(x for x in lines if x.item == "--setpoint position")
+    assert line.value == "SET_POSITION_TARGET_LOCAL_NED"
+    # an autopilot that takes attitude setpoints only
+    assert [x.item for x in no_go(judge(position_facts(capabilities=px4.CAP_SET_ATTITUDE_TARGET)))] == \
+        ["--setpoint position"]
+    slow = dict(position_facts().rates_hz, LOCAL_POSITION_NED=30.0)
+    assert [x.item for x in no_go(judge(position_facts(rates_hz=slow)))] == ["LOCAL_POSITION_NED"]
+
+
+def test_position_without_the_autopilots_attitude_target_is_only_a_warning():
+    """It flies as well; only the log's attitude reference (roll_ref ...) is missing."""
+    rates = dict(position_facts().rates_hz, ATTITUDE_TARGET=0.0)
+    lines = judge(position_facts(rates_hz=rates))
+    assert not no_go(lines) and statuses(lines)["ATTITUDE_TARGET"] == WARN
+
+
+def test_position_takes_px4s_default_hover_thrust():
+    """In position the autopilot's own controller flies on MPC_THR_HOVER (and its estimator)."""
+    assert statuses(judge(position_facts(params=dict(DEFAULTS, MPC_THR_HOVER=0.5))))["MPC_THR_HOVER"] == GO
+
+
 def test_an_unreadable_parameter_is_a_no_go():
     params = dict(DEFAULTS, COM_OF_LOSS_T=None)
     assert "COM_OF_LOSS_T" in [x.item for x in no_go(judge(good_facts(params=params)))]
