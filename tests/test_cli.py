@@ -430,3 +430,17 @@ def test_report_plot_writes_the_papers_figures(run_offboard, sim_log, tmp_path):
     assert names == {"trajectory_3d.png", "x.png", "y.png", "z.png", "roll.png", "pitch.png", "yaw.png",
                      "tracking_error.png"}
     assert all((out / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and (out / n).stat().st_size > 10_000 for n in names)
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["fly", "--controller", "pid", "--scenario", "paper-lissajous", "--setpoint", "position"],
+     ["--controller pid", "not used with --setpoint position"]),
+    (["fly", "--scenario", "paper-lissajous", "--setpoint", "rates"], ["--setpoint rates needs --controller"]),
+    (["fly", "--scenario", "paper-lissajous"], ["--setpoint attitude needs --controller"]),
+])
+def test_fly_controller_is_refused_with_position_and_needed_otherwise(capsys, argv, words):
+    """Refused before any link is opened: one line, exit 2."""
+    from offboard.cli import main
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and all(w in err[0] for w in words), err

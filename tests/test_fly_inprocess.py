@@ -17,8 +17,10 @@ import pytest
 
 from conftest import ROOT
 from inprocess import InProcessEmulator, fly_in_process
-from offboard import metrics
+from offboard import metrics, px4
 from offboard.config import load_scenario
+from offboard.fly import LOG_COLUMNS
+from offboard.link import Link
 from offboard.logfile import read_csv_log
 
 from pymavlink import mavutil  # noqa: E402  (MAVLINK20 set by inprocess)
@@ -78,6 +80,75 @@ def test_full_mission_in_gusts(tmp_path, setpoint):
         kinds.add(msg.get_type())
     sent = {"attitude": "SET_ATTITUDE_TARGET", "rates": "SET_ATTITUDE_TARGET", "torque": "SET_ACTUATOR_CONTROL_TARGET"}
     assert {"HEARTBEAT", "LOCAL_POSITION_NED", "COMMAND_ACK", "TIMESYNC", sent[setpoint]} <= kinds
+
+
+# `--setpoint position` on paper-lissajous (gusts), PX4's cascade as the emulator has it (the
+# project's pid with the nominal gains, PX4's structure: position P + velocity feedforward ->
+# velocity PID + acceleration feedforward). Measured (2026-12-15, deterministic) e_mse / e_max:
+# x 0.065 / 0.181, y 0.027 / 0.102, z 0.021 / 0.067 m; without the acceleration feedforward x
+# was 0.085 / 0.196. The bounds leave 25% + 5 mm (e_mse) for changes elsewhere in the emulator
+# and still fail a flight that lost the feedforward in x.
+AUTOPILOT_MEASURED = {"x": (0.065, 0.181), "y": (0.027, 0.102), "z": (0.021, 0.067)}
+AUTOPILOT_BOUNDS = {a: (1.25 * mse + 0.005, 1.5 * emax + 0.05) for a, (mse, emax) in AUTOPILOT_MEASURED.items()}
+
+
+def tlog_messages(log, kind):
+    tlog = mavutil.mavlink_connection(str(log.with_suffix(".tlog")))
+    out = []
+    while (msg := tlog.recv_match(type=kind)) is not None:
+        out.append(msg)
+    return out
+
+
+def test_full_mission_in_position_setpoints_is_the_autopilots(tmp_path):
+    """`--setpoint position`: the companion streams the mission's reference, the emulator's
+    PX4-like cascade tracks it; the log says so and its setpoints carry the acceleration."""
+    log = tmp_path / "autopilot.csv"
+    code, wire = fly_in_process(controller=None, setpoint="position", log=log)
+    assert code == 0
+    assert not wire.emu.ap.armed and wire.emu.ap.landed
+    meta, cols, phases = read_csv_log(log)
+    assert meta["controller"] == "autopilot" and meta["setpoint"] == "position"
+    assert list(cols) == [c for c in LOG_COLUMNS if c != "phase"]  # no internals
+    assert phase_runs(phases) == PHASES and phases.count("track") == 1000
+    m, _ = track_metrics(log)
+    for axis, (mse_bound, max_bound) in AUTOPILOT_BOUNDS.items():
+        assert m[axis]["e_mse"] <= mse_bound and m[axis]["e_max"] <= max_bound, (axis, m[axis])
+    track = np.array([p == "track" for p in phases])
+    # the attitude reference is the autopilot's own target, reported and logged at each sample
+    for name in ("roll_ref", "pitch_ref", "yaw_ref", "thrust_n", "thrust_norm"):
+        assert np.all(np.isfinite(cols[name][track])), name
+    stats = stats_of(log)
+    assert stats["setpoint_interface"] == "position" and stats["setpoints_per_sample"] == pytest.approx(1.0)
+    texts = [msg.text for msg in tlog_messages(log, "STATUSTEXT")]
+    assert "offboard: controller autopilot" in texts
+    setpoints = tlog_messages(log, "SET_POSITION_TARGET_LOCAL_NED")
+    assert not tlog_messages(log, "SET_ATTITUDE_TARGET")  # nothing of ours but the reference
+    used = [sp for sp in setpoints if sp.type_mask == px4.position_target_mask()]
+    idle = [sp for sp in setpoints if sp.type_mask == px4.position_target_mask(velocity=False, acceleration=False)]
+    assert len(used) + len(idle) == len(setpoints) and len(used) >= len(phases) - phases.count("land")
+    assert len(idle) >= 50  # the stream before OFFBOARD and arming: the current position held
+    # during the track the acceleration fields are the Lissajous's (NED): up to 0.25 m/s^2 east (x)
+    t_track_ms = 1000.0 * cols["t"][track]
+    tracked = [sp for sp in used if t_track_ms[0] <= sp.time_boot_ms <= t_track_ms[-1]]
+    assert len(tracked) == 1000
+    assert max(abs(sp.afy) for sp in tracked) == pytest.approx(0.25, rel=0.02)
+    assert max(abs(sp.afx) for sp in tracked) == pytest.approx(0.0625, rel=0.02)
+
+
+def test_the_acceleration_feedforward_makes_the_autopilot_track_better(tmp_path, monkeypatch):
+    """The same flight with the acceleration's type_mask bits set to ignore: x e_mse 0.085
+    against 0.065 m with it (measured 2026-12-15)."""
+    logs = {}
+    for feedforward in (True, False):
+        if not feedforward:
+            send = Link.send_position
+            monkeypatch.setattr(Link, "send_position", lambda self, t, pos, yaw, vel=None, acc=None:
+                                send(self, t, pos, yaw, vel, None))
+        logs[feedforward] = tmp_path / f"ff-{feedforward}.csv"
+        assert fly_in_process(controller=None, setpoint="position", log=logs[feedforward])[0] == 0
+    with_ff, without = (track_metrics(logs[f])[0]["x"]["e_mse"] for f in (True, False))
+    assert with_ff < 0.85 * without, (with_ff, without)
 
 
 def test_the_same_flight_every_run(tmp_path):

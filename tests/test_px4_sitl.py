@@ -23,6 +23,11 @@ e_mse / e_max [m]): attitude x 0.088 / 0.218, y 0.054 / 0.142, z 0.019 / 0.046; 
 plus 0.02 m (e_mse) and 0.1 m (e_max). The ULog's score of the attitude flight (PX4's
 vehicle_local_position at 125 Hz against the mission, offboard.logs) is the CSV's within
 5% per position axis (measured: the same to 0.5%).
+
+`--setpoint position` (PX4's own cascade flies the mission's reference, PX4's defaults):
+measured on 2026-12-15 over 3 flights, track e_mse / e_max [m]: x 0.223-0.248 / 0.456-0.491,
+y 0.346-0.383 / 0.642-0.819, z 0.070-0.126 / 0.145-0.234 (docs/px4-sitl.md says why it is
+worse than the companion's ladrc-cism). Its bounds: 1.5 x the worst flight plus 0.05 m.
 """
 import json
 import os
@@ -55,6 +60,8 @@ STOP_TIMEOUT_S = 15
 MEASURED = {"x": (0.088, 0.218), "y": (0.054, 0.142), "z": (0.019, 0.051)}  # worse of the two interfaces
 BOUNDS = {a: (1.5 * mse + 0.02, 1.5 * emax + 0.1) for a, (mse, emax) in MEASURED.items()}
 ULOG_MATCH = 0.05
+AUTOPILOT_MEASURED = {"x": (0.248, 0.491), "y": (0.383, 0.819), "z": (0.126, 0.234)}  # worst of 3 flights
+AUTOPILOT_BOUNDS = {a: (1.5 * mse + 0.05, 1.5 * emax + 0.05) for a, (mse, emax) in AUTOPILOT_MEASURED.items()}
 
 
 class Px4:
@@ -140,7 +147,8 @@ def offboard(*args, timeout_s):
 
 
 def fly(log, setpoint):
-    return offboard("fly", "--controller", "ladrc-cism", "--scenario", SCENARIO, "--connect", URL,
+    controller = () if setpoint == "position" else ("--controller", "ladrc-cism")  # position: PX4's own
+    return offboard("fly", *controller, "--scenario", SCENARIO, "--connect", URL,
                     "--setpoint", setpoint, "--log", log, timeout_s=FLIGHT_TIMEOUT_S)
 
 
@@ -150,7 +158,7 @@ def report(path, timeout_s=60):
     return json.loads(proc.stdout)["logs"][0]
 
 
-def assert_tracked(log, proc, px4):
+def assert_tracked(log, proc, px4, bounds=BOUNDS):
     assert proc.returncode == 0, f"{proc.stdout[-2000:]}\n{proc.stderr}\nPX4:\n{px4.output()[-3000:]}"
     meta, columns, phases = read_csv_log(log)
     assert meta.get("scenario") == SCENARIO
@@ -159,7 +167,7 @@ def assert_tracked(log, proc, px4):
     keep = np.array([p == "track" for p in phases])
     assert (columns["t"][keep][-1] - columns["t"][keep][0]) >= 19.9  # the whole 20 s
     m = metrics.axis_metrics({k: v[keep] for k, v in columns.items()})
-    for axis, (mse_bound, max_bound) in BOUNDS.items():
+    for axis, (mse_bound, max_bound) in bounds.items():
         assert m[axis]["e_mse"] <= mse_bound, (axis, m[axis])
         assert m[axis]["e_max"] <= max_bound, (axis, m[axis])
     return m
@@ -187,3 +195,21 @@ def test_mission_in_attitude_and_its_ulog(px4, tmp_path):
 def test_mission_in_rates(px4, tmp_path):
     log = tmp_path / "rates.csv"
     assert_tracked(log, fly(log, "rates"), px4)
+
+
+def test_check_is_go_for_position(px4):
+    proc = offboard("check", "--connect", URL, "--setpoint", "position", timeout_s=60)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "NO-GO" not in proc.stdout and "SET_POSITION_TARGET_LOCAL_NED" in proc.stdout
+
+
+def test_mission_in_position_is_px4s_own_controller(px4, tmp_path):
+    """The whole mission on SET_POSITION_TARGET_LOCAL_NED: PX4's cascade flies it, the log
+    names it, PX4 reports its attitude target (the log's attitude reference)."""
+    log = tmp_path / "position.csv"
+    assert_tracked(log, fly(log, "position"), px4, AUTOPILOT_BOUNDS)
+    meta, columns, phases = read_csv_log(log)
+    assert meta["controller"] == "autopilot" and meta["setpoint"] == "position"
+    keep = np.array([p == "track" for p in phases])
+    assert np.all(np.isfinite(columns["roll_ref"][keep]))
+    assert report(log)["controller"] == "autopilot"

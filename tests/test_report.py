@@ -233,6 +233,30 @@ def test_tlog_phases_and_rows_are_the_csvs(flight):
     assert np.all(np.isnan(c["roll_ref"][~flown])) and np.all(np.isnan(t["x_ref"][idx][~flown]))
 
 
+@pytest.fixture(scope="module")
+def autopilot_flight(tmp_path_factory):
+    """The same mission in `--setpoint position`: the emulator's PX4-like cascade flies it."""
+    log = tmp_path_factory.mktemp("autopilot") / "autopilot.csv"
+    code, _ = fly_in_process("paper-lissajous", None, "position", log=log)
+    assert code == 0
+    return log, log.with_suffix(".tlog")
+
+
+def test_the_autopilots_flight_beside_ladrc_cism_in_table_3s_layout(run_offboard, flight, autopilot_flight):
+    """The controller comes from the log (`autopilot` for a position flight), from its CSV and
+    its tlog alike; the comparison is the first log's % less than the autopilot's."""
+    csv_log, autopilot_csv = flight[0], autopilot_flight[0]
+    entries = _json(run_offboard("report", csv_log, autopilot_csv, autopilot_flight[1], "--json"))["logs"]
+    assert [e["controller"] for e in entries] == ["ladrc-cism", "autopilot", "autopilot"]
+    _assert_same_axes(entries[1]["axes"], entries[2]["axes"])  # the tlog scores as the CSV
+    proc = run_offboard("report", csv_log, autopilot_csv)
+    assert proc.returncode == 0, proc.stderr
+    head, x_max = proc.stdout.splitlines()[0], proc.stdout.splitlines()[1].split()
+    assert "ladrc-cism (fly)" in head and "autopilot (fly)" in head and "% less" in head
+    first, other = (e["axes"]["x"]["e_max"] for e in entries[:2])
+    assert float(x_max[4]) == pytest.approx(metrics.percent_less(first, other), abs=0.005)
+
+
 def _ground_station_tlog(tlog, out, autopilot_targets):
     """Our tlog as a ground station would record it: without the companion's STATUSTEXT;
     its targets dropped, or (autopilot_targets) sent as the autopilot's own stream, as PX4
