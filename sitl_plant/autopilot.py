@@ -17,7 +17,7 @@ import math
 
 from offboard.config import CONFIG_ROOT, load_controller
 from offboard.controllers import AttitudeTarget, Reference, make_controller
-from sitl_plant import physics
+from sitl_plant import failsafe, physics
 
 MAV_RESULT_ACCEPTED, MAV_RESULT_TEMPORARILY_REJECTED, MAV_RESULT_DENIED, MAV_RESULT_UNSUPPORTED, \
     MAV_RESULT_FAILED = 0, 1, 2, 3, 4
@@ -25,7 +25,6 @@ SEVERITY_CRITICAL, SEVERITY_WARNING, SEVERITY_NOTICE, SEVERITY_INFO = 2, 4, 5, 6
 LANDED_ON_GROUND, LANDED_IN_AIR, LANDED_TAKEOFF, LANDED_LANDING = 1, 2, 3, 4
 
 OFFBOARD_STREAM_TIMEOUT_S = 0.5   # PX4: a setpoint older than this is no signal (the 2 Hz proof of life)
-FAILSAFE_HOLD_BEFORE_LAND_S = 5.0
 FORCE_DISARM_MAGIC = 21196
 HOLD_MODES = ("POSCTL", "AUTO.LOITER")
 
@@ -75,7 +74,15 @@ class Autopilot:
         self.hold_yaw = 0.0
         self.ref_z = 0.0
         self.takeoff_z = 0.0
-        self.failsafe_since_s = None
+        self.failsafe_since_s = None     # in a failsafe's mode since then (HEARTBEAT: critical)
+        self.failsafe_pending = None     # (action, due time [s]): holding first (COM_FAIL_ACT_T)
+        self.user_mode = self.mode       # the mode last asked for: the link-loss exceptions go by it
+        self.offboard_loss_handled = False
+        self.gcs_heartbeat_s = None      # last GCS heartbeat (MAV_TYPE_GCS), None: never one
+        self.gcs_lost = True             # as PX4 boots: no ground station until its first heartbeat
+        self.manual_control_s = None     # last MANUAL_CONTROL (the emulator's only stick input)
+        self.manual_lost_at_arming = True
+        self.link_failsafes = set()      # the link losses acted on, until their link is back
         self.landed_since_s = None
         self.ground_since_s = None
         self.motor_cmd = (0.0, 0.0, 0.0, 0.0)
@@ -124,7 +131,10 @@ class Autopilot:
     def _disarm(self, why):
         self.armed = False
         self.say(SEVERITY_INFO, f"Disarmed{': ' + why if why else ''}")
-        self.failsafe_since_s = None
+        self._end_failsafe()
+
+    def _end_failsafe(self):
+        self.failsafe_since_s = self.failsafe_pending = None
 
     # ------------------------------------------------------------------ inputs
 
@@ -135,10 +145,27 @@ class Autopilot:
         if not all(map(math.isfinite, values)):
             return
         t = sp.t_s
+        self.offboard_loss_handled = False
         if t - self.last_setpoint_s >= OFFBOARD_STREAM_TIMEOUT_S:
             self.stream_start_s = t
         self.last_setpoint_s = t
         self.setpoint = sp
+
+    def on_gcs_heartbeat(self, t):
+        """A HEARTBEAT of MAV_TYPE_GCS (PX4 counts no other type for the data link)."""
+        if self.gcs_lost and self.gcs_heartbeat_s is not None:
+            self.say(SEVERITY_INFO, "GCS connection regained")
+        self.gcs_lost = False
+        self.gcs_heartbeat_s = t
+
+    def on_manual_control(self, t):
+        """A MANUAL_CONTROL message: stick input, when COM_RC_IN_MODE takes MAVLink's (not 0,
+        RC only: the emulator has no RC receiver; not 4, disabled). Its sticks are not flown."""
+        if self.params["COM_RC_IN_MODE"] not in (0, 4):
+            self.manual_control_s = t
+
+    def manual_control_lost(self, t):
+        return self.manual_control_s is None or t - self.manual_control_s > self.params["COM_RC_LOSS_T"]
 
     def on_gps(self, t, pos, vel, valid=True):
         was_ok, self.gps_ok = self.gps_ok, valid
@@ -244,18 +271,21 @@ class Autopilot:
     # ------------------------------------------------------------------ time
 
     def tick(self, t):
-        """Rules that run on time: offboard loss failsafe, landing, auto-disarm."""
+        """Rules that run on time: the failsafes (offboard, RC and data-link loss), landing,
+        auto-disarm."""
         p = self.params
-        if self.mode == "OFFBOARD" and self.armed:
+        if self.mode == "OFFBOARD" and self.armed and not self.offboard_loss_handled:
             lost_for = t - self.last_setpoint_s - OFFBOARD_STREAM_TIMEOUT_S
             if lost_for > p["COM_OF_LOSS_T"]:
                 self._offboard_lost(t)
-        if self.failsafe_since_s is not None and self.mode == "AUTO.LOITER" \
-                and t - self.failsafe_since_s > FAILSAFE_HOLD_BEFORE_LAND_S:
-            self._set_mode("AUTO.LAND", t, "failsafe: no offboard signal, landing")
-            self.failsafe_since_s = None
+        self._link_failsafes(t)
+        if self.failsafe_pending is not None and t >= self.failsafe_pending[1]:
+            action = self.failsafe_pending[0]
+            self.failsafe_pending = None
+            self._set_mode(failsafe.ACTION_MODES[action], t, "failsafe")
         if self.mode == "AUTO.TAKEOFF" and self.pos is not None and abs(self.pos[2] - self.takeoff_z) < 0.3:
             self._set_mode("AUTO.LOITER", t, "takeoff complete")
+            self.user_mode = self.mode  # as PX4: the takeoff hands over to Hold
             self.hold_point = (self.hold_point[0], self.hold_point[1], self.takeoff_z)
         # landed: low and not descending for 1 s in a mode that is trying to come down
         if self.armed and not self.landed and self.pos is not None:
@@ -275,19 +305,54 @@ class Autopilot:
             self._disarm("landed")
 
     def _offboard_lost(self, t):
-        action = self.params["COM_OBL_RC_ACT"]
-        if action in (6, 7):
-            self.say(SEVERITY_CRITICAL, "Failsafe: no offboard signal")
-            self._disarm("failsafe: offboard lost")
+        """COM_OBL_RC_ACT, at once (PX4's mode fallback is never delayed); its pilot modes
+        fall through to NAV_RCL_ACT without manual control. Acted on once per loss."""
+        p = self.params
+        self.offboard_loss_handled = True
+        action = failsafe.offboard_loss_action(p["COM_OBL_RC_ACT"], self.manual_control_lost(t), p["NAV_RCL_ACT"])
+        if action is not None:  # None (NAV_RCL_ACT 0): PX4 does nothing; the last setpoint stays
+            self._failsafe(t, action, "offboard lost", delayable=False)
+
+    def _link_failsafes(self, t):
+        """RC loss (NAV_RCL_ACT after COM_RC_LOSS_T) and GCS data-link loss (NAV_DLL_ACT after
+        COM_DL_LOSS_T without a GCS heartbeat), as PX4's checkStateAndMode: each acts once
+        when it begins, and again only after its link came back and was lost again."""
+        p = self.params
+        manual_lost = self.manual_control_lost(t)
+        if not self.armed or not manual_lost:
+            self.manual_lost_at_arming = manual_lost  # PX4: lost when arming means optional
+        if not self.gcs_lost and self.gcs_heartbeat_s is not None and t - self.gcs_heartbeat_s > p["COM_DL_LOSS_T"]:
+            self.gcs_lost = True
+            self.say(SEVERITY_INFO, "Connection to ground station lost")
+        rc_failed = manual_lost and p["COM_RC_IN_MODE"] != 4 and not self.manual_lost_at_arming \
+            and not failsafe.loss_ignored(self.user_mode, p["COM_RCL_EXCEPT"])
+        gcs_failed = self.gcs_lost and self.user_mode != "AUTO.LAND" \
+            and not failsafe.loss_ignored(self.user_mode, p["COM_DLL_EXCEPT"])
+        for cause, failed, nav_act in (("manual control lost", rc_failed, p["NAV_RCL_ACT"]),
+                                       ("GCS connection lost", gcs_failed, p["NAV_DLL_ACT"])):
+            action = failsafe.link_loss_action(nav_act) if failed and self.armed else None
+            if action is None:
+                self.link_failsafes.discard(cause)
+            elif cause not in self.link_failsafes:
+                self.link_failsafes.add(cause)
+                self._failsafe(t, action, cause, delayable=True)
+
+    def _failsafe(self, t, action, cause, delayable):
+        """Take `action` (sitl_plant.failsafe), first holding COM_FAIL_ACT_T when PX4 would;
+        STATUSTEXT as PX4's (its events' longer texts go out as MAVLink events, not here)."""
+        if action in (failsafe.DISARM, failsafe.TERMINATE):  # the motors stop: the vehicle falls
+            self.say(SEVERITY_CRITICAL, "Failsafe activated")
+            self._disarm(f"failsafe: {cause}" if action == failsafe.DISARM else f"flight termination: {cause}")
             return
-        if action == 4:
-            self._set_mode("AUTO.LAND", t, "failsafe: offboard lost")
-        elif action == 3:
-            self._set_mode("AUTO.RTL", t, "failsafe: offboard lost")
-        else:  # position, altitude, manual and hold: with no RC, PX4 holds
-            self._set_mode("AUTO.LOITER", t, "failsafe: offboard lost, holding")
-            self.failsafe_since_s = t
-        self.say(SEVERITY_CRITICAL, "Failsafe: no offboard signal")
+        hold_s = failsafe.hold_first_s(action, self.params["COM_FAIL_ACT_T"], delayable)
+        if hold_s > 0.0:
+            self.say(SEVERITY_CRITICAL, f"Failsafe activated: entering Hold for {int(hold_s + 0.5)} seconds")
+            self._set_mode("AUTO.LOITER", t, f"failsafe: {cause}")
+            self.failsafe_pending = (action, t + hold_s)
+        else:
+            self.say(SEVERITY_CRITICAL, "Failsafe activated")
+            self._set_mode(failsafe.ACTION_MODES[action], t, f"failsafe: {cause}")
+        self.failsafe_since_s = t
 
     # ------------------------------------------------------------------ commands
 
@@ -300,6 +365,9 @@ class Autopilot:
                 return MAV_RESULT_DENIED
             if self.mode == "OFFBOARD" and not self.stream_ok(t):
                 self.say(SEVERITY_CRITICAL, "Arming denied: no offboard signal")
+                return MAV_RESULT_DENIED
+            if self.gcs_lost and failsafe.link_loss_action(self.params["NAV_DLL_ACT"]) is not None:
+                self.say(SEVERITY_WARNING, "Preflight Fail: No connection to the GCS")  # PX4's words
                 return MAV_RESULT_DENIED
             self._arm(t)
             return MAV_RESULT_ACCEPTED
@@ -322,9 +390,14 @@ class Autopilot:
             return MAV_RESULT_TEMPORARILY_REJECTED
         if mode == "AUTO.TAKEOFF":
             return self.takeoff(t, math.nan)
-        self.failsafe_since_s = None
-        self._set_mode(mode, t)
+        self._user_mode(mode, t)
         return MAV_RESULT_ACCEPTED
+
+    def _user_mode(self, mode, t):
+        """A mode the user asked for: it ends a failsafe (PX4's user takeover by mode switch)."""
+        self._end_failsafe()
+        self.user_mode = mode
+        self._set_mode(mode, t)
 
     def takeoff(self, t, altitude_rel_m):
         if not self.armed:
@@ -333,7 +406,7 @@ class Autopilot:
         if self.pos is None:
             return MAV_RESULT_TEMPORARILY_REJECTED
         alt = altitude_rel_m if math.isfinite(altitude_rel_m) and altitude_rel_m > 0.5 else self.params["MIS_TAKEOFF_ALT"]
-        self._set_mode("AUTO.TAKEOFF", t)
+        self._user_mode("AUTO.TAKEOFF", t)
         self.takeoff_z = alt
         self.ref_z = max(self.pos[2], 0.0)
         self.say(SEVERITY_INFO, f"Takeoff to {alt:.1f} m")
@@ -342,5 +415,5 @@ class Autopilot:
     def land(self, t):
         if self.landed:
             return MAV_RESULT_ACCEPTED
-        self._set_mode("AUTO.LAND", t)
+        self._user_mode("AUTO.LAND", t)
         return MAV_RESULT_ACCEPTED

@@ -352,6 +352,13 @@ class Protocol:
         torque = tuple(min(max(v, -1.0), 1.0) for v in frames.frd_to_flu(c[0], c[1], c[2]))
         self.ap.on_setpoint(Setpoint("torque", self.t_s, torque_norm=torque, thrust_norm=min(max(c[3], 0.0), 1.0)))
 
+    def on_heartbeat(self, msg):
+        if msg.type == mav.MAV_TYPE_GCS:  # PX4's data link is the ground station's heartbeat only
+            self.ap.on_gcs_heartbeat(self.t_s)
+
+    def on_manual_control(self, msg):
+        self.ap.on_manual_control(self.t_s)
+
     def on_timesync(self, msg):
         if msg.tc1 == 0:
             self.mav.timesync_send(int(self.t_s * 1e9), msg.ts1)

@@ -63,15 +63,21 @@ def param_table(hover_thrust, scenario):
     return [
         Param("COM_OF_LOSS_T", REAL32, 1.0, 0.0, 60.0, "offboard loss timeout [s] after the 0.5 s stream timeout"),
         Param("COM_OBL_RC_ACT", INT32, 0, 0, 7, "offboard loss action: 0 position, 1 altitude, 2 manual (pilot modes: "
-              "with no RC the emulator holds), 3 return, 4 land, 5 hold, 6 terminate, 7 disarm"),
+              "without manual control, NAV_RCL_ACT's action), 3 return, 4 land, 5 hold, 6 terminate, 7 disarm"),
         Param("COM_RC_IN_MODE", INT32, 3, 0, 4, "manual control input: 0 RC only, 1 joystick (MAVLink) only, "
               "2 RC and joystick with fallback, 3 RC or joystick, first to come, 4 stick input disabled"),
-        Param("COM_RCL_EXCEPT", INT32, 0, 0, 31, "RC loss exceptions bitmask: 1 mission, 2 hold, 4 offboard "
+        Param("COM_RCL_EXCEPT", INT32, 0, 0, 31, "RC loss exceptions bitmask: 1 mission, 2 auto modes, 4 offboard "
               "(8 external mode, 16 altitude cruise)"),
         Param("NAV_DLL_ACT", INT32, 0, 0, 6, "GCS data link loss action: 0 disabled, 1 hold, 2 return, 3 land, "
               "5 terminate, 6 disarm"),
         Param("NAV_RCL_ACT", INT32, 2, 0, 6, "RC loss action: 0 disabled, 1 hold, 2 return, 3 land, 5 terminate, "
               "6 disarm"),
+        Param("COM_DL_LOSS_T", INT32, 10, 5, 300, "GCS data link loss timeout [s]: no MAV_TYPE_GCS heartbeat this long"),
+        Param("COM_RC_LOSS_T", REAL32, 0.5, 0.0, 35.0, "manual control loss timeout [s] (the emulator's manual "
+              "control: MANUAL_CONTROL messages)"),
+        Param("COM_DLL_EXCEPT", INT32, 0, 0, 31, "GCS data link loss exceptions bitmask: 1 mission, 2 auto modes, "
+              "4 offboard (8 external mode, 16 altitude cruise)"),
+        Param("COM_FAIL_ACT_T", REAL32, 5.0, 0.0, 25.0, "hold this long before a link-loss return or land [s]"),
         Param("COM_DISARM_LAND", REAL32, 2.0, -1.0, 20.0, "disarm this long after landing [s], -1 never"),
         Param("MPC_THR_HOVER", REAL32, round(hover_thrust, 3), 0.1, 0.8,
               "hover thrust the autopilot assumes (normalized); emulator default: this airframe's true hover thrust"),

@@ -348,17 +348,15 @@ def _lose_offboard(sim):
 
 
 @pytest.mark.parametrize("loss_t_s", [1.0, 0.2])
-def test_offboard_loss_holds_then_lands(loss_t_s):
+def test_offboard_loss_after_com_of_loss_t_returns_without_rc(loss_t_s):
+    """COM_OBL_RC_ACT 0 with no RC falls through to NAV_RCL_ACT 2 (tests/test_failsafe.py)."""
     sim = Sim(COM_OF_LOSS_T=loss_t_s)
     sim.fly_offboard()
     last, reacted = _lose_offboard(sim)
     assert reacted - last == pytest.approx(0.5 + loss_t_s, abs=TICK_S + 1e-9)
-    assert sim.ap.mode == "AUTO.LOITER" and sim.ap.armed
+    assert sim.ap.mode == "AUTO.RTL" and sim.ap.armed
     assert any("Failsafe" in text for _, text in sim.ap.events)
-    assert sim.run(10.0, until=lambda: sim.ap.mode != "AUTO.LOITER")
-    assert sim.ap.mode == "AUTO.LAND"
-    assert sim.t - reacted == pytest.approx(5.0, abs=TICK_S + 1e-9)
-    assert sim.run(20.0, until=lambda: not sim.ap.armed)  # lands and disarms by itself
+    assert sim.run(40.0, until=lambda: not sim.ap.armed)  # returns, lands and disarms by itself
     assert sim.z < 0.15
 
 

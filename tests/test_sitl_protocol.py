@@ -23,7 +23,7 @@ from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as mav  # noqa: E402
 
 from offboard.px4 import (ATT_BODY_RATES_IGNORE, ATT_THRUST_BODY_SET, ATT_THRUST_IGNORE,  # noqa: E402
-                          MAIN_AUTO, MAIN_OFFBOARD, MAIN_POSCTL, SUB_AUTO_LAND, SUB_AUTO_LOITER,
+                          MAIN_AUTO, MAIN_OFFBOARD, MAIN_POSCTL, SUB_AUTO_LAND, SUB_AUTO_LOITER, SUB_AUTO_RTL,
                           custom_mode, split_custom_mode)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -284,14 +284,12 @@ def test_failsafe_after_offboard_loss(sitl, client, loss_t_s):
     hb = c.wait_type("HEARTBEAT", 5.0, cond=lambda m: mode_of(m) != (MAIN_OFFBOARD, 0))
     assert hb is not None, "still in OFFBOARD"
     left_s = (c.t_ms - last_ms) / 1000.0
-    assert mode_of(hb) == (MAIN_AUTO, SUB_AUTO_LOITER)
+    # COM_OBL_RC_ACT 0 (Position mode) with no RC: NAV_RCL_ACT 2, return (home is below: it lands)
+    assert mode_of(hb) == (MAIN_AUTO, SUB_AUTO_RTL)
     assert hb.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
     assert expected_s - 0.2 <= left_s <= expected_s + 0.5, f"left OFFBOARD {left_s:.3f} s after the last setpoint"
-    failsafe_ms = c.t_ms
     c.pump(0.1)
-    assert any("ailsafe" in t for t in c.texts[texts_before:]), c.texts[texts_before:]
-    assert c.wait_mode(MAIN_AUTO, SUB_AUTO_LAND, timeout_s=5.0) is not None  # after the hold, it lands
-    assert (c.t_ms - failsafe_ms) / 1000.0 == pytest.approx(5.0, abs=0.3)
+    assert "Failsafe activated" in c.texts[texts_before:], c.texts[texts_before:]
     disarmed = c.wait_type("HEARTBEAT", 8.0, cond=lambda m: not m.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED)
     assert disarmed is not None, "did not land and disarm"
 
