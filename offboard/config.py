@@ -302,6 +302,22 @@ class GpsConfig:
     velocity_noise_std_m_s: float
 
 
+POSITION_ESTIMATES = ("gps", "ekf")
+
+
+@dataclasses.dataclass(frozen=True)
+class PositionEstimateConfig:
+    """What the autopilot publishes as its position (LOCAL_POSITION_NED): `gps`, the raw GPS
+    sample (late by its delay, at its rate); `ekf`, an EKF2-like fusion of the IMU and the
+    delayed GPS, predicted to now (sitl_plant/estimate.py), at rate_hz in `offboard sim` (the
+    emulator: at each stream's own rate)."""
+    type: str = "gps"
+    rate_hz: float = 50.0
+    position_time_constant_s: float = 0.5
+    velocity_time_constant_s: float = 0.5
+    accel_noise_std_m_s2: float = 0.0
+
+
 @dataclasses.dataclass(frozen=True)
 class ImuConfig:
     rate_hz: float
@@ -449,6 +465,7 @@ class ScenarioConfig:
     plant: VehicleConfig            # the vehicle that flies (model + plant_overrides)
     tuning: TuningConfig
     estimator: EstimatorConfig
+    position_estimate: PositionEstimateConfig = PositionEstimateConfig()
 
     def with_seed(self, seed):
         return dataclasses.replace(self, wind=dataclasses.replace(self.wind, seed=int(seed)))
@@ -504,6 +521,14 @@ def load_scenario(name_or_path):
     lumped = LumpedDisturbanceConfig(accel_std_m_s2=ld.number("accel_std_m_s2", default=0.0, lo=0.0),
                                      corr_time_s=ld.positive("corr_time_s", default=0.5))
     ld.done()
+    pe = env.sub("position_estimate", {})
+    position_estimate = PositionEstimateConfig(
+        type=pe.text("type", default="gps", choices=POSITION_ESTIMATES),
+        rate_hz=pe.positive("rate_hz", default=50.0),
+        position_time_constant_s=pe.positive("position_time_constant_s", default=0.5),
+        velocity_time_constant_s=pe.positive("velocity_time_constant_s", default=0.5),
+        accel_noise_std_m_s2=pe.number("accel_noise_std_m_s2", default=0.0, lo=0.0))
+    pe.done()
     env.done()
 
     vehicle = load_vehicle(r.text("vehicle", default="x450"))
@@ -513,16 +538,21 @@ def load_scenario(name_or_path):
     plant = apply_overrides(vehicle, overrides, path)
     tuning = _tuning(r, path)
     e = r.sub("estimator", {})
-    estimator = EstimatorConfig(position_delay_s=e.number("position_delay_s", default=gps.delay_s, lo=0.0, hi=2.0))
+    known_delay_s = 0.0 if position_estimate.type == "ekf" else gps.delay_s  # an EKF's output is predicted to now
+    estimator = EstimatorConfig(position_delay_s=e.number("position_delay_s", default=known_delay_s, lo=0.0, hi=2.0))
     e.done()
     r.done()
     for key, rate in (("gps", gps.rate_hz), ("imu", imu.rate_hz)):
         steps = PLANT_RATE_HZ / rate
         if rate > PLANT_RATE_HZ or abs(steps - round(steps)) > 1e-9:
             raise ConfigError(f"{path}: 'environment.{key}.rate_hz' must divide {PLANT_RATE_HZ:g} Hz (the plant rate)")
+    per_imu = imu.rate_hz / position_estimate.rate_hz  # the estimate moves on at the IMU's steps
+    if position_estimate.type == "ekf" and (per_imu < 1.0 - 1e-9 or abs(per_imu - round(per_imu)) > 1e-9):
+        raise ConfigError(f"{path}: 'environment.position_estimate.rate_hz' must divide "
+                          f"environment.imu.rate_hz ({imu.rate_hz:g} Hz)")
     return ScenarioConfig(name=path.stem, path=str(path), duration_s=duration, trajectory=traj,
                           wind=wind, gps=gps, imu=imu, lumped=lumped, vehicle=vehicle, plant=plant,
-                          tuning=tuning, estimator=estimator)
+                          tuning=tuning, estimator=estimator, position_estimate=position_estimate)
 
 
 def _is_path(value):

@@ -1,7 +1,7 @@
 """`offboard sim`: the closed loop in one process, one vehicle or a batch.
 
 Rates: plant 1 kHz (RK4), attitude loop at the IMU rate (250 Hz by default), position loop
-on each GPS sample (50 Hz), starting in hover at the trajectory's first point. The same
+on each GPS sample (50 Hz), or with an EKF-like position estimate at its rate, starting in hover at the trajectory's first point. The same
 function flies one vehicle (floats) or N vehicles (numpy arrays) with their own seeds and,
 for the tuner, their own gains.
 """
@@ -73,16 +73,16 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
     for i in (physics.M1, physics.M2, physics.M3, physics.M4):
         x[i] = w_model
     plant = Plant(scenario, plant_model, seeds, PLANT_DT_S, x, compiled=compiled)
-    gps, imu = plant.gps, plant.imu
+    imu = plant.imu
 
-    ctrl = make_controller(controller_cfg, scenario.vehicle, gps.period_steps * PLANT_DT_S,
+    position_period = plant.position_period_steps  # the GPS's, or the estimate's
+    ctrl = make_controller(controller_cfg, scenario.vehicle, position_period * PLANT_DT_S,
                            imu.period_steps * PLANT_DT_S, scenario.estimator.position_delay_s)
     att0 = physics.euler_from_state(x)
     ctrl.reset((x[physics.PX], x[physics.PY], x[physics.PZ]), (like, like, like), att0)
 
     steps = int(round(duration_s * PLANT_RATE_HZ))
-    gps_period = gps.period_steps
-    rows = steps // gps_period + 1
+    rows = steps // position_period + 1
     cols = {c: np.empty((rows, n) if batch else rows) for c in LOG_COLUMNS if c != "phase"}
     internals = {}
     row = 0
@@ -95,15 +95,17 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
     attitude_dt_s = imu.period_steps * PLANT_DT_S
     torque_sq = accel_sq = 0.0 * like
     for i in range(steps + 1):
-        if plant.gps_due():  # the position loop on each GPS sample, at any rate (not only on IMU steps)
-            pos, vel = gps.sample()
+        if plant.gps_due():
+            plant.gps_sample()
+        if plant.position_due():  # the position loop on each position sample, at any rate (not only on IMU steps)
+            pos, vel = plant.position()
             t = plant.t_s
             rp, rv, ra = traj.at(t)
             if attitude_step_rad is None:
                 target = ctrl.update_position(pos, vel, Reference(rp, rv, ra, yaw0), t)
                 if log_effort:
                     ax, ay, az = ctrl.accel_demand
-                    accel_sq = accel_sq + (ax * ax + ay * ay + az * az) * (gps_period * PLANT_DT_S)
+                    accel_sq = accel_sq + (ax * ax + ay * ay + az * az) * (position_period * PLANT_DT_S)
             else:
                 target = stepped if t >= step_time_s - 1e-9 else hover
                 ctrl.set_target(target)

@@ -11,8 +11,9 @@ import numpy as np
 
 from offboard import ops
 from sitl_plant import physics
+from sitl_plant.estimate import FusedPosition
 
-STREAM_IDS = {"turbulence": 1, "gusts": 2, "gps": 3, "imu": 4, "lumped": 5}
+STREAM_IDS = {"turbulence": 1, "gusts": 2, "gps": 3, "imu": 4, "lumped": 5, "accel": 6}
 
 
 class NormalStream:
@@ -219,8 +220,9 @@ class Imu:
 
 
 class Plant:
-    """The vehicle in its world: physics, wind, lumped disturbance, GPS and IMU, stepped at
-    the plant rate. One implementation for `offboard sim` (one vehicle or a batch) and the
+    """The vehicle in its world: physics, wind, lumped disturbance, GPS and IMU, and the
+    position the autopilot publishes (the raw GPS, or an EKF2-like estimate: `position()`),
+    stepped at the plant rate. One implementation for `offboard sim` (one vehicle or a batch) and the
     emulator. Step index i is the plant's clock: t = i * dt_s.
 
     seeds: an int (one vehicle) or a sequence (a batch). The model's mixer is not here: the
@@ -246,6 +248,15 @@ class Plant:
         self.gps = Gps(scenario.gps, dt_s, seeds, initial_state)
         self.imu = Imu(scenario.imu, dt_s, seeds)
         self.gps.record(0, self.x)
+        est = scenario.position_estimate
+        truth = _truth(initial_state)
+        self.last_gps = (truth[:3], truth[3:])
+        self.estimate = None
+        self.position_period_steps = self.gps.period_steps
+        if est.type == "ekf":
+            self.estimate = FusedPosition(est, self.gps.period_steps * dt_s, truth[:3], truth[3:],
+                                          NormalStream(seeds, "accel", 3) if est.accel_noise_std_m_s2 > 0 else None)
+            self.position_period_steps = int(round(1.0 / (est.rate_hz * dt_s)))
 
     @property
     def t_s(self):
@@ -253,6 +264,24 @@ class Plant:
 
     def gps_due(self):
         return self.step_index % self.gps.period_steps == 0
+
+    def gps_sample(self, fuse=True):
+        """The GPS sample due now ((x, y, z), (vx, vy, vz)), fused into the estimate if there is
+        one and `fuse` (a blocked GPS is not), at the time it was measured."""
+        self.last_gps = self.gps.sample()
+        if self.estimate is not None and fuse:
+            self.estimate.correct(self.t_s - self.gps.delay_steps * self.dt_s, *self.last_gps)
+        return self.last_gps
+
+    def position_due(self):
+        """`offboard sim`'s position loop: at each GPS sample, or at the estimate's rate."""
+        return self.step_index % self.position_period_steps == 0
+
+    def position(self):
+        """The published position and velocity: the estimate now, or the last GPS sample."""
+        if self.estimate is None:
+            return self.last_gps
+        return self.estimate.pos, self.estimate.vel
 
     def imu_due(self):
         return self.step_index % self.imu.period_steps == 0
@@ -268,3 +297,5 @@ class Plant:
             physics.ground_contact(self.x)
         self.step_index = i + 1
         self.gps.record(self.step_index, self.x)
+        if self.estimate is not None and self.imu_due():
+            self.estimate.propagate(self.t_s, _truth(self.x)[3:])

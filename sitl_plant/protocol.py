@@ -9,7 +9,8 @@ within the link's budget (MAV_1_RATE, or half a serial line's capacity).
 
 `vehicle` is what the protocol reports on and acts through (sitl_plant.server.Emulator):
 its t_s, ap (the Autopilot), params, battery, the published estimates (gps_valid, est_pos,
-est_vel, att, rate, specific_force_frd), unix_at_boot, and apply_param(name) for a
+est_vel, att, rate, specific_force_frd), the last GPS sample (gps_pos, gps_vel), unix_at_boot,
+and apply_param(name) for a
 parameter's effect outside the autopilot (the plant, the link).
 """
 import math
@@ -41,7 +42,8 @@ CONST_RATE_STREAMS = ("HEARTBEAT",)
 # Streams of a sensor's estimate go out with its fresh samples (as PX4 publishes them when
 # the estimator updates), the others on the emulator clock.
 SAMPLE_STREAMS = {"gps": ("LOCAL_POSITION_NED", "GLOBAL_POSITION_INT", "GPS_RAW_INT"),
-                  "imu": ("ATTITUDE", "ATTITUDE_QUATERNION", "HIGHRES_IMU")}
+                  "imu": ("ATTITUDE", "ATTITUDE_QUATERNION", "HIGHRES_IMU"),
+                  "estimate": ("LOCAL_POSITION_NED", "GLOBAL_POSITION_INT")}  # an EKF-like one, at the IMU's steps
 CLOCK_STREAMS = tuple(n for n in DEFAULT_INTERVALS if n not in SAMPLE_STREAMS["gps"] + SAMPLE_STREAMS["imu"])
 MSG_IDS = {name: getattr(mav, f"MAVLINK_MSG_ID_{name}") for name in DEFAULT_INTERVALS}
 MSG_IDS["AUTOPILOT_VERSION"] = mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION
@@ -179,8 +181,9 @@ class Protocol:
             m.local_position_ned_send(self.time_boot_ms(), *frames.enu_to_ned(*v.est_pos),
                                       *frames.enu_to_ned(*v.est_vel))
         elif name in ("GLOBAL_POSITION_INT", "GPS_RAW_INT"):
-            lat, lon, alt = geodetic(v.est_pos)
-            vn, ve, vd = frames.enu_to_ned(*v.est_vel)
+            pos, vel = (v.est_pos, v.est_vel) if name == "GLOBAL_POSITION_INT" else (v.gps_pos, v.gps_vel)
+            lat, lon, alt = geodetic(pos)
+            vn, ve, vd = frames.enu_to_ned(*vel)
             if name == "GLOBAL_POSITION_INT":
                 _, _, yaw_ned = frames.euler_enu_flu_to_ned_frd(*v.att)
                 hdg = int(round(math.degrees(yaw_ned) % 360.0 * 100)) % 36000

@@ -70,7 +70,11 @@ class Emulator:
         gps_dt = self.plant.gps.period_steps * PLANT_DT_S
         imu_dt = self.plant.imu.period_steps * PLANT_DT_S
         self.params = px4.Params(px4.param_table(scenario.vehicle.hover_thrust, scenario))
-        self.ap = Autopilot(scenario.vehicle, self.params, gps_dt, imu_dt, gps_delay_s=scenario.gps.delay_s)
+        # PX4's own controllers fly EKF2's output, predicted to now; on the raw GPS they
+        # compensate its known delay (as EKF2_GPS_DELAY)
+        fused = self.plant.estimate is not None
+        self.ap = Autopilot(scenario.vehicle, self.params, gps_dt, imu_dt,
+                            gps_delay_s=0.0 if fused else scenario.gps.delay_s)
         self.params.extend(px4.gain_param_table(self.ap.ctrl.cfg))  # the onboard gains, by PX4's names
         self.params.values["SIM_LOSS_PCT"] = float(loss_pct)
         self.params.values["SIM_LATENCY_MS"] = float(latency_ms)
@@ -94,6 +98,7 @@ class Emulator:
         self.gps_valid = False
         self.est_pos = (0.0, 0.0, 0.0)
         self.est_vel = (0.0, 0.0, 0.0)
+        self.gps_pos, self.gps_vel = self.est_pos, self.est_vel   # the last GPS sample (GPS_RAW_INT)
         self.att = (0.0, 0.0, 0.0)
         self.rate = (0.0, 0.0, 0.0)
         self.prev_vel = (0.0, 0.0, 0.0)
@@ -119,19 +124,25 @@ class Emulator:
         p, a = self.plant, self.ap
         t = p.t_s
         fresh = ()
+        fused = p.estimate is not None  # the published position: the EKF-like estimate, or the raw GPS
         if p.gps_due():  # at any GPS rate, not only on IMU steps
-            pos, vel = p.gps.sample()
             self.gps_valid = self.params["SIM_GPS_BLOCK"] == 0
+            pos, vel = p.gps_sample(fuse=self.gps_valid)
             if self.gps_valid:
-                self.est_pos, self.est_vel = pos, vel
-            a.on_gps(t, pos, vel, valid=self.gps_valid)
+                self.gps_pos, self.gps_vel = pos, vel
+                if not fused:
+                    self.est_pos, self.est_vel = pos, vel
+            a.on_gps(t, *(p.position() if fused else (pos, vel)), valid=self.gps_valid)
             # no fix: no position estimate to publish (PX4 stops it), only the GPS status
-            fresh = SAMPLE_STREAMS["gps"] if self.gps_valid else ("GPS_RAW_INT",)
+            fresh = SAMPLE_STREAMS["gps"] if self.gps_valid and not fused else ("GPS_RAW_INT",)
         if p.imu_due():
             self.att, self.rate = p.imu.sample(p.x)
             self._update_specific_force()
             a.on_imu(t, self.att, self.rate)
             fresh = fresh + SAMPLE_STREAMS["imu"]
+            if fused and self.gps_valid:  # the estimate moves on with the IMU: its streams at their own rate
+                self.est_pos, self.est_vel = p.position()
+                fresh = fresh + SAMPLE_STREAMS["estimate"]
         self.protocol.send_due_streams(fresh)
         p.advance(a.motor_cmd)
         if p.step_index % RATE_MULT_PERIOD_STEPS == 0:
