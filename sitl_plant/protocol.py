@@ -10,8 +10,7 @@ within the link's budget (MAV_1_RATE, or half a serial line's capacity).
 `vehicle` is what the protocol reports on and acts through (sitl_plant.server.Emulator):
 its t_s, ap (the Autopilot), params, battery, the published estimates (gps_valid, est_pos,
 est_vel, att, rate, specific_force_frd), the last GPS sample (gps_pos, gps_vel), unix_at_boot,
-and apply_param(name) for a
-parameter's effect outside the autopilot (the plant, the link).
+and apply_param(name) for a parameter's effect outside the autopilot (the plant, the link).
 """
 import math
 
