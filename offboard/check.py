@@ -127,15 +127,17 @@ def _offboard_loss_lines(p):
         out.append(Line(NO_GO, "COM_OBL_RC_ACT", f"{act} ({name})", "stops the motors in the air: a companion "
                         "hiccup drops the vehicle", "set COM_OBL_RC_ACT 4 (Land) or 3 (Return)"))
     elif act in (0, 1, 2):
-        if rc_mode == 4 or rcl_act == 0:
-            why = "COM_RC_IN_MODE 4 (stick input disabled)" if rc_mode == 4 else "NAV_RCL_ACT 0 (RC loss disabled)"
-            out.append(Line(NO_GO, "COM_OBL_RC_ACT", f"{act} ({name})", f"a pilot mode with {why}: after an offboard "
-                            "loss nobody flies it and no RC-loss action takes over, the vehicle hovers on",
+        # PX4's failsafe (Failsafe::checkModeFallback): a pilot mode with the manual control
+        # lost, or never there (COM_RC_IN_MODE 4), takes NAV_RCL_ACT's action instead
+        if rcl_act == 0:
+            out.append(Line(NO_GO, "COM_OBL_RC_ACT", f"{act} ({name})", "a pilot mode with NAV_RCL_ACT 0 (RC loss "
+                            "disabled): with no pilot an offboard loss has no action of its own",
                             "set COM_OBL_RC_ACT 4 (Land)"))
         else:
-            out.append(Line(WARN, "COM_OBL_RC_ACT", f"{act} ({name})", "a pilot mode: with an RC the pilot flies it; "
-                            f"with none PX4 falls through to the RC-loss action (NAV_RCL_ACT {rcl_act})",
-                            "4 (Land) says what happens without a pilot"))
+            rcl = px4.NAV_LOSS_ACT_NAMES.get(rcl_act, f"unknown ({rcl_act})")
+            pilot = "there is no RC (COM_RC_IN_MODE 4): " if rc_mode == 4 else "with an RC the pilot flies it; with none "
+            out.append(Line(WARN, "COM_OBL_RC_ACT", f"{act} ({name})", f"a pilot mode: {pilot}PX4 falls through to the "
+                            f"RC-loss action, NAV_RCL_ACT {rcl_act} ({rcl})", "4 (Land) says what happens without a pilot"))
     else:
         out.append(Line(NO_GO, "COM_OBL_RC_ACT", str(act), "not a known offboard-loss action",
                         "set COM_OBL_RC_ACT 4 (Land)"))

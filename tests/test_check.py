@@ -65,7 +65,6 @@ def test_defaults_are_go_with_the_rc_warnings():
     ({"COM_OF_LOSS_T": 2.5}, "COM_OF_LOSS_T", "3 s after the last setpoint"),
     ({"COM_OBL_RC_ACT": 6}, "COM_OBL_RC_ACT", "drops the vehicle"),
     ({"COM_OBL_RC_ACT": 7}, "COM_OBL_RC_ACT", "drops the vehicle"),
-    ({"COM_RC_IN_MODE": 4}, "COM_OBL_RC_ACT", "COM_RC_IN_MODE 4"),
     ({"NAV_RCL_ACT": 0}, "COM_OBL_RC_ACT", "NAV_RCL_ACT 0"),
     ({"MPC_THR_HOVER": 0.97}, "MPC_THR_HOVER", "not a usable hover thrust"),
 ])
@@ -90,10 +89,18 @@ def test_rc_exception_hold_is_not_offboard():
 
 
 @pytest.mark.parametrize("params", [{"NAV_DLL_ACT": 2}, {"NAV_RCL_ACT": 6}, {"COM_OBL_RC_ACT": 5},
+                                    {"COM_OBL_RC_ACT": 0, "COM_RC_IN_MODE": 4},
                                     {"MAV_1_MODE": 0}, {"MPC_THR_HOVER": 0.5}, {"MAV_1_CONFIG": 0}])
 def test_what_matters_only_with_rc_or_gcs_or_is_measured_anyway_is_a_warning(params):
     lines = judge(with_params(**params))
     assert not no_go(lines) and statuses(lines)[next(iter(params))] == WARN
+
+
+def test_a_pilot_mode_without_rc_is_judged_by_what_px4_falls_through_to():
+    """COM_OBL_RC_ACT 0 with no RC: PX4 takes NAV_RCL_ACT's action (commander's failsafe,
+    checkModeFallback), Return at its default; the line says so."""
+    line = next(x for x in judge(with_params(COM_OBL_RC_ACT=0, COM_RC_IN_MODE=4)) if x.item == "COM_OBL_RC_ACT")
+    assert line.status == WARN and "NAV_RCL_ACT 2 (Return)" in line.note and "no RC" in line.note
 
 
 def test_stream_thresholds_depend_on_the_interface():
@@ -219,7 +226,6 @@ def test_sitl_defaults_pass(sitl, run_offboard):
 @pytest.mark.parametrize("name, value, kind, named", [
     ("COM_OF_LOSS_T", 5.0, REAL32, "COM_OF_LOSS_T"),
     ("COM_OBL_RC_ACT", 7, INT32, "COM_OBL_RC_ACT"),
-    ("COM_RC_IN_MODE", 4, INT32, "COM_OBL_RC_ACT"),
     ("NAV_RCL_ACT", 0, INT32, "COM_OBL_RC_ACT"),
     ("MAV_1_RATE", 3000, INT32, "MAV_1_RATE"),
 ])
