@@ -74,14 +74,15 @@ def test_command_with_non_numeric_parameter_is_still_acked(emu, cmd, params):
 
 
 def test_streams_at_their_intervals_on_emulator_time(emu):
-    """Two seconds of plant steps: each default stream about 2 s / its interval times."""
+    """Two seconds of plant steps: each default stream about 2 s / its interval times (an
+    interval of 0: off until asked for, never sent)."""
     for _ in range(2000):
         emu.step()
     counts = {}
     for m in emu.wire.msgs:
         counts[m.get_type()] = counts.get(m.get_type(), 0) + 1
     for name, interval in DEFAULT_INTERVALS.items():
-        expected = 2.0 / interval
+        expected = 2.0 / interval if interval else 0.0
         assert abs(counts.get(name, 0) - expected) <= max(1.0, 0.05 * expected), (name, counts.get(name), expected)
 
 

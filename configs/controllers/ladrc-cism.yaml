@@ -1,8 +1,8 @@
 controller: ladrc-cism
 origin: 'offboard tune --robust: cma (seed 1), population 16 x 40 iterations, cvar 0.25 of the tracking
-  cost over 8 draws of paper-lissajous (draw seed 1; arm_length_m, delay_error_s, gps_delay_s, gust_max_m_s,
+  cost over 16 draws of paper-lissajous (draw seed 1; arm_length_m, delay_error_s, gps_delay_s, gust_max_m_s,
   inertia_scale, mass_scale, motor_time_constant_s, gps_rate_hz), 10 s flights, tuning seeds [101], from
-  configs/controllers/nominal/ladrc-cism.yaml; risk 0.6138 -> 0.2724'
+  configs/controllers/nominal/ladrc-cism.yaml; risk 0.4554 -> 0.1934'
 description: >
   disturbance_bound_rad_s2 is the stated bound on CISM's lumped disturbance Delta (eq. 34,
   the angular acceleration the model leaves undone), checked against eq. (39), k >= 1.5 +
@@ -14,35 +14,35 @@ reference_feedforward: true
 leso_velocity_aided: true
 position:
   x:
-    omega_o_rad_s: 3.4259
-    omega_c_rad_s: 2.2647
+    omega_o_rad_s: 3.3
+    omega_c_rad_s: 2.607
     b0: 1.0
   y:
-    omega_o_rad_s: 3.4259
-    omega_c_rad_s: 2.2647
+    omega_o_rad_s: 3.3
+    omega_c_rad_s: 2.607
     b0: 1.0
   z:
-    omega_o_rad_s: 6.8891
-    omega_c_rad_s: 3.1841
+    omega_o_rad_s: 11.562
+    omega_c_rad_s: 2.386
     b0: 1.0
 attitude:
   roll:
-    k0: 5.7257
-    k1: 45.325
-    k: 191.45
-    mu: 20.631
+    k0: 5.6671
+    k1: 59.6
+    k: 143.51
+    mu: 13.074
     disturbance_bound_rad_s2: 75.0
   pitch:
-    k0: 5.7257
-    k1: 45.325
-    k: 191.45
-    mu: 20.631
+    k0: 5.6671
+    k1: 59.6
+    k: 143.51
+    mu: 13.074
     disturbance_bound_rad_s2: 75.0
   yaw:
-    k0: 2.5949
-    k1: 1.1163
-    k: 33.997
-    mu: 4.1091
+    k0: 2.3132
+    k1: 2.3931
+    k: 10.323
+    mu: 2.2195
     disturbance_bound_rad_s2: 6.0
 limits:
   tilt_max_rad: 0.6

@@ -1,35 +1,35 @@
 controller: ladrc
 origin: 'offboard tune --robust: cma (seed 1), population 16 x 40 iterations, cvar 0.25 of the tracking
-  cost over 8 draws of paper-lissajous (draw seed 1; arm_length_m, delay_error_s, gps_delay_s, gust_max_m_s,
+  cost over 16 draws of paper-lissajous (draw seed 1; arm_length_m, delay_error_s, gps_delay_s, gust_max_m_s,
   inertia_scale, mass_scale, motor_time_constant_s, gps_rate_hz), 10 s flights, tuning seeds [101], from
-  configs/controllers/nominal/ladrc.yaml; risk 100 -> 0.4071'
+  configs/controllers/nominal/ladrc.yaml; risk 51.22 -> 0.2813'
 reference_feedforward: true
 leso_velocity_aided: true
 position:
   x:
-    omega_o_rad_s: 2.293
-    omega_c_rad_s: 1.4592
+    omega_o_rad_s: 5.0011
+    omega_c_rad_s: 1.305
     b0: 1.0
   y:
-    omega_o_rad_s: 2.293
-    omega_c_rad_s: 1.4592
+    omega_o_rad_s: 5.0011
+    omega_c_rad_s: 1.305
     b0: 1.0
   z:
-    omega_o_rad_s: 6.1602
-    omega_c_rad_s: 3.1108
+    omega_o_rad_s: 9.8804
+    omega_c_rad_s: 2.5541
     b0: 1.0
 attitude:
   roll:
-    omega_o_rad_s: 6.9066
-    omega_c_rad_s: 182.97
+    omega_o_rad_s: 2.313
+    omega_c_rad_s: 61.037
     b0: 1.0
   pitch:
-    omega_o_rad_s: 6.9066
-    omega_c_rad_s: 182.97
+    omega_o_rad_s: 2.313
+    omega_c_rad_s: 61.037
     b0: 1.0
   yaw:
-    omega_o_rad_s: 1.0356
-    omega_c_rad_s: 0.21783
+    omega_o_rad_s: 3.9133
+    omega_c_rad_s: 1.0847
     b0: 1.0
 limits:
   tilt_max_rad: 0.6

@@ -1,41 +1,41 @@
 controller: pid
 origin: 'offboard tune --robust: cma (seed 1), population 16 x 40 iterations, cvar 0.25 of the tracking
-  cost over 8 draws of paper-lissajous (draw seed 1; arm_length_m, delay_error_s, gps_delay_s, gust_max_m_s,
+  cost over 16 draws of paper-lissajous (draw seed 1; arm_length_m, delay_error_s, gps_delay_s, gust_max_m_s,
   inertia_scale, mass_scale, motor_time_constant_s, gps_rate_hz), 10 s flights, tuning seeds [101], from
-  configs/controllers/nominal/pid.yaml; risk 0.8667 -> 0.1801'
+  configs/controllers/nominal/pid.yaml; risk 0.6362 -> 0.2006'
 reference_feedforward: true
 position:
   x:
-    kp_pos: 2.6307
-    kp_vel: 4.7339
-    ki_vel: 0.23316
-    kd_vel: 0.14079
+    kp_pos: 1.9667
+    kp_vel: 5.2957
+    ki_vel: 0.55629
+    kd_vel: 0.039684
   y:
-    kp_pos: 2.6307
-    kp_vel: 4.7339
-    ki_vel: 0.23316
-    kd_vel: 0.14079
+    kp_pos: 1.9667
+    kp_vel: 5.2957
+    ki_vel: 0.55629
+    kd_vel: 0.039684
   z:
-    kp_pos: 2.081
-    kp_vel: 10.992
-    ki_vel: 10.352
-    kd_vel: 0.056284
+    kp_pos: 1.6152
+    kp_vel: 8.1718
+    ki_vel: 8.8138
+    kd_vel: 0.0011498
 attitude:
   roll:
-    kp_att: 8.4209
-    kp_rate: 68.836
-    ki_rate: 8.8503
-    kd_rate: 0.073432
+    kp_att: 11.504
+    kp_rate: 57.435
+    ki_rate: 15.92
+    kd_rate: 0.014783
   pitch:
-    kp_att: 8.4209
-    kp_rate: 68.836
-    ki_rate: 8.8503
-    kd_rate: 0.073432
+    kp_att: 11.504
+    kp_rate: 57.435
+    ki_rate: 15.92
+    kd_rate: 0.014783
   yaw:
-    kp_att: 6.7611
-    kp_rate: 1.1806
-    ki_rate: 0.1178
-    kd_rate: 0.0001255
+    kp_att: 5.1086
+    kp_rate: 16.759
+    ki_rate: 8.1834
+    kd_rate: 0.00023337
 limits:
   tilt_max_rad: 0.6
   speed_max_m_s: 5.0

@@ -17,9 +17,9 @@ plant_overrides: {}
 tuning:            # `offboard tune --robust`: the tracking cost's risk over draws of what a real X450 may differ in
   seeds: [101]               # every candidate flies each draw on each seed
   robust:
-    draws: 8                 # draw 0 is this scenario; 7 more from the ranges
+    draws: 16                # draw 0 is this scenario; 15 more from the ranges (8 fitted the draws)
     seed: 1                  # the draws' own seed: the same draws for every controller
-    risk: cvar               # the mean of the worst quarter of the draws (2 of 8)
+    risk: cvar               # the mean of the worst quarter of the draws (4 of 16)
     cvar_share: 0.25
     duration_s: 10           # half the Lissajous per flight
     gps_rate_hz: [10, 20, 50]
