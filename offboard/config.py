@@ -12,6 +12,7 @@ from typing import Tuple
 import yaml
 
 from offboard.laws import CISM_RHO, GRAVITY_M_S2, cism_switching_gain
+from offboard.px4 import CASCADE_PARAMS
 
 
 def _shipped_configs():
@@ -173,11 +174,17 @@ def roll_pitch_lever(thrust_coeff, arm_length_m):
 
 
 def torque_max_nm(thrust_coeff, arm_length_m, moment_coeff, motor_max_rad_s):
-    """The torque of one normalized unit (roll, pitch, yaw) [N m]: one motor pair's at full
-    speed, k_t L sqrt(1/2) w_max^2 and k_m w_max^2 (PX4's torque setpoints are scaled so)."""
+    """The torque of one normalized unit (roll, pitch, yaw) [N m], as PX4's control
+    allocation makes it on a square X with thrust linear in the command: its normalized
+    mix (ControlAllocationPseudoInverse::normalizeControlAllocationMatrix) moves each motor
+    by sqrt(1/2) of its range per unit of roll or pitch and by all of it per unit of yaw, so
+    a unit is 4 sqrt(1/2) k_t w_max^2 L sqrt(1/2) = 2 k_t L w_max^2 and 4 k_m w_max^2. PX4's
+    rate gains and its torque setpoints are in these units. (More than the motors can give:
+    two motors full and two off make half of it.)"""
     speed2 = motor_max_rad_s * motor_max_rad_s
     lever = roll_pitch_lever(thrust_coeff, arm_length_m)
-    return (lever * speed2, lever * speed2, moment_coeff * speed2)
+    roll_pitch = 4.0 * SQRT_HALF * lever * speed2
+    return (roll_pitch, roll_pitch, 4.0 * moment_coeff * speed2)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -192,6 +199,9 @@ class VehicleConfig:
     motor_max_rad_s: float
     motor_min_rad_s: float
     motor_time_constant_s: float
+    # its autopilot's parameters where they differ from PX4's defaults, as a PX4 airframe
+    # file sets them: ((name, value), ...), names of offboard.px4.CASCADE_PARAMS
+    autopilot_params: Tuple[Tuple[str, float], ...] = ()
 
     @property
     def thrust_max_n(self):
@@ -240,12 +250,24 @@ def _vehicle_from(r, name):
     return cfg
 
 
+def _autopilot_params(r):
+    """autopilot_params: {PX4 name: value}, each a parameter of the onboard cascade within
+    its bounds (offboard.px4.CASCADE_PARAMS)."""
+    a = r.sub("autopilot_params", {})
+    unknown = sorted(set(a.data) - set(CASCADE_PARAMS))
+    if unknown:
+        raise ConfigError(f"{r.path}: unknown key 'autopilot_params.{unknown[0]}' (not a parameter of the "
+                          f"onboard cascade; known: offboard.px4.CASCADE_PARAMS)")
+    return tuple((name, a.number(name, lo=CASCADE_PARAMS[name][1], hi=CASCADE_PARAMS[name][2]))
+                 for name in a.data)
+
+
 def load_vehicle(name_or_path):
     path = resolve("vehicles", name_or_path)
     r = _Reader(_read_yaml(path), path)
     r.raw("description", "")
     r.raw("assumptions", None)
-    cfg = _vehicle_from(r, path.stem)
+    cfg = dataclasses.replace(_vehicle_from(r, path.stem), autopilot_params=_autopilot_params(r))
     r.done()
     return cfg
 

@@ -381,7 +381,8 @@ class CascadeController:
         ff = cfg.reference_feedforward
         if cfg.name == "pid":
             self.position = PidPosition(cfg.position, ff, lim.speed_max_m_s)
-            self.attitude = PidAttitude(cfg.attitude, attitude_dt_s, lim.rate_max_rad_s)
+            # no attitude gains: the position loop alone (an autopilot flies its own attitude law)
+            self.attitude = None if cfg.attitude is None else PidAttitude(cfg.attitude, attitude_dt_s, lim.rate_max_rad_s)
         else:
             self.position = LadrcPosition(cfg.position, ff, cfg.leso_velocity_aided)
             if cfg.name == "ladrc-cism":
@@ -393,11 +394,14 @@ class CascadeController:
 
     def reset(self, pos, vel, att):
         """Bumpless start in hover at the current state (observers at the first measurement)."""
-        gains = [v for loop in (self.cfg.position, self.cfg.attitude) for g in loop.values() for v in g.values()]
-        self.m = self.position.m = self.attitude.m = ops.math_for([*pos, *vel, *att, *gains])
+        loops = [loop for loop in (self.cfg.position, self.cfg.attitude) if loop is not None]
+        gains = [v for loop in loops for g in loop.values() for v in g.values()]
+        self.m = self.position.m = ops.math_for([*pos, *vel, *att, *gains])
         zero = 0.0 * pos[0]
         self.position.reset(pos, vel, (zero, zero, zero))
-        self.attitude.reset(pos[0])
+        if self.attitude is not None:
+            self.attitude.m = self.m
+            self.attitude.reset(pos[0])
         self.thrust_scale = 1.0 + zero
         self.target = AttitudeTarget(att[0], att[1], att[2], self.model.mass_kg * laws.GRAVITY_M_S2 + zero)
         self._position_target = AttitudeTarget(att[0], att[1], att[2], self.target.thrust_n)
@@ -491,7 +495,7 @@ class CascadeController:
 
     def internals(self):
         out = self.position.internals()
-        out.update(self.attitude.internals())
+        out.update(self.attitude.internals() if self.attitude is not None else {})
         out["thrust_scale"] = self.thrust_scale
         return out
 

@@ -156,6 +156,18 @@ def quat_rotate(q: Quat, v: Vec3) -> Vec3:
     )
 
 
+def quat_from_two_vectors(src: Vec3, dst: Vec3) -> Quat:
+    """The shortest rotation taking the direction of src to that of dst (PX4's
+    Quaternion(src, dst)); None when they are opposite (no unique shortest rotation)."""
+    sx, sy, sz = src
+    dx, dy, dz = dst
+    cx, cy, cz = sy * dz - sz * dy, sz * dx - sx * dz, sx * dy - sy * dx
+    w = sx * dx + sy * dy + sz * dz + math.sqrt((sx * sx + sy * sy + sz * sz) * (dx * dx + dy * dy + dz * dz))
+    if w < 1e-9:
+        return None
+    return quat_normalize((w, cx, cy, cz))
+
+
 def _canonical(q: Quat) -> Quat:
     """Normalise and choose the sign with w >= 0."""
     q = quat_normalize(q)

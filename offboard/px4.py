@@ -128,3 +128,48 @@ COM_RC_IN_MODE_NAMES = {0: "RC only", 1: "joystick only", 2: "RC and joystick wi
 MAV_MODE_NAMES = {0: "normal", 1: "custom", 2: "onboard", 3: "OSD", 4: "magic", 5: "config", 7: "minimal",
                   8: "external vision", 10: "gimbal", 11: "onboard low bandwidth", 13: "low bandwidth"}  # MAV_n_MODE
 RCL_EXCEPT_MISSION, RCL_EXCEPT_HOLD, RCL_EXCEPT_OFFBOARD = 1, 2, 4   # COM_RCL_EXCEPT bits
+
+
+# ----------------------------------------------------------------------------- the multicopter cascade
+
+# PX4's parameters of its multicopter controllers, as PX4 names and means them, with PX4's
+# defaults (PX4-Autopilot main of 2026-03, 02e73e3b6f: mc_att_control_params.c,
+# mc_rate_control_params.c, multicopter_position_control_*_params.c, imu_gyro_parameters.c);
+# the bounds are PX4's or wider (PX4 does not enforce its own; the emulator clamps to these).
+# The emulator's onboard cascade flies them (sitl_plant.multicopter); a vehicle YAML overrides
+# them as a PX4 airframe file does (autopilot_params). name: (default, min, max, meaning).
+# The rate gains act on normalized torque, as PX4's: a unit of it is the vehicle's
+# torque per normalized unit (offboard.config.torque_max_nm, PX4's control allocation).
+CASCADE_PARAMS = {
+    "MC_ROLL_P": (4.0, 0.0, 30.0, "roll attitude gain [rad/s per rad]"),
+    "MC_PITCH_P": (4.0, 0.0, 30.0, "pitch attitude gain [rad/s per rad]"),
+    "MC_YAW_P": (2.8, 0.0, 10.0, "yaw attitude gain [rad/s per rad]"),
+    "MC_YAW_WEIGHT": (0.4, 0.0, 1.0, "yaw's weight in the attitude error (roll and pitch first)"),
+    "MC_ROLLRATE_MAX": (220.0, 0.0, 1800.0, "roll rate limit [deg/s]"),
+    "MC_PITCHRATE_MAX": (220.0, 0.0, 1800.0, "pitch rate limit [deg/s]"),
+    "MC_YAWRATE_MAX": (200.0, 0.0, 1800.0, "yaw rate limit [deg/s]"),
+    **{f"MC_{axis}RATE_{k}": (default, 0.0, hi, f"{axis.lower()} rate {meaning}")
+       for axis, p, i, d in (("ROLL", 0.15, 0.2, 0.003), ("PITCH", 0.15, 0.2, 0.003), ("YAW", 0.2, 0.1, 0.0))
+       for k, default, hi, meaning in (
+           ("P", p, 1.0, "P gain [normalized torque per rad/s]"),
+           ("I", i, 1.0, "I gain [normalized torque per rad]"),
+           ("D", d, 0.1, "D gain [normalized torque per rad/s^2]"),
+           ("FF", 0.0, 1.0, "feedforward [normalized torque per rad/s]"),
+           ("K", 1.0, 5.0, "controller gain K, multiplies P, I and D"))},
+    "MC_RR_INT_LIM": (0.3, 0.0, 1.0, "roll rate integrator limit [normalized torque]"),
+    "MC_PR_INT_LIM": (0.3, 0.0, 1.0, "pitch rate integrator limit [normalized torque]"),
+    "MC_YR_INT_LIM": (0.3, 0.0, 1.0, "yaw rate integrator limit [normalized torque]"),
+    "MC_YAW_TQ_CUTOFF": (2.0, 0.0, 10.0, "yaw torque low-pass cutoff [Hz], 0: none"),
+    "IMU_GYRO_CUTOFF": (40.0, 0.0, 1000.0, "gyro low-pass cutoff [Hz] (2nd order), 0: none"),
+    "IMU_DGYRO_CUTOFF": (20.0, 0.0, 1000.0, "gyro derivative (D term) low-pass cutoff [Hz], 0: none"),
+    "MPC_XY_P": (0.95, 0.0, 5.0, "horizontal position gain [m/s per m]"),
+    "MPC_Z_P": (1.0, 0.0, 5.0, "vertical position gain [m/s per m]"),
+    "MPC_XY_VEL_P_ACC": (1.8, 0.1, 20.0, "horizontal velocity P [m/s^2 per m/s]"),
+    "MPC_XY_VEL_I_ACC": (0.4, 0.0, 60.0, "horizontal velocity I [m/s^2 per m]"),
+    "MPC_XY_VEL_D_ACC": (0.2, 0.0, 2.0, "horizontal velocity D [m/s^2 per m/s^2]"),
+    "MPC_Z_VEL_P_ACC": (4.0, 0.1, 20.0, "vertical velocity P [m/s^2 per m/s]"),
+    "MPC_Z_VEL_I_ACC": (2.0, 0.0, 10.0, "vertical velocity I [m/s^2 per m]"),
+    "MPC_Z_VEL_D_ACC": (0.0, 0.0, 2.0, "vertical velocity D [m/s^2 per m/s^2]"),
+    "MPC_XY_VEL_MAX": (12.0, 0.0, 20.0, "velocity setpoint limit [m/s] (the emulator: every axis)"),
+    "MPC_TILTMAX_AIR": (45.0, 20.0, 89.0, "tilt limit in flight [deg]"),
+}

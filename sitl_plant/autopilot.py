@@ -4,20 +4,23 @@ feeds it sensor samples, setpoints and commands with the emulator's time t [s].
 
 Frames inside: ENU world, FLU body (the server converts MAVLink's NED/FRD at the edge).
 
-Onboard control is PX4's cascade, the project's `pid` controller (configs/controllers/nominal/pid.yaml):
-position P -> velocity PID -> thrust/attitude -> attitude P -> rate PID -> torque -> mixer.
+Onboard control is PX4's cascade in PX4's parameters (offboard.px4.CASCADE_PARAMS, PX4's
+defaults unless the vehicle's autopilot_params say otherwise, as an airframe file does):
+position P -> velocity PID -> thrust/attitude (PX4's PositionControl, the `pid` law's
+PidPosition, MPC_*) -> attitude P -> rate PID -> normalized torque (PX4's AttitudeControl
+and RateControl, sitl_plant.multicopter, MC_*) -> torque -> mixer.
 Normalized thrust t in [0, 1] makes t * T_max of force (T_max = 4 k_t w_max^2: the motors'
 thrust is taken as linear in the command, as PX4's THR_MDL_FAC makes it); the autopilot's
 own thrust demand is normalized with MPC_THR_HOVER, so a wrong MPC_THR_HOVER mis-scales it
-as on PX4 (its integrators then make up the difference). Normalized torques in [-1, 1] are
-scaled by the torque of one motor pair at full speed: k_t L sqrt(1/2) w_max^2 (roll,
-pitch) and k_m w_max^2 (yaw).
+as on PX4 (its integrators then make up the difference). Normalized torques (the rate
+loop's, and torque setpoints) are scaled by the torque of one normalized unit of PX4's
+control allocation (offboard.config.torque_max_nm).
 """
 import math
 
-from offboard.config import CONFIG_ROOT, load_controller
+from offboard.config import ControllerConfig, Limits
 from offboard.controllers import AttitudeTarget, Reference, make_controller
-from sitl_plant import failsafe, physics
+from sitl_plant import failsafe, multicopter, physics
 
 MAV_RESULT_ACCEPTED, MAV_RESULT_TEMPORARILY_REJECTED, MAV_RESULT_DENIED, MAV_RESULT_UNSUPPORTED, \
     MAV_RESULT_FAILED = 0, 1, 2, 3, 4
@@ -45,20 +48,39 @@ class Setpoint:
             setattr(self, k, v)
 
 
+# PX4's position-loop parameters -> (axes, field of the pid law's PidPosition)
+POSITION_GAIN_PARAMS = {
+    "MPC_XY_P": (("x", "y"), "kp_pos"), "MPC_Z_P": (("z",), "kp_pos"),
+    **{f"MPC_{name}_VEL_{k}_ACC": (axes, f"k{k.lower()}_vel")
+       for name, axes in (("XY", ("x", "y")), ("Z", ("z",))) for k in ("P", "I", "D")},
+}
+
+
+def position_loop_config(params):
+    """PX4's position loop as the `pid` law's config: MPC_* in the law's own units (PX4's
+    PositionControl works in m/s^2 per m/s too); no attitude law (the autopilot flies PX4's)."""
+    position = {axis: {} for axis in ("x", "y", "z")}
+    for name, (axes, field) in POSITION_GAIN_PARAMS.items():
+        for axis in axes:
+            position[axis][field] = params[name]
+    limits = Limits(tilt_max_rad=math.radians(params["MPC_TILTMAX_AIR"]), speed_max_m_s=params["MPC_XY_VEL_MAX"],
+                    rate_max_rad_s=math.radians(params["MC_ROLLRATE_MAX"]), ang_accel_max_rad_s2=(math.inf,) * 3)
+    return ControllerConfig(name="pid", path="", reference_feedforward=True, leso_velocity_aided=False,
+                            position=position, attitude=None, limits=limits, origin="PX4's MPC_* parameters")
+
+
 class Autopilot:
-    def __init__(self, vehicle_cfg, params, gps_dt_s, imu_dt_s, controller=None, gps_delay_s=0.0):
+    def __init__(self, vehicle_cfg, params, gps_dt_s, imu_dt_s, gps_delay_s=0.0):
         self.model = physics.vehicle_model(vehicle_cfg)
         self.params = params
         self.gps_dt_s, self.imu_dt_s = gps_dt_s, imu_dt_s
         # PX4's EKF2 fuses the GPS at its delay and predicts to now for its own controllers:
         # the onboard cascade compensates the same known delay (EKF2_GPS_DELAY)
-        # the onboard cascade keeps the PID gains it was set up with (the nominal-tuned set),
-        # whatever the companion's shipped gains become
-        controller = controller or str(CONFIG_ROOT / "controllers" / "nominal" / "pid.yaml")
-        self.ctrl = make_controller(load_controller(controller), vehicle_cfg, gps_dt_s, imu_dt_s, gps_delay_s)
+        self.ctrl = make_controller(position_loop_config(params), vehicle_cfg, gps_dt_s, imu_dt_s, gps_delay_s)
+        self.attitude_rate = multicopter.AttitudeRateControl(multicopter.AttitudeRateGains(params), imu_dt_s)
         self.thrust_max_n = vehicle_cfg.thrust_max_n
         self.weight_n = vehicle_cfg.hover_thrust_n
-        self.torque_max = vehicle_cfg.torque_max_nm  # the torque of one normalized unit
+        self.torque_max = vehicle_cfg.torque_max_nm  # the torque of one normalized unit (PX4's allocation)
         self.mode = "POSCTL"
         self.armed = False
         self.landed = True
@@ -126,6 +148,7 @@ class Autopilot:
         self.armed = True
         self.landed_since_s = t
         self._controller_fresh = True
+        self.attitude_rate.reset()  # PX4 holds its rate integrators at zero while disarmed
         self.say(SEVERITY_INFO, "Armed")
 
     def _disarm(self, why):
@@ -246,15 +269,15 @@ class Autopilot:
                 self.ctrl.reset(self.pos or (0.0, 0.0, 0.0), self.vel or (0.0, 0.0, 0.0), att)
                 self._controller_fresh = False
             if sp.kind == "torque":
-                torque = tuple(n * tm for n, tm in zip(sp.torque_norm, self.torque_max))
+                torque_norm = sp.torque_norm
             elif sp.kind == "rates":
-                lim = self.ctrl.attitude.rate_max  # as PX4's MC_*RATE_MAX
-                torque = self.ctrl.update_rates(tuple(min(max(r, -lim), lim) for r in sp.rates), rate)
+                rate_max = self.attitude_rate.g.rate_max  # as PX4's MC_*RATE_MAX
+                rate_sp = tuple(min(max(r, -lim), lim) for r, lim in zip(sp.rates, rate_max))
+                torque_norm = self.attitude_rate.torque(rate_sp, rate, self.landed)
             else:
                 self.ctrl.set_target(AttitudeTarget(sp.roll, sp.pitch, sp.yaw, thrust_n))
-                rate_sp = list(self.ctrl.attitude.rate_setpoint(att, self.ctrl.target))
-                rate_sp[2] += sp.yaw_rate_ff
-                torque = self.ctrl.update_rates(rate_sp, rate)
+                rate_sp = self.attitude_rate.rate_setpoint(att, (sp.roll, sp.pitch, sp.yaw), sp.yaw_rate_ff)
+                torque_norm = self.attitude_rate.torque(rate_sp, rate, self.landed)
         elif self.landed and self.mode != "AUTO.TAKEOFF" and not (sp is not None and sp.kind == "position"):
             self._controller_fresh = True
             self.motor_cmd = idle
@@ -263,13 +286,35 @@ class Autopilot:
             self.motor_cmd = idle if self.landed else self.motor_cmd
             return self.motor_cmd
         else:
-            torque = self.ctrl.update_attitude(att, rate, t)
-            thrust_n = self.ctrl.target.thrust_n
+            self.ctrl.observe_attitude(att, t)  # the position loop's prediction follows the tilt flown
+            target = self.ctrl.target
+            rate_sp = self.attitude_rate.rate_setpoint(att, (target.roll, target.pitch, target.yaw))
+            torque_norm = self.attitude_rate.torque(rate_sp, rate, self.landed)
+            thrust_n = target.thrust_n
+        torque = tuple(n * unit for n, unit in zip(torque_norm, self.torque_max))
         self.motor_cmd = physics.mix(thrust_n, torque[0], torque[1], torque[2], m)
         if not all(map(math.isfinite, self.motor_cmd)):
             self.motor_cmd = idle  # never let a NaN reach the motors
             self._controller_fresh = True  # and start the loops again from the state
+            self.attitude_rate.reset()
+            return self.motor_cmd
+        _, *allocated = physics.wrench_from_motor_speeds(*self.motor_cmd, m)
+        self.attitude_rate.allocated(tuple((d - a) / unit for d, a, unit in zip(torque, allocated, self.torque_max)))
         return self.motor_cmd
+
+    def cascade_params_changed(self, name):
+        """A parameter of the onboard cascade was set: its loops fly the new value from now on."""
+        if name in multicopter.ATTITUDE_RATE_PARAMS:
+            self.attitude_rate.set_gains(multicopter.AttitudeRateGains(self.params))
+        elif name in POSITION_GAIN_PARAMS:
+            axes, field = POSITION_GAIN_PARAMS[name]
+            for axis in axes:  # the law holds these dicts
+                self.ctrl.cfg.position[axis][field] = self.params[name]
+        elif name == "MPC_TILTMAX_AIR":
+            self.ctrl.tilt_max_rad = math.radians(self.params[name])
+            self.ctrl.tan_tilt_max = math.tan(self.ctrl.tilt_max_rad)
+        elif name == "MPC_XY_VEL_MAX":
+            self.ctrl.position.speed_max = self.params[name]
 
     # ------------------------------------------------------------------ time
 

@@ -404,11 +404,8 @@ class Protocol:
     def apply_param(self, name):
         """A parameter's effect: the onboard gains and the stream budget here, the rest
         (the plant, the link) by the vehicle."""
-        v = self.params[name]
-        if name in px4.GAIN_PARAMS:  # the laws hold these dicts: the change is live
-            loop, axes, field = px4.GAIN_PARAMS[name]
-            for axis in axes:
-                getattr(self.ap.ctrl.cfg, loop)[axis][field] = v
+        if name in px4.CASCADE_PARAMS:  # the onboard loops fly the new value at once
+            self.ap.cascade_params_changed(name)
         if name == "MAV_1_RATE":
             self.update_rate_mult()
         self.vehicle.apply_param(name)

@@ -6,7 +6,7 @@ set them unchanged; emulator-only parameters start with SIM_.
 """
 import math
 
-from offboard.px4 import (FLAG_AUTO_ENABLED, FLAG_CUSTOM_MODE_ENABLED, FLAG_GUIDED_ENABLED,
+from offboard.px4 import (CASCADE_PARAMS, FLAG_AUTO_ENABLED, FLAG_CUSTOM_MODE_ENABLED, FLAG_GUIDED_ENABLED,
                           FLAG_MANUAL_INPUT_ENABLED, FLAG_SAFETY_ARMED, FLAG_STABILIZE_ENABLED, MAIN_AUTO,
                           PARAM_INT32, PARAM_REAL32, SUB_AUTO_LOITER, mode_code, param_from_wire, param_to_wire)
 from offboard.px4 import custom_mode as _custom_mode
@@ -106,25 +106,13 @@ def param_table(hover_thrust, scenario):
     ]
 
 
-# The onboard cascade's gains under PX4's names: name -> (loop, axes, field). Units are the
-# project's pid law's: the rate gains act on angular acceleration [rad/s^2 per rad/s], not on
-# PX4's normalized torque, so their values are not PX4's.
-GAIN_PARAMS = {
-    "MC_ROLL_P": ("attitude", ("roll",), "kp_att"), "MC_PITCH_P": ("attitude", ("pitch",), "kp_att"),
-    "MC_YAW_P": ("attitude", ("yaw",), "kp_att"),
-    **{f"MC_{axis.upper()}RATE_{k}": ("attitude", (axis,), f"k{k.lower()}_rate")
-       for axis in ("roll", "pitch", "yaw") for k in ("P", "I", "D")},
-    "MPC_XY_P": ("position", ("x", "y"), "kp_pos"), "MPC_Z_P": ("position", ("z",), "kp_pos"),
-    **{f"MPC_{name}_VEL_{k}_ACC": ("position", axes, f"k{k.lower()}_vel")
-       for name, axes in (("XY", ("x", "y")), ("Z", ("z",))) for k in ("P", "I", "D")},
-}
-
-
-def gain_param_table(controller_cfg):
-    """Parameters for the onboard controller's gains, with their current values."""
-    return [Param(name, REAL32, float(getattr(controller_cfg, loop)[axes[0]][field]), 0.0, 1000.0,
-                  f"onboard {loop} gain {field} ({'/'.join(axes)}), the pid law's units")
-            for name, (loop, axes, field) in GAIN_PARAMS.items()]
+def cascade_param_table(autopilot_params):
+    """The onboard cascade's parameters (offboard.px4.CASCADE_PARAMS), PX4's names, units and
+    defaults, with the vehicle's autopilot_params ((name, value), ...) as its defaults instead,
+    as a PX4 airframe file's `param set-default` does."""
+    overrides = dict(autopilot_params)
+    return [Param(name, REAL32, float(overrides.get(name, default)), lo, hi, doc)
+            for name, (default, lo, hi, doc) in CASCADE_PARAMS.items()]
 
 
 class Params:
@@ -132,13 +120,6 @@ class Params:
         self.table = list(table)
         self.index = {p.name: i for i, p in enumerate(table)}
         self.values = {p.name: p.default for p in table}
-
-    def extend(self, table):
-        """More parameters, at the end of the list (indices of the others unchanged)."""
-        for p in table:
-            self.index[p.name] = len(self.table)
-            self.table.append(p)
-            self.values[p.name] = p.default
 
     def __getitem__(self, name):
         return self.values[name]

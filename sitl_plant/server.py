@@ -69,13 +69,13 @@ class Emulator:
         self.plant = Plant(scenario, plant_model, scenario.wind.seed, PLANT_DT_S, x0, ground=True)
         gps_dt = self.plant.gps.period_steps * PLANT_DT_S
         imu_dt = self.plant.imu.period_steps * PLANT_DT_S
-        self.params = px4.Params(px4.param_table(scenario.vehicle.hover_thrust, scenario))
+        self.params = px4.Params(px4.param_table(scenario.vehicle.hover_thrust, scenario)
+                                 + px4.cascade_param_table(scenario.vehicle.autopilot_params))
         # PX4's own controllers fly EKF2's output, predicted to now; on the raw GPS they
         # compensate its known delay (as EKF2_GPS_DELAY)
         fused = self.plant.estimate is not None
         self.ap = Autopilot(scenario.vehicle, self.params, gps_dt, imu_dt,
                             gps_delay_s=0.0 if fused else scenario.gps.delay_s)
-        self.params.extend(px4.gain_param_table(self.ap.ctrl.cfg))  # the onboard gains, by PX4's names
         self.params.values["SIM_LOSS_PCT"] = float(loss_pct)
         self.params.values["SIM_LATENCY_MS"] = float(latency_ms)
         self.signing = signing_key is not None

@@ -301,11 +301,14 @@ def test_vehicle_derived_quantities_are_the_ones_everybody_uses():
     assert v.thrust_min_n == 4.0 * v.thrust_coeff * v.motor_min_rad_s ** 2
     assert v.hover_thrust_n == v.mass_kg * 9.80665
     assert round(v.hover_thrust, 3) == 0.393  # the X450's MPC_THR_HOVER
-    roll = math.sqrt(0.5) * v.thrust_coeff * v.arm_length_m * w ** 2
-    assert v.torque_max_nm == (roll, roll, v.moment_coeff * w ** 2)
+    # PX4's control allocation on a square X: a unit of roll moves each motor by sqrt(1/2) of
+    # its range, a unit of yaw by all of it; each motor's lever about roll is L sqrt(1/2)
+    roll = 4 * math.sqrt(0.5) * v.thrust_coeff * w ** 2 * v.arm_length_m * math.sqrt(0.5)
+    assert v.torque_max_nm == pytest.approx((roll, roll, 4 * v.moment_coeff * w ** 2), rel=1e-12)
     m = physics.vehicle_model(v)
     assert (m.thrust_max_n, m.thrust_min_n, m.hover_thrust_n) == (v.thrust_max_n, v.thrust_min_n, v.hover_thrust_n)
-    assert (m.lever * m.speed2_max, m.moment_coeff * m.speed2_max) == v.torque_max_nm[1:]
+    half = physics.mix(v.thrust_max_n / 2, 0.1 * roll, 0.0, 0.0, m)  # a tenth of a unit at half thrust
+    assert [s * s / m.speed2_max for s in half] == pytest.approx([0.5 + d * 0.1 * math.sqrt(0.5) for d in (1, -1, -1, 1)])
     knowledge = ModelKnowledge(v)  # the controller's own derivation (offboard/controllers.py)
     assert knowledge.thrust_max_n == v.thrust_max_n
     emu = Emulator(load_scenario("paper-lissajous"), out=_Sink())

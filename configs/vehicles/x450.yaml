@@ -10,6 +10,39 @@ drag_coeff: [0.05, 0.05, 0.08]
 motor_max_rad_s: 750.0
 motor_min_rad_s: 100.0
 motor_time_constant_s: 0.03
+# The onboard PX4's parameters for this airframe (PX4's names and units; the rest PX4's
+# defaults): the emulator's nominal-tuned `pid` gains (configs/controllers/nominal/pid.yaml),
+# converted to PX4's units. A rate gain in rad/s^2 per rad/s is PX4's times the torque of one
+# normalized unit over the inertia, so MC_ROLLRATE_P = kp_rate I_xx / (2 k_t L w_max^2) =
+# kp_rate x 0.0211 / 11.914 and MC_YAWRATE_P = kp_rate I_zz / (4 k_m w_max^2) = kp_rate x
+# 0.0366 / 0.6262 (offboard.config.torque_max_nm); I and D alike. The attitude and position
+# gains are in PX4's units already.
+autopilot_params:
+  MC_ROLL_P: 16.175         # kp_att
+  MC_PITCH_P: 16.175
+  MC_YAW_P: 1.717
+  MC_ROLLRATE_P: 0.06094    # kp_rate 34.41
+  MC_ROLLRATE_I: 0.01288    # ki_rate 7.2728
+  MC_ROLLRATE_D: 0.000214   # kd_rate 0.12076
+  MC_PITCHRATE_P: 0.06094
+  MC_PITCHRATE_I: 0.01288
+  MC_PITCHRATE_D: 0.000214
+  MC_YAWRATE_P: 0.17198     # kp_rate 2.9423
+  MC_YAWRATE_I: 0.01439     # ki_rate 0.24622
+  MC_YAWRATE_D: 0.0000331   # kd_rate 0.00056562
+  MC_ROLLRATE_MAX: 217.7    # rate_max_rad_s 3.8
+  MC_PITCHRATE_MAX: 217.7
+  MC_YAWRATE_MAX: 217.7
+  MPC_XY_P: 0.52839         # kp_pos
+  MPC_XY_VEL_P_ACC: 7.3033  # kp_vel
+  MPC_XY_VEL_I_ACC: 0.34082 # ki_vel
+  MPC_XY_VEL_D_ACC: 0.22013 # kd_vel
+  MPC_Z_P: 1.0645
+  MPC_Z_VEL_P_ACC: 6.0832
+  MPC_Z_VEL_I_ACC: 2.646
+  MPC_Z_VEL_D_ACC: 0.0023341
+  MPC_XY_VEL_MAX: 5.0       # speed_max_m_s
+  MPC_TILTMAX_AIR: 34.38    # tilt_max_rad 0.6
 assumptions:
   arm_length_m: >
     Erratum, kept as printed: a 450 mm frame has arms of about 0.225 m (motor to centre), not

@@ -1,0 +1,199 @@
+"""PX4's multicopter attitude and rate controllers, in PX4's parameters and units: the
+emulator's onboard attitude stage. Pure: state in, commands out; no I/O, no clock.
+
+Followed from PX4-Autopilot main of 2026-03 (02e73e3b6f):
+- AttitudeControl::update (src/modules/mc_att_control/AttitudeControl): the quaternion
+  error's P, roll and pitch first (the reduced attitude), yaw weighted by MC_YAW_WEIGHT, the
+  yaw rate feedforward about the world's vertical, each rate limited by MC_*RATE_MAX;
+- RateControl::update (src/lib/rate_control): torque = K (P e + I int(e) - D rate') + FF
+  rate_sp in normalized torque, the integrator clamped to MC_*R_INT_LIM, reduced for large
+  errors, and stopped in the direction the control allocation saturates, frozen on the ground;
+  the yaw torque low-passed (MC_YAW_TQ_CUTOFF);
+- VehicleAngularVelocity (src/modules/sensors): the gyro low-passed (IMU_GYRO_CUTOFF,
+  2nd-order Butterworth, math::LowPassFilter2p), its derivative low-passed again
+  (IMU_DGYRO_CUTOFF, first order, AlphaFilter) for the D term.
+Normalized torque becomes N m through the vehicle's torque per normalized unit
+(offboard.config.torque_max_nm, PX4's control allocation). The position loop is PX4's
+PositionControl as the `pid` law has it (offboard.controllers.PidPosition).
+
+Frames: ENU world, FLU body (the emulator's). PX4 computes in NED/FRD; every step here is a
+rotation between attitudes or an error in the body frame, so it reads the same in either.
+"""
+import math
+
+from offboard import frames
+from offboard.px4 import CASCADE_PARAMS
+
+AXES = ("ROLL", "PITCH", "YAW")
+INT_LIM_PARAMS = ("MC_RR_INT_LIM", "MC_PR_INT_LIM", "MC_YR_INT_LIM")
+I_FACTOR_RATE_RAD_S = math.radians(400.0)  # RateControl: the I gain falls off for errors near this
+_PASS = (1.0, 0.0, 0.0, 0.0, 0.0)
+
+
+# ----------------------------------------------------------------------------- filters
+
+def lowpass2p_coefficients(sample_hz, cutoff_hz):
+    """(b0, b1, b2, a1, a2) of PX4's LowPassFilter2p (a Butterworth by the bilinear
+    transform); a pass-through when the cutoff is 0 or not below half the sample rate."""
+    if cutoff_hz <= 0.0 or cutoff_hz >= sample_hz / 2.0:
+        return _PASS
+    ohm = math.tan(math.pi * cutoff_hz / sample_hz)
+    c = 1.0 + 2.0 * math.cos(math.pi / 4.0) * ohm + ohm * ohm
+    b0 = ohm * ohm / c
+    return (b0, 2.0 * b0, b0, 2.0 * (ohm * ohm - 1.0) / c, (1.0 - 2.0 * math.cos(math.pi / 4.0) * ohm + ohm * ohm) / c)
+
+
+def lowpass2p_apply(x, state, c):
+    """One sample through the filter (direct form II): (output, next state)."""
+    b0, b1, b2, a1, a2 = c
+    d1, d2 = state
+    d0 = x - d1 * a1 - d2 * a2
+    return d0 * b0 + d1 * b1 + d2 * b2, (d0, d1)
+
+
+def lowpass2p_state_at(x, c):
+    """The state of the filter at rest at x (LowPassFilter2p::reset)."""
+    d = x / (1.0 + c[3] + c[4])
+    return (d, d)
+
+
+def alpha_filter_gain(dt_s, cutoff_hz):
+    """PX4's AlphaFilter: y += alpha (x - y), alpha = dt / (dt + 1 / (2 pi fc)); 1 (no filter)
+    for a cutoff of 0."""
+    return 1.0 if cutoff_hz <= 0.0 else dt_s / (dt_s + 1.0 / (2.0 * math.pi * cutoff_hz))
+
+
+# ----------------------------------------------------------------------------- the laws
+
+def attitude_rate_setpoint(q, q_sp, gain, yaw_weight, yaw_rate_ff, rate_max):
+    """AttitudeControl::update: body rate setpoint [rad/s] from the attitude q and its
+    setpoint q_sp (unit quaternions, body to world), gains MC_*_P [rad/s per rad], the yaw
+    rate feedforward [rad/s] about the world's vertical, rate limits [rad/s]."""
+    yaw_w = min(max(yaw_weight, 0.0), 1.0)
+    gain = (gain[0], gain[1], gain[2] / yaw_w if yaw_w > 1e-4 else gain[2])  # undo the weight's scaling
+    e_z = frames.quat_rotate(q, (0.0, 0.0, 1.0))
+    e_z_sp = frames.quat_rotate(q_sp, (0.0, 0.0, 1.0))
+    tilt = frames.quat_from_two_vectors(e_z, e_z_sp)
+    # the reduced setpoint: q tilted onto the thrust direction of q_sp, its yaw left as it is
+    q_red = q_sp if tilt is None else frames.quat_multiply(tilt, q)
+    w, _, _, z = frames.quat_multiply(frames.quat_conjugate(q_red), q_sp)  # the yaw left to turn
+    if w < 0.0:
+        w, z = -w, -z
+    w, z = min(max(w, -1.0), 1.0), min(max(z, -1.0), 1.0)
+    q_dyaw = (math.cos(yaw_w * math.acos(w)), 0.0, 0.0, math.sin(yaw_w * math.asin(z)))
+    qe = frames.quat_multiply(frames.quat_conjugate(q), frames.quat_multiply(q_red, q_dyaw))
+    sign = 2.0 if qe[0] >= 0.0 else -2.0  # 2 sin(angle/2) along the axis, the shorter way
+    rate_sp = [sign * qe[i + 1] * gain[i] for i in range(3)]
+    if math.isfinite(yaw_rate_ff):
+        up_body = frames.quat_rotate(frames.quat_conjugate(q), (0.0, 0.0, 1.0))
+        rate_sp = [r + u * yaw_rate_ff for r, u in zip(rate_sp, up_body)]
+    return tuple(min(max(r, -lim), lim) for r, lim in zip(rate_sp, rate_max))
+
+
+def rate_torque(rate_sp, rate, rate_dot, integral, g):
+    """RateControl::update's output: normalized torque per axis, from the (filtered) body rate
+    and its derivative, the integrator's state, and the gains g (K folded in)."""
+    return tuple(g.p[i] * (rate_sp[i] - rate[i]) + integral[i] - g.d[i] * rate_dot[i] + g.ff[i] * rate_sp[i]
+                 for i in range(3))
+
+
+def rate_integral(integral, rate_error, saturated, g, dt_s):
+    """RateControl::updateIntegral: integrate K I e with the error cut where the allocation
+    saturates (saturated[i]: +1 above, -1 below, 0 neither) and the gain reduced for large
+    errors, clamped to the integrator limit."""
+    out = []
+    for i in range(3):
+        e = rate_error[i]
+        if saturated[i] > 0:
+            e = min(e, 0.0)
+        elif saturated[i] < 0:
+            e = max(e, 0.0)
+        i_factor = max(0.0, 1.0 - (e / I_FACTOR_RATE_RAD_S) ** 2)
+        value = integral[i] + i_factor * g.i[i] * e * dt_s
+        out.append(min(max(value, -g.int_lim[i]), g.int_lim[i]) if math.isfinite(value) else integral[i])
+    return tuple(out)
+
+
+# ----------------------------------------------------------------------------- gains and state
+
+class AttitudeRateGains:
+    """The attitude and rate loops' parameters from PX4's, in the laws' units (rad, K folded
+    into P, I and D)."""
+    __slots__ = ("att_p", "yaw_weight", "rate_max", "p", "i", "d", "ff", "int_lim",
+                 "yaw_torque_cutoff_hz", "gyro_cutoff_hz", "gyro_rate_cutoff_hz")
+
+    def __init__(self, params):
+        k = [params[f"MC_{a}RATE_K"] for a in AXES]
+        self.att_p = tuple(params[f"MC_{a}_P"] for a in AXES)
+        self.yaw_weight = params["MC_YAW_WEIGHT"]
+        self.rate_max = tuple(math.radians(params[f"MC_{a}RATE_MAX"]) for a in AXES)
+        self.p, self.i, self.d = (tuple(k[n] * params[f"MC_{a}RATE_{term}"] for n, a in enumerate(AXES))
+                                  for term in ("P", "I", "D"))
+        self.ff = tuple(params[f"MC_{a}RATE_FF"] for a in AXES)
+        self.int_lim = tuple(params[name] for name in INT_LIM_PARAMS)
+        self.yaw_torque_cutoff_hz = params["MC_YAW_TQ_CUTOFF"]
+        self.gyro_cutoff_hz = params["IMU_GYRO_CUTOFF"]
+        self.gyro_rate_cutoff_hz = params["IMU_DGYRO_CUTOFF"]
+
+
+ATTITUDE_RATE_PARAMS = frozenset(name for name in CASCADE_PARAMS if name.startswith(("MC_", "IMU_")))
+
+
+class AttitudeRateControl:
+    """PX4's attitude P and rate PID with their gyro filters, at the IMU's interval dt_s."""
+
+    def __init__(self, gains, dt_s):
+        self.dt_s = dt_s
+        self.set_gains(gains)
+        self.reset()
+
+    def set_gains(self, gains):
+        self.g = gains
+        sample_hz = 1.0 / self.dt_s
+        self.gyro_lpf = lowpass2p_coefficients(sample_hz, gains.gyro_cutoff_hz)
+        self.rate_dot_alpha = alpha_filter_gain(self.dt_s, gains.gyro_rate_cutoff_hz)
+        self.yaw_torque_alpha = alpha_filter_gain(self.dt_s, gains.yaw_torque_cutoff_hz)
+
+    def reset(self):
+        """Integrators at zero, filters started again at the next sample (as on arming)."""
+        self.integral = (0.0, 0.0, 0.0)
+        self.saturated = (0, 0, 0)
+        self.gyro_state = None
+        self.rate = self.rate_dot = (0.0, 0.0, 0.0)
+        self.yaw_torque = 0.0
+
+    def rate_setpoint(self, att, target_att, yaw_rate_ff=0.0):
+        """Body rate setpoint [rad/s] towards target_att (roll, pitch, yaw) from att (ZYX Euler)."""
+        g = self.g
+        return attitude_rate_setpoint(frames.euler_to_quat(*att), frames.euler_to_quat(*target_att), g.att_p,
+                                      g.yaw_weight, yaw_rate_ff, g.rate_max)
+
+    def filter_gyro(self, gyro):
+        """The gyro through IMU_GYRO_CUTOFF, its derivative through IMU_DGYRO_CUTOFF."""
+        c = self.gyro_lpf
+        if self.gyro_state is None:
+            self.gyro_state = [lowpass2p_state_at(w, c) for w in gyro]
+            self.rate = tuple(gyro)
+        filtered = []
+        for i, w in enumerate(gyro):
+            y, self.gyro_state[i] = lowpass2p_apply(w, self.gyro_state[i], c)
+            filtered.append(y)
+        a = self.rate_dot_alpha
+        self.rate_dot = tuple(d + a * ((y - prev) / self.dt_s - d) for d, y, prev in zip(self.rate_dot, filtered, self.rate))
+        self.rate = tuple(filtered)
+
+    def torque(self, rate_sp, gyro, landed):
+        """Normalized torque (roll, pitch, yaw) towards rate_sp from the raw gyro [rad/s]."""
+        self.filter_gyro(gyro)
+        g = self.g
+        tx, ty, tz = rate_torque(rate_sp, self.rate, self.rate_dot, self.integral, g)
+        if not landed:
+            error = tuple(s - r for s, r in zip(rate_sp, self.rate))
+            self.integral = rate_integral(self.integral, error, self.saturated, g, self.dt_s)
+        self.yaw_torque += self.yaw_torque_alpha * (tz - self.yaw_torque)
+        return tx, ty, self.yaw_torque
+
+    def allocated(self, unallocated):
+        """What the mixer could not give (demanded less allocated, normalized): the integrator
+        stops growing that way, as PX4's control_allocator_status tells its rate loop."""
+        self.saturated = tuple(1 if u > 1e-6 else -1 if u < -1e-6 else 0 for u in unallocated)
