@@ -320,3 +320,36 @@ def test_vehicle_derived_quantities_are_the_ones_everybody_uses():
 class _Sink:
     def write(self, buf):
         pass
+
+
+# ----------------------------------------------------------------------------- autopilot parameters
+
+def test_px4_sih_quadx_flies_px4s_defaults_as_its_airframe_file_sets_no_gain():
+    """10040_sihsim_quadx sets CA_ROTOR_*, EKF2_GPS_DELAY and the sensors, no MC_* or MPC_*:
+    the emulator's parameter table then holds PX4's defaults."""
+    from offboard.px4 import CASCADE_PARAMS
+    from sitl_plant.server import Emulator
+    assert load_vehicle("px4-sih-quadx").autopilot_params == ()
+    emu = Emulator(load_scenario("px4-sih-lissajous"), out=_Sink())
+    assert {name: emu.params[name] for name in CASCADE_PARAMS} == {n: spec[0] for n, spec in CASCADE_PARAMS.items()}
+    assert (emu.params["MC_ROLLRATE_P"], emu.params["MPC_XY_P"], emu.params["MC_YAW_WEIGHT"]) == (0.15, 0.95, 0.4)
+
+
+def test_a_vehicles_autopilot_params_are_its_autopilots_defaults():
+    """x450 names its gains as an airframe file does (the nominal pid set in PX4's units)."""
+    from sitl_plant.server import Emulator
+    params = dict(load_vehicle("x450").autopilot_params)
+    assert params["MC_ROLLRATE_P"] == 0.06094 and params["MPC_XY_VEL_P_ACC"] == 7.3033
+    emu = Emulator(load_scenario("paper-lissajous"), out=_Sink())
+    assert all(emu.params[name] == value for name, value in params.items())
+    assert emu.params["MC_YAW_TQ_CUTOFF"] == 2.0  # not named: PX4's default
+
+
+@pytest.mark.parametrize("params, named", [({"MC_ROLRATE_P": 0.1}, "autopilot_params.MC_ROLRATE_P"),
+                                           ({"MC_ROLLRATE_P": "fast"}, "autopilot_params.MC_ROLLRATE_P"),
+                                           ({"MPC_TILTMAX_AIR": 95.0}, "autopilot_params.MPC_TILTMAX_AIR")])
+def test_a_bad_autopilot_param_is_one_line_naming_it(tmp_path, params, named):
+    data = _shipped("vehicles", "px4-sih-quadx")
+    data["autopilot_params"] = params
+    message = _error(load_vehicle, _write(tmp_path, "bad-autopilot.yaml", data))
+    assert named in message and "\n" not in message

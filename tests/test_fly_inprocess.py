@@ -239,3 +239,24 @@ def test_30_ms_latency_each_way_is_measured_and_predicted_over(tmp_path):
     for axis in "xy":
         assert m[axis]["e_mse"] <= 0.08, (axis, m[axis])
 
+
+
+# px4-sih-lissajous in `attitude` on the emulator flying PX4's own loops at PX4's defaults, as
+# real PX4 flies SIH (it aborted before: the X450's gains limit-cycled on SIH's 50 ms motor
+# lag). Measured (2026-12-16, deterministic, SIH's GPS fused by the EKF-like estimate) e_mse /
+# e_max: x 0.096 / 0.226, y 0.079 / 0.214, z 0.078 / 0.265 m; real PX4 SIH: x 0.083-0.091,
+# y 0.051-0.060, z 0.019-0.020 (docs/px4-sitl.md).
+SIH_MEASURED = {"x": (0.096, 0.226), "y": (0.079, 0.214), "z": (0.078, 0.265)}
+SIH_BOUNDS = {a: (1.25 * mse + 0.005, 1.5 * emax + 0.05) for a, (mse, emax) in SIH_MEASURED.items()}
+
+
+def test_px4_sih_lissajous_completes_on_px4s_own_loops(tmp_path):
+    log = tmp_path / "sih.csv"
+    code, wire = fly_in_process(scenario="px4-sih-lissajous", log=log)
+    assert code == 0
+    assert not wire.emu.ap.armed and wire.emu.ap.landed
+    assert wire.emu.params["MC_ROLLRATE_P"] == 0.15  # PX4's default: SIH's airframe sets none
+    m, phases = track_metrics(log)
+    assert phase_runs(phases) == PHASES and phases.count("track") == 1000
+    for axis, (mse_bound, max_bound) in SIH_BOUNDS.items():
+        assert m[axis]["e_mse"] <= mse_bound and m[axis]["e_max"] <= max_bound, (axis, m[axis])

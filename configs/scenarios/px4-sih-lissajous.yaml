@@ -16,26 +16,23 @@ trajectory:
   yaw_rad: 0.0
 environment:
   wind: {mean_m_s: [0, 0, 0], gust_max_m_s: 0.0, turbulence: none, seed: 1}
-  # What the companion gets from PX4 SITL with SIH, measured on its own ULog (2026-12-15,
-  # EKF2's vehicle_local_position against SIH's vehicle_local_position_groundtruth over the
-  # track of `fly --setpoint rates`): LOCAL_POSITION_NED requested at 50 Hz of EKF2's 125 Hz,
-  # its sample-to-sample (white) error 0.6-1.7 mm in position and 3-10 mm/s in velocity, no
-  # delay. Its slow error is not white and not modelled here: EKF2 was off SIH's truth by
-  # 0.05-0.22 m (std) and up to 0.8 m in x and 0.5 m in height, its velocity by up to 0.8 m/s.
-  # The companion tracks the estimate, so that error is in the true track, not the measured.
-  gps: {rate_hz: 50, noise_std_m: 0.002, delay_s: 0.0, velocity_noise_std_m_s: 0.01}
-  position_estimate: {type: gps}
-  # SIH's own sensors fused as EKF2 does (docs/px4-sitl.md; not shipped: the emulator's onboard
-  # loops do not yet fly the mission on them). SIH's GPS as PX4 simulates it
+  # SIH's own sensors fused as EKF2 does (docs/px4-sitl.md). SIH's GPS as PX4 simulates it
   # (src/modules/simulation/sensor_gps_sim/SensorGpsSim.cpp): 8 Hz (ScheduleOnInterval 125 ms),
-  # white noise 0.2 m horizontal (0.5 m vertical: the schema has one value), velocity
-  # 0.06 / 0.077 / 0.158 m/s (N / E / D; 0.1 here), no delay (the sihsim_quadx airframe sets
-  # EKF2_GPS_DELAY 0); accel_noise_std_m_s2: SIH's accelerometer noise when armed, 0.5 / 1.7 /
-  # 1.4 m/s^2 (x / y / z body, sih.cpp), rms 1.3; the time constants are this emulator's
-  # choice, not EKF2's (0.5 s filters 0.2 m of GPS noise to about 0.07 m):
-  #   gps: {rate_hz: 8, noise_std_m: 0.2, delay_s: 0.0, velocity_noise_std_m_s: 0.1}
-  #   position_estimate: {type: ekf, rate_hz: 50, position_time_constant_s: 0.5,
-  #                       velocity_time_constant_s: 0.5, accel_noise_std_m_s2: 1.3}
+  # white noise 0.2 m horizontal (0.5 m vertical: the schema has one value; EKF2 takes its
+  # height from SIH's baro, quieter, which this does not model), velocity 0.06 / 0.077 / 0.158
+  # m/s (N / E / D; 0.1 here), no delay (the sihsim_quadx airframe sets EKF2_GPS_DELAY 0);
+  # accel_noise_std_m_s2: SIH's accelerometer noise when armed, 0.5 / 1.7 / 1.4 m/s^2 (x / y / z
+  # body, sih.cpp), rms 1.3; the time constants are this emulator's choice, not EKF2's (0.5 s
+  # filters 0.2 m of GPS noise to about 0.07 m). With PX4's own loops onboard (PX4's defaults)
+  # the emulator flies it, and it predicts real PX4's e_mse closer than the white setting.
+  # The white setting it replaces (the white part of EKF2's output as measured on PX4's ULog,
+  # 2026-12-15: LOCAL_POSITION_NED at 50 Hz, 0.6-1.7 mm in position and 3-10 mm/s in velocity,
+  # no delay; EKF2's slow error, 0.05-0.22 m std and up to 0.8 m, is in neither):
+  #   gps: {rate_hz: 50, noise_std_m: 0.002, delay_s: 0.0, velocity_noise_std_m_s: 0.01}
+  #   position_estimate: {type: gps}
+  gps: {rate_hz: 8, noise_std_m: 0.2, delay_s: 0.0, velocity_noise_std_m_s: 0.1}
+  position_estimate: {type: ekf, rate_hz: 50, position_time_constant_s: 0.5,
+                      velocity_time_constant_s: 0.5, accel_noise_std_m_s2: 1.3}
   # SIH's IMU runs at 250 Hz; EKF2's attitude at 250 Hz with a white part of 0.1-0.3 mrad
   # (its slow error 5-18 mrad std), the filtered gyro (vehicle_angular_velocity) 0.018-0.082
   # rad/s from SIH's truth (SIH adds 0.14, 0.07, 0.03 rad/s of gyro noise when armed).

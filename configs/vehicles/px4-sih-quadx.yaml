@@ -16,6 +16,15 @@ drag_coeff: [2.356, 4.712, 1.0]   # quadratic stand-ins for SIH_KDV = 1.0 N/(m/s
 motor_max_rad_s: 1000.0           # a scale, not a measured speed (SIH has none): see assumptions
 motor_min_rad_s: 0.0              # SIH's motor signal goes down to 0 while armed
 motor_time_constant_s: 0.05       # SIH_T_TAU
+# The onboard PX4's parameters as the sihsim_quadx airframe sets them: none of the cascade's.
+# ROMFS/px4fmu_common/init.d-posix/airframes/10040_sihsim_quadx sets CA_ROTOR_COUNT 4 and the
+# rotors at CA_ROTORn_PX/PY = +-1 with CA_ROTORn_KM +-0.05 (a square X: the torque of one
+# normalized unit follows from the arm and coefficients above, offboard.config.torque_max_nm),
+# EKF2_GPS_DELAY 0 (the scenario's estimator.position_delay_s 0), the simulated sensors and
+# the PWM functions; rc.mc_defaults and the SITL rcS set no MC_* or MPC_* gain either. So real
+# PX4 flies SIH on PX4's defaults (offboard.px4.CASCADE_PARAMS), and so does the emulator.
+# (MPC_THR_HOVER stays the emulator's true hover, 0.49, where PX4 keeps its 0.5.)
+autopilot_params: {}
 assumptions:
   mass_kg: >
     SIH_MASS default, 1.0 kg (sih_params.c). Gravity in SIH is the WGS-84 normal gravity at

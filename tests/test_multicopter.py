@@ -1,0 +1,121 @@
+"""The emulator's onboard attitude and rate loops (sitl_plant/multicopter.py) in PX4's units,
+against hand computations from PX4's formulas (AttitudeControl::update, RateControl::update,
+LowPassFilter2p, AlphaFilter; PX4-Autopilot main 02e73e3b6f), and the autopilot turning their
+normalized torque into N m through PX4's control allocation unit."""
+import cmath
+import math
+import os
+
+os.environ.setdefault("MAVLINK20", "1")
+
+import pytest  # noqa: E402
+
+from offboard.config import load_scenario, load_vehicle  # noqa: E402
+from offboard.px4 import CASCADE_PARAMS  # noqa: E402
+from sitl_plant import multicopter, physics  # noqa: E402
+from sitl_plant.autopilot import Setpoint  # noqa: E402
+from sitl_plant.server import Emulator  # noqa: E402
+
+PX4_DEFAULTS = {name: spec[0] for name, spec in CASCADE_PARAMS.items()}
+IMU_DT_S = 0.004  # SIH's 250 Hz
+
+
+class _Sink:
+    def write(self, buf):
+        pass
+
+
+def control(**params):
+    gains = multicopter.AttitudeRateGains({**PX4_DEFAULTS, **params})
+    return multicopter.AttitudeRateControl(gains, IMU_DT_S)
+
+
+def test_the_attitude_p_is_px4s_quaternion_error_with_yaw_weighted():
+    c = control()
+    # roll 0.1 rad to go: 2 sin(0.05) of error times MC_ROLL_P 4
+    assert c.rate_setpoint((0.0, 0.0, 0.0), (0.1, 0.0, 0.0)) == pytest.approx((4.0 * 2 * math.sin(0.05), 0.0, 0.0))
+    # yaw 0.2 rad to go, level: the yaw part scaled by MC_YAW_WEIGHT 0.4, the gain by 1 / 0.4
+    yaw_rate = (2.8 / 0.4) * 2 * math.sin(0.4 * 0.2 / 2)
+    assert c.rate_setpoint((0.0, 0.0, 0.0), (0.0, 0.0, 0.2)) == pytest.approx((0.0, 0.0, yaw_rate))
+    # a big error: each axis limited to MC_*RATE_MAX (220, 220, 200 deg/s)
+    for target, limited in (((1.2, 0.0, 0.0), (math.radians(220), 0.0, 0.0)),
+                            ((0.0, -1.2, 0.0), (0.0, -math.radians(220), 0.0)),
+                            ((0.0, 0.0, 2.0), (0.0, 0.0, math.radians(200)))):
+        assert c.rate_setpoint((0.0, 0.0, 0.0), target) == pytest.approx(limited)
+    # the yaw rate feedforward is about the world's vertical: rolled by 0.3 rad, it shows on y and z
+    ff = c.rate_setpoint((0.3, 0.0, 0.0), (0.3, 0.0, 0.0), yaw_rate_ff=1.0)
+    assert ff == pytest.approx((0.0, math.sin(0.3), math.cos(0.3)))
+
+
+def test_the_rate_loop_is_px4s_pid_in_normalized_torque():
+    c = control(MC_ROLLRATE_K=2.0)
+    rate_sp = (1.0, -0.5, 0.5)
+    # first sample at rest: the filters start at the gyro, so only P acts (K P e)
+    tx, ty, tz = c.torque(rate_sp, (0.0, 0.0, 0.0), landed=False)
+    yaw_alpha = IMU_DT_S / (IMU_DT_S + 1.0 / (2 * math.pi * 2.0))  # MC_YAW_TQ_CUTOFF 2 Hz
+    assert (tx, ty, tz) == pytest.approx((2.0 * 0.15 * 1.0, 0.15 * -0.5, yaw_alpha * 0.2 * 0.5))
+    # the integrator: K I e dt, reduced by 1 - (e / 400 deg/s)^2
+    i_factor = 1.0 - (1.0 / math.radians(400.0)) ** 2
+    assert c.integral[0] == pytest.approx(2.0 * 0.2 * i_factor * 1.0 * IMU_DT_S)
+    # saturated upwards on roll: its positive error no longer integrates; landed: nothing does
+    before = c.integral
+    c.allocated((0.5, 0.0, 0.0))
+    c.torque(rate_sp, (0.0, 0.0, 0.0), landed=False)
+    assert c.integral[0] == before[0] and c.integral[1] < before[1]
+    frozen = c.integral
+    c.torque(rate_sp, (0.0, 0.0, 0.0), landed=True)
+    assert c.integral == frozen
+
+
+def test_the_integrator_stops_at_its_limit():
+    c = control(MC_RR_INT_LIM=0.01)
+    for _ in range(500):
+        c.torque((1.0, 0.0, 0.0), (0.0, 0.0, 0.0), landed=False)
+    assert c.integral[0] == pytest.approx(0.01)
+
+
+def test_the_d_term_acts_on_the_filtered_gyros_derivative():
+    c = control(MC_YAW_TQ_CUTOFF=0.0)
+    c.torque((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), landed=True)
+    tx, _, _ = c.torque((0.0, 0.0, 0.0), (0.1, 0.0, 0.0), landed=True)  # a gyro step of 0.1 rad/s
+    b0, b1, b2, a1, a2 = multicopter.lowpass2p_coefficients(250.0, 40.0)
+    filtered = b0 * 0.1  # the step's first output from rest at 0
+    rate_dot = (IMU_DT_S / (IMU_DT_S + 1.0 / (2 * math.pi * 20.0))) * filtered / IMU_DT_S  # IMU_DGYRO_CUTOFF 20 Hz
+    assert tx == pytest.approx(-0.15 * filtered - 0.003 * rate_dot)
+
+
+def test_the_gyro_filter_is_a_butterworth_at_its_cutoff():
+    b0, b1, b2, a1, a2 = multicopter.lowpass2p_coefficients(250.0, 40.0)
+
+    def gain(f_hz):
+        z = cmath.exp(-2j * math.pi * f_hz / 250.0)
+        return abs((b0 + b1 * z + b2 * z * z) / (1 + a1 * z + a2 * z * z))
+    assert gain(0.0) == pytest.approx(1.0) and gain(40.0) == pytest.approx(math.sqrt(0.5))
+    assert multicopter.lowpass2p_coefficients(250.0, 0.0) == (1.0, 0.0, 0.0, 0.0, 0.0)  # 0: off, as PX4
+    assert multicopter.lowpass2p_coefficients(250.0, 130.0) == (1.0, 0.0, 0.0, 0.0, 0.0)  # above Nyquist: off
+
+
+def test_the_autopilots_torque_is_the_normalized_torque_times_pxs_allocation_unit():
+    """A rate setpoint in OFFBOARD on SIH's airframe: the motors make K P e normalized units of
+    roll torque, each 2 k_t L w_max^2 = 2 x 5 N x 0.2 m x sqrt(2) = 2.83 N m (PX4's allocation
+    on SIH's square X)."""
+    emu = Emulator(load_scenario("px4-sih-lissajous"), out=_Sink())
+    ap = emu.ap
+    ap.armed, ap.landed, ap.mode, ap.pos, ap.vel = True, False, "OFFBOARD", (0.0, 0.0, 5.0), (0.0, 0.0, 0.0)
+    ap.setpoint = Setpoint("rates", 0.0, rates=(0.4, 0.0, 0.0), thrust_norm=0.5)
+    cmd = ap.on_imu(0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    thrust, tx, ty, tz = physics.wrench_from_motor_speeds(*cmd, ap.model)
+    unit = load_vehicle("px4-sih-quadx").torque_max_nm[0]
+    assert unit == pytest.approx(2 * 5.0 * 0.2 * math.sqrt(2), rel=1e-5)  # the file's arm, 0.282843 m
+    assert tx == pytest.approx(0.15 * 0.4 * unit) and thrust == pytest.approx(0.5 * 20.0)
+    assert ty == pytest.approx(0.0, abs=1e-12) and tz == pytest.approx(0.0, abs=1e-12)
+
+
+def test_a_parameter_set_is_flown_at_once():
+    emu = Emulator(load_scenario("px4-sih-lissajous"), out=_Sink())
+    emu.params.set("MC_ROLLRATE_P", 0.3)
+    emu.protocol.apply_param("MC_ROLLRATE_P")
+    assert emu.ap.attitude_rate.g.p[0] == pytest.approx(0.3)
+    emu.params.set("MPC_XY_P", 1.5)
+    emu.protocol.apply_param("MPC_XY_P")
+    assert emu.ap.ctrl.cfg.position["x"]["kp_pos"] == emu.ap.ctrl.cfg.position["y"]["kp_pos"] == pytest.approx(1.5)
