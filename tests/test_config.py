@@ -301,11 +301,14 @@ def test_vehicle_derived_quantities_are_the_ones_everybody_uses():
     assert v.thrust_min_n == 4.0 * v.thrust_coeff * v.motor_min_rad_s ** 2
     assert v.hover_thrust_n == v.mass_kg * 9.80665
     assert round(v.hover_thrust, 3) == 0.393  # the X450's MPC_THR_HOVER
-    roll = math.sqrt(0.5) * v.thrust_coeff * v.arm_length_m * w ** 2
-    assert v.torque_max_nm == (roll, roll, v.moment_coeff * w ** 2)
+    # PX4's control allocation on a square X: a unit of roll moves each motor by sqrt(1/2) of
+    # its range, a unit of yaw by all of it; each motor's lever about roll is L sqrt(1/2)
+    roll = 4 * math.sqrt(0.5) * v.thrust_coeff * w ** 2 * v.arm_length_m * math.sqrt(0.5)
+    assert v.torque_max_nm == pytest.approx((roll, roll, 4 * v.moment_coeff * w ** 2), rel=1e-12)
     m = physics.vehicle_model(v)
     assert (m.thrust_max_n, m.thrust_min_n, m.hover_thrust_n) == (v.thrust_max_n, v.thrust_min_n, v.hover_thrust_n)
-    assert (m.lever * m.speed2_max, m.moment_coeff * m.speed2_max) == v.torque_max_nm[1:]
+    half = physics.mix(v.thrust_max_n / 2, 0.1 * roll, 0.0, 0.0, m)  # a tenth of a unit at half thrust
+    assert [s * s / m.speed2_max for s in half] == pytest.approx([0.5 + d * 0.1 * math.sqrt(0.5) for d in (1, -1, -1, 1)])
     knowledge = ModelKnowledge(v)  # the controller's own derivation (offboard/controllers.py)
     assert knowledge.thrust_max_n == v.thrust_max_n
     emu = Emulator(load_scenario("paper-lissajous"), out=_Sink())
@@ -317,3 +320,36 @@ def test_vehicle_derived_quantities_are_the_ones_everybody_uses():
 class _Sink:
     def write(self, buf):
         pass
+
+
+# ----------------------------------------------------------------------------- autopilot parameters
+
+def test_px4_sih_quadx_flies_px4s_defaults_as_its_airframe_file_sets_no_gain():
+    """10040_sihsim_quadx sets CA_ROTOR_*, EKF2_GPS_DELAY and the sensors, no MC_* or MPC_*:
+    the emulator's parameter table then holds PX4's defaults."""
+    from offboard.px4 import CASCADE_PARAMS
+    from sitl_plant.server import Emulator
+    assert load_vehicle("px4-sih-quadx").autopilot_params == ()
+    emu = Emulator(load_scenario("px4-sih-lissajous"), out=_Sink())
+    assert {name: emu.params[name] for name in CASCADE_PARAMS} == {n: spec[0] for n, spec in CASCADE_PARAMS.items()}
+    assert (emu.params["MC_ROLLRATE_P"], emu.params["MPC_XY_P"], emu.params["MC_YAW_WEIGHT"]) == (0.15, 0.95, 0.4)
+
+
+def test_a_vehicles_autopilot_params_are_its_autopilots_defaults():
+    """x450 names its gains as an airframe file does (the nominal pid set in PX4's units)."""
+    from sitl_plant.server import Emulator
+    params = dict(load_vehicle("x450").autopilot_params)
+    assert params["MC_ROLLRATE_P"] == 0.06094 and params["MPC_XY_VEL_P_ACC"] == 7.3033
+    emu = Emulator(load_scenario("paper-lissajous"), out=_Sink())
+    assert all(emu.params[name] == value for name, value in params.items())
+    assert emu.params["MC_YAW_TQ_CUTOFF"] == 2.0  # not named: PX4's default
+
+
+@pytest.mark.parametrize("params, named", [({"MC_ROLRATE_P": 0.1}, "autopilot_params.MC_ROLRATE_P"),
+                                           ({"MC_ROLLRATE_P": "fast"}, "autopilot_params.MC_ROLLRATE_P"),
+                                           ({"MPC_TILTMAX_AIR": 95.0}, "autopilot_params.MPC_TILTMAX_AIR")])
+def test_a_bad_autopilot_param_is_one_line_naming_it(tmp_path, params, named):
+    data = _shipped("vehicles", "px4-sih-quadx")
+    data["autopilot_params"] = params
+    message = _error(load_vehicle, _write(tmp_path, "bad-autopilot.yaml", data))
+    assert named in message and "\n" not in message
