@@ -243,7 +243,7 @@ def test_30_ms_latency_each_way_is_measured_and_predicted_over(tmp_path):
 
 # px4-sih-lissajous in `attitude` on the emulator flying PX4's own loops at PX4's defaults, as
 # real PX4 flies SIH (it aborted before: the X450's gains limit-cycled on SIH's 50 ms motor
-# lag). Measured (2026-12-16, deterministic, SIH's GPS fused by the EKF-like estimate) e_mse /
+# lag). Measured (2026-12-15, deterministic, SIH's GPS fused by the EKF-like estimate) e_mse /
 # e_max: x 0.096 / 0.226, y 0.079 / 0.214, z 0.078 / 0.265 m; real PX4 SIH: x 0.083-0.091,
 # y 0.051-0.060, z 0.019-0.020 (docs/px4-sitl.md).
 SIH_MEASURED = {"x": (0.096, 0.226), "y": (0.079, 0.214), "z": (0.078, 0.265)}

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Robust tuning of the three controllers over several tuning seeds, and their comparison.
 
-    python tools/robust_compare.py tune    [--seeds 1-5] [--population 16] [--iterations 40] [--out runs/robust]
+    python tools/robust_compare.py tune    [--seeds 1-5] [--population 16] [--iterations 40] [--out runs/robust] [--workers N]
     python tools/robust_compare.py compare [--seeds 1-5] [--out runs/robust]
 
 tune: `offboard tune --robust` (offboard.tuning.tune_robust, CMA-ES) for every controller
@@ -27,6 +27,7 @@ sys.path.insert(0, str(ROOT))
 
 from offboard import metrics  # noqa: E402
 from offboard.config import CONTROLLER_NAMES, load_controller, load_scenario, write_controller_yaml  # noqa: E402
+from offboard.parallel import open_pool  # noqa: E402
 from offboard.sim import simulate  # noqa: E402
 from offboard.tuning import flight_costs, risk, robust_draws, tune_robust  # noqa: E402
 
@@ -40,17 +41,18 @@ def tune(args):
     scenario = load_scenario("paper-lissajous")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    for seed in seed_range(args.seeds):
-        for name in CONTROLLER_NAMES:
-            path = out / f"{name}-seed{seed}.yaml"
-            if path.exists():
-                continue
-            start = load_controller(str(ROOT / "configs" / "controllers" / "nominal" / f"{name}.yaml"))
-            t0 = time.perf_counter()
-            cfg, result = tune_robust(start, scenario, "cma", args.population, args.iterations, seed)
-            write_controller_yaml(cfg, path)
-            print(f"{name} seed {seed}: risk {result.start_cost:.4f} -> {result.best_cost:.4f} "
-                  f"({time.perf_counter() - t0:.0f} s) -> {path}", flush=True)
+    with open_pool(args.workers) as pool:  # the same results on any number of workers
+        for seed in seed_range(args.seeds):
+            for name in CONTROLLER_NAMES:
+                path = out / f"{name}-seed{seed}.yaml"
+                if path.exists():
+                    continue
+                start = load_controller(str(ROOT / "configs" / "controllers" / "nominal" / f"{name}.yaml"))
+                t0 = time.perf_counter()
+                cfg, result = tune_robust(start, scenario, "cma", args.population, args.iterations, seed, pool=pool)
+                write_controller_yaml(cfg, path)
+                print(f"{name} seed {seed}: risk {result.start_cost:.4f} -> {result.best_cost:.4f} "
+                      f"({time.perf_counter() - t0:.0f} s) -> {path}", flush=True)
 
 
 def _xyz(result):
@@ -100,6 +102,7 @@ def main():
     t.add_argument("--population", type=int, default=16)
     t.add_argument("--iterations", type=int, default=40)
     t.add_argument("--out", default="runs/robust")
+    t.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
     c = sub.add_parser("compare")
     c.add_argument("--seeds", default="1-5")
     c.add_argument("--out", default="runs/robust")
