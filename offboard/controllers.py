@@ -29,10 +29,9 @@ class ModelKnowledge:
     def __init__(self, vehicle):
         self.mass_kg = vehicle.mass_kg
         self.inertia_kg_m2 = tuple(vehicle.inertia_kg_m2)
-        self.thrust_max_n = 4.0 * vehicle.thrust_coeff * vehicle.motor_max_rad_s ** 2
+        self.thrust_max_n = vehicle.thrust_max_n
         # keep a thrust floor so the vehicle never commands a free fall with no attitude authority
-        self.thrust_min_n = max(4.0 * vehicle.thrust_coeff * vehicle.motor_min_rad_s ** 2,
-                                0.1 * vehicle.mass_kg * laws.GRAVITY_M_S2)
+        self.thrust_min_n = max(vehicle.thrust_min_n, 0.1 * vehicle.hover_thrust_n)
 
 
 class Reference:

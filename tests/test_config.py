@@ -309,8 +309,9 @@ def test_vehicle_derived_quantities_are_the_ones_everybody_uses():
     assert (m.thrust_max_n, m.thrust_min_n, m.hover_thrust_n) == (v.thrust_max_n, v.thrust_min_n, v.hover_thrust_n)
     half = physics.mix(v.thrust_max_n / 2, 0.1 * roll, 0.0, 0.0, m)  # a tenth of a unit at half thrust
     assert [s * s / m.speed2_max for s in half] == pytest.approx([0.5 + d * 0.1 * math.sqrt(0.5) for d in (1, -1, -1, 1)])
-    knowledge = ModelKnowledge(v)  # the controller's own derivation (offboard/controllers.py)
+    knowledge = ModelKnowledge(v)  # what the controller assumes (offboard/controllers.py)
     assert knowledge.thrust_max_n == v.thrust_max_n
+    assert knowledge.thrust_min_n == max(v.thrust_min_n, 0.1 * v.hover_thrust_n)  # its floor: 10% of the weight
     emu = Emulator(load_scenario("paper-lissajous"), out=_Sink())
     assert emu.ap.thrust_max_n == v.thrust_max_n and emu.ap.torque_max == v.torque_max_nm
     assert emu.params["MPC_THR_HOVER"] == pytest.approx(round(v.hover_thrust, 3))
