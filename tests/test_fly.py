@@ -24,7 +24,7 @@ import pytest
 
 from conftest import ROOT, SitlProcess, _env, stop_process
 from offboard import metrics
-from offboard.px4 import MAIN_AUTO, SUB_AUTO_LAND, SUB_AUTO_LOITER, split_custom_mode
+from offboard.px4 import MAIN_AUTO, SUB_AUTO_RTL, split_custom_mode
 from offboard.logfile import read_csv_log
 
 os.environ.setdefault("MAVLINK20", "1")
@@ -140,7 +140,9 @@ def test_companion_killed_the_emulator_fails_safe_and_lands(sitl, tmp_path):
                 modes.append(mode)
             armed = bool(hb.base_mode & 128)
         assert not armed, f"still armed after 30 s; modes seen {modes}"
-        assert (MAIN_AUTO, SUB_AUTO_LOITER) in modes and (MAIN_AUTO, SUB_AUTO_LAND) in modes, modes  # hold, then land
+        # PX4's defaults, no RC: COM_OBL_RC_ACT 0 (Position mode) falls through to NAV_RCL_ACT 2,
+        # Return, which lands at home and disarms
+        assert (MAIN_AUTO, SUB_AUTO_RTL) in modes, modes
     finally:
         watcher.close()
     _, _, phases = read_csv_log(log)  # what was logged before the kill is intact and readable
