@@ -467,10 +467,14 @@ def _tuning(r, path):
 @dataclasses.dataclass(frozen=True)
 class EstimatorConfig:
     """What the companion is told of its position measurements (the plant's truth is in
-    `environment`): the delay it compensates. A raw GPS is as late as its receiver
-    (environment.gps.delay_s, the default); PX4's EKF2 output is already predicted to now
-    (0 on a real PX4)."""
+    `environment`): the delay it compensates, and whether the LESO may correct with the
+    measured velocity too. A raw GPS is as late as its receiver (environment.gps.delay_s, the
+    default) and its Doppler velocity is white noise about the truth (velocity_aided, the
+    default); PX4's EKF2 output is already predicted to now (0 on a real PX4), and its
+    velocity may carry a slow error of its own, which a velocity-aided LESO would track
+    (false, the default with the emulator's EKF-like estimate)."""
     position_delay_s: float
+    velocity_aided: bool
 
 
 @dataclasses.dataclass(frozen=True)
@@ -561,7 +565,8 @@ def load_scenario(name_or_path):
     tuning = _tuning(r, path)
     e = r.sub("estimator", {})
     known_delay_s = 0.0 if position_estimate.type == "ekf" else gps.delay_s  # an EKF's output is predicted to now
-    estimator = EstimatorConfig(position_delay_s=e.number("position_delay_s", default=known_delay_s, lo=0.0, hi=2.0))
+    estimator = EstimatorConfig(position_delay_s=e.number("position_delay_s", default=known_delay_s, lo=0.0, hi=2.0),
+                                velocity_aided=e.flag("velocity_aided", default=position_estimate.type == "gps"))
     e.done()
     r.done()
     for key, rate in (("gps", gps.rate_hz), ("imu", imu.rate_hz)):
@@ -615,7 +620,6 @@ class ControllerConfig:
     name: str
     path: str
     reference_feedforward: bool
-    leso_velocity_aided: bool   # LESO laws: the observers correct with the measured velocity too
     position: dict              # axis -> {field: value}
     attitude: dict
     limits: Limits
@@ -627,7 +631,6 @@ class ControllerConfig:
             "controller": self.name,
             "origin": self.origin,
             "reference_feedforward": self.reference_feedforward,
-            **({"leso_velocity_aided": self.leso_velocity_aided} if self.name != "pid" else {}),
             "position": {a: dict(g) for a, g in self.position.items()},
             "attitude": {a: dict(g) for a, g in self.attitude.items()},
             "limits": {"tilt_max_rad": lim.tilt_max_rad, "speed_max_m_s": lim.speed_max_m_s,
@@ -675,9 +678,6 @@ def load_controller(name_or_path):
     cfg = ControllerConfig(
         name=name, path=str(path),
         reference_feedforward=r.flag("reference_feedforward", default=True),
-        # the LESO corrects with the measured velocity too, as PID reads it (false: eq. (10)'s
-        # observer, the position alone); pid has no such key
-        leso_velocity_aided=name != "pid" and r.flag("leso_velocity_aided", default=True),
         position=_gains(r.sub("position"), POSITION_AXES, pos_fields),
         attitude=_gains(r.sub("attitude"), ATTITUDE_AXES, att_fields),
         limits=limits,

@@ -59,10 +59,12 @@ class LadrcPosition:
     measurement delay), with gains for each interval, and their estimate is predicted to
     now with the applied accelerations (offboard.prediction) before the law acts on it.
     The acceleration is turned into thrust and attitude by the exact conversion, whose
-    limited result is what the history records as applied. velocity_aided: the observers
-    correct with the measured velocity too (laws.leso_velocity_aided_gains), not with the
-    position alone as eq. (10): over a long prediction horizon the estimate's velocity and
-    disturbance, differenced from a noisy position, are what makes the command noisy.
+    limited result is what the history records as applied. velocity_aided (the scenario's
+    estimator.velocity_aided): the observers correct with the measured velocity too
+    (laws.leso_velocity_aided_gains), not with the position alone as eq. (10): over a long
+    prediction horizon the estimate's velocity and disturbance, differenced from a noisy
+    position, are what makes the command noisy; but a velocity with a slow error of its own
+    (EKF2's on PX4's SIH) is then tracked, where eq. (10)'s observer ignores it.
     """
     m = ops  # the math functions; CascadeController.reset picks them for its values
 
@@ -362,7 +364,8 @@ class CascadeController:
     with the right thrust gain.
     """
 
-    def __init__(self, cfg, vehicle, position_dt_s, attitude_dt_s, measurement_delay_s=0.0, attitude_aided=True):
+    def __init__(self, cfg, vehicle, position_dt_s, attitude_dt_s, measurement_delay_s=0.0, attitude_aided=True,
+                 velocity_aided=False):
         self.name = cfg.name
         self.cfg = cfg
         self.model = ModelKnowledge(vehicle)
@@ -383,7 +386,7 @@ class CascadeController:
             # no attitude gains: the position loop alone (an autopilot flies its own attitude law)
             self.attitude = None if cfg.attitude is None else PidAttitude(cfg.attitude, attitude_dt_s, lim.rate_max_rad_s)
         else:
-            self.position = LadrcPosition(cfg.position, ff, cfg.leso_velocity_aided)
+            self.position = LadrcPosition(cfg.position, ff, velocity_aided)
             if cfg.name == "ladrc-cism":
                 self.attitude = CismAttitude(cfg.attitude, attitude_dt_s)
             else:
@@ -499,5 +502,7 @@ class CascadeController:
         return out
 
 
-def make_controller(cfg, vehicle, position_dt_s, attitude_dt_s, measurement_delay_s=0.0, attitude_aided=True):
-    return CascadeController(cfg, vehicle, position_dt_s, attitude_dt_s, measurement_delay_s, attitude_aided)
+def make_controller(cfg, vehicle, position_dt_s, attitude_dt_s, measurement_delay_s=0.0, attitude_aided=True,
+                    velocity_aided=False):
+    return CascadeController(cfg, vehicle, position_dt_s, attitude_dt_s, measurement_delay_s, attitude_aided,
+                             velocity_aided)

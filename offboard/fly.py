@@ -195,7 +195,8 @@ class Flight:
         self.torque_max = v.torque_max_nm  # the torque of one normalized unit (PX4's torque setpoints)
         self.position_setpoint = args.setpoint == "position"  # the autopilot's cascade flies the reference
         self.ctrl = AutopilotCascade() if self.position_setpoint else make_controller(
-            controller_cfg, v, 1.0 / POSITION_RATE_HZ, 1.0 / ATTITUDE_RATE_HZ, scenario.estimator.position_delay_s)
+            controller_cfg, v, 1.0 / POSITION_RATE_HZ, 1.0 / ATTITUDE_RATE_HZ, scenario.estimator.position_delay_s,
+            velocity_aided=scenario.estimator.velocity_aided)
         self.hover_thrust = None
         self.last_pos_ms = None
         self.last_timesync_ms = None

@@ -77,7 +77,8 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
 
     position_period = plant.position_period_steps  # the GPS's, or the estimate's
     ctrl = make_controller(controller_cfg, scenario.vehicle, position_period * PLANT_DT_S,
-                           imu.period_steps * PLANT_DT_S, scenario.estimator.position_delay_s)
+                           imu.period_steps * PLANT_DT_S, scenario.estimator.position_delay_s,
+                           velocity_aided=scenario.estimator.velocity_aided)
     att0 = physics.euler_from_state(x)
     ctrl.reset((x[physics.PX], x[physics.PY], x[physics.PZ]), (like, like, like), att0)
 

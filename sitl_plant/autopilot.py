@@ -65,7 +65,7 @@ def position_loop_config(params):
             position[axis][field] = params[name]
     limits = Limits(tilt_max_rad=math.radians(params["MPC_TILTMAX_AIR"]), speed_max_m_s=params["MPC_XY_VEL_MAX"],
                     rate_max_rad_s=math.radians(params["MC_ROLLRATE_MAX"]), ang_accel_max_rad_s2=(math.inf,) * 3)
-    return ControllerConfig(name="pid", path="", reference_feedforward=True, leso_velocity_aided=False,
+    return ControllerConfig(name="pid", path="", reference_feedforward=True,
                             position=position, attitude=None, limits=limits, origin="PX4's MPC_* parameters")
 
 

@@ -118,6 +118,14 @@ def test_ekf_is_the_default_estimators_zero_delay(tmp_path):
     assert load_scenario(scenario_file(tmp_path, type="ekf")).estimator.position_delay_s == 0.0
 
 
+def test_the_leso_reads_a_raw_gps_velocity_but_not_an_estimators_by_default(tmp_path):
+    """A raw GPS's velocity is white noise about the truth; an estimator's (EKF2's, the
+    EKF-like one) may carry a slow error that a velocity-aided observer would follow."""
+    assert load_scenario(scenario_file(tmp_path)).estimator.velocity_aided is True
+    assert load_scenario(scenario_file(tmp_path, type="ekf")).estimator.velocity_aided is False
+    assert load_scenario("px4-sih-lissajous").estimator.velocity_aided is False
+
+
 def test_sim_flies_its_position_loop_at_the_estimates_rate(tmp_path):
     raw = load_scenario(scenario_file(tmp_path))
     fused = load_scenario(scenario_file(tmp_path, type="ekf", accel_noise_std_m_s2=0.5))

@@ -243,10 +243,11 @@ def test_30_ms_latency_each_way_is_measured_and_predicted_over(tmp_path):
 
 # px4-sih-lissajous in `attitude` on the emulator flying PX4's own loops at PX4's defaults, as
 # real PX4 flies SIH (it aborted before: the X450's gains limit-cycled on SIH's 50 ms motor
-# lag). Measured (2026-12-15, deterministic, SIH's GPS fused by the EKF-like estimate) e_mse /
-# e_max: x 0.096 / 0.226, y 0.079 / 0.214, z 0.078 / 0.265 m; real PX4 SIH: x 0.083-0.091,
-# y 0.051-0.060, z 0.019-0.020 (docs/px4-sitl.md).
-SIH_MEASURED = {"x": (0.096, 0.226), "y": (0.079, 0.214), "z": (0.078, 0.265)}
+# lag). Measured (2026-12-15, deterministic, SIH's GPS fused by the EKF-like estimate with 2 s
+# time constants, the LESO on the position alone as the scenario says) e_mse / e_max: x 0.078
+# / 0.181, y 0.054 / 0.151, z 0.021 / 0.058 m; real PX4 SIH with the same gains: x / y / z
+# e_mse 0.080 / 0.051 / 0.014 (docs/px4-sitl.md).
+SIH_MEASURED = {"x": (0.078, 0.181), "y": (0.054, 0.151), "z": (0.021, 0.058)}
 SIH_BOUNDS = {a: (1.25 * mse + 0.005, 1.5 * emax + 0.05) for a, (mse, emax) in SIH_MEASURED.items()}
 
 

@@ -108,14 +108,15 @@ def test_a_late_gps_breaks_the_loop_unless_its_delay_is_compensated(controller):
 def test_the_velocity_aided_observer_keeps_a_slow_late_gps_from_shaking_the_thrust():
     """10 Hz GPS, 0.3 s late: predicting 0.4 s ahead multiplies the noise in the observers'
     velocity and disturbance, which eq. (10)'s observer differences from the position. With
-    the measured velocity corrected in (the shipped configs), the thrust is quieter and the
-    tracking better (measured: 3D true e_mse 0.044 against 0.102 m, thrust std 1.4 against 5.5 N)."""
-    scenario = _delayed(load_scenario("paper-lissajous-calm"), 0.3, rate_hz=10)
-    aided = load_controller("ladrc-cism")
-    assert aided.leso_velocity_aided
-    position_only = dataclasses.replace(aided, leso_velocity_aided=False)
+    the measured velocity corrected in (a raw GPS's, the default), the thrust is quieter and
+    the tracking better (measured with the shipped gains: 3D true e_mse 0.044 against 0.216 m,
+    thrust std 2.7 against 9.6 N)."""
+    aided = _delayed(load_scenario("paper-lissajous-calm"), 0.3, rate_hz=10)
+    assert aided.estimator.velocity_aided  # a raw GPS's velocity, by default
+    position_only = dataclasses.replace(aided, estimator=dataclasses.replace(aided.estimator, velocity_aided=False))
+    cfg = load_controller("ladrc-cism")
     out = {}
-    for name, cfg in (("aided", aided), ("position only", position_only)):
+    for name, scenario in (("aided", aided), ("position only", position_only)):
         c = simulate(scenario, cfg).columns
         m = axis_metrics(c, truth=True)
         out[name] = (math.sqrt(sum(m[a]["e_mse"] ** 2 for a in "xyz")), float(np.std(c["thrust_n"])))

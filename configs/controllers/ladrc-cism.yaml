@@ -11,7 +11,6 @@ description: >
   model has the paper's 0.63 m, so up to 64% of a demand may go undone: ~75 rad/s^2. Yaw:
   demands up to ~12 rad/s^2 (figure8-fast), half of it: 6 rad/s^2.
 reference_feedforward: true
-leso_velocity_aided: true
 position:
   x:
     omega_o_rad_s: 3.3

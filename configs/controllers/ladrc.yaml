@@ -4,7 +4,6 @@ origin: 'offboard tune --robust: cma (seed 1), population 16 x 40 iterations, cv
   inertia_scale, mass_scale, motor_time_constant_s, gps_rate_hz), 10 s flights, tuning seeds [101], from
   configs/controllers/nominal/ladrc.yaml; risk 51.22 -> 0.2813'
 reference_feedforward: true
-leso_velocity_aided: true
 position:
   x:
     omega_o_rad_s: 5.0011

@@ -22,21 +22,26 @@ environment:
   # height from SIH's baro, quieter, which this does not model), velocity 0.06 / 0.077 / 0.158
   # m/s (N / E / D; 0.1 here), no delay (the sihsim_quadx airframe sets EKF2_GPS_DELAY 0);
   # accel_noise_std_m_s2: SIH's accelerometer noise when armed, 0.5 / 1.7 / 1.4 m/s^2 (x / y / z
-  # body, sih.cpp), rms 1.3; the time constants are this emulator's choice, not EKF2's (0.5 s
-  # filters 0.2 m of GPS noise to about 0.07 m). With PX4's own loops onboard (PX4's defaults)
-  # the emulator flies it, and it predicts real PX4's e_mse closer than the white setting.
+  # body, sih.cpp), rms 1.3; the time constants are this emulator's choice, not EKF2's: fitted
+  # to real PX4 SIH's flights (2026-12-15, docs/px4-sitl.md: 2 s predicts ladrc-cism's x / y /
+  # z e_mse in `attitude` within 10% + 0.01 m, where 0.5 s and 1 s left y 150% and 40% over).
+  # With PX4's own loops onboard (PX4's defaults) the emulator flies it.
   # The white setting it replaces (the white part of EKF2's output as measured on PX4's ULog,
   # 2026-12-15: LOCAL_POSITION_NED at 50 Hz, 0.6-1.7 mm in position and 3-10 mm/s in velocity,
   # no delay; EKF2's slow error, 0.05-0.22 m std and up to 0.8 m, is in neither):
   #   gps: {rate_hz: 50, noise_std_m: 0.002, delay_s: 0.0, velocity_noise_std_m_s: 0.01}
   #   position_estimate: {type: gps}
   gps: {rate_hz: 8, noise_std_m: 0.2, delay_s: 0.0, velocity_noise_std_m_s: 0.1}
-  position_estimate: {type: ekf, rate_hz: 50, position_time_constant_s: 0.5,
-                      velocity_time_constant_s: 0.5, accel_noise_std_m_s2: 1.3}
+  position_estimate: {type: ekf, rate_hz: 50, position_time_constant_s: 2.0,
+                      velocity_time_constant_s: 2.0, accel_noise_std_m_s2: 1.3}
   # SIH's IMU runs at 250 Hz; EKF2's attitude at 250 Hz with a white part of 0.1-0.3 mrad
   # (its slow error 5-18 mrad std), the filtered gyro (vehicle_angular_velocity) 0.018-0.082
   # rad/s from SIH's truth (SIH adds 0.14, 0.07, 0.03 rad/s of gyro noise when armed).
   imu: {rate_hz: 250, attitude_noise_std_rad: 0.0003, gyro_noise_std_rad_s: 0.05}
 vehicle: px4-sih-quadx
 plant_overrides: {}
-estimator: {position_delay_s: 0.0}   # PX4's LOCAL_POSITION_NED is EKF2's output, predicted to now
+# PX4's LOCAL_POSITION_NED is EKF2's output, predicted to now (no delay to compensate), and
+# EKF2's velocity on SIH is off the truth by 0.14-0.25 m/s rms, slowly: a LESO correcting with
+# it tracked it (real PX4 SIH, ladrc-cism in attitude, 2026-12-15: x / y e_mse 0.22-0.23 /
+# 0.21-0.37 m velocity-aided, 0.080 / 0.051 m on the position alone)
+estimator: {position_delay_s: 0.0, velocity_aided: false}
