@@ -60,7 +60,9 @@ STOP_TIMEOUT_S = 15
 MEASURED = {"x": (0.088, 0.218), "y": (0.054, 0.142), "z": (0.019, 0.051)}  # worse of the two interfaces
 BOUNDS = {a: (1.5 * mse + 0.02, 1.5 * emax + 0.1) for a, (mse, emax) in MEASURED.items()}
 ULOG_MATCH = 0.05
-AUTOPILOT_MEASURED = {"x": (0.248, 0.491), "y": (0.383, 0.819), "z": (0.126, 0.234)}  # worst of 3 flights
+# worst of 4 flights: PX4's own cascade on SIH varies from flight to flight (its z e_mse
+# 0.070-0.229: EKF2's slow wander, docs/px4-sitl.md)
+AUTOPILOT_MEASURED = {"x": (0.248, 0.491), "y": (0.383, 0.819), "z": (0.229, 0.401)}
 AUTOPILOT_BOUNDS = {a: (1.5 * mse + 0.05, 1.5 * emax + 0.05) for a, (mse, emax) in AUTOPILOT_MEASURED.items()}
 
 
