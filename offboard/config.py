@@ -363,7 +363,7 @@ class IndexWeights:
 
 
 ROBUST_RANGES = ("gps_delay_s", "mass_scale", "inertia_scale", "motor_time_constant_s", "gust_max_m_s",
-                 "arm_length_m", "delay_error_s")
+                 "arm_length_m", "delay_error_s", "link_latency_s")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -492,6 +492,7 @@ class ScenarioConfig:
     tuning: TuningConfig
     estimator: EstimatorConfig
     position_estimate: PositionEstimateConfig = PositionEstimateConfig()
+    link_latency_s: float = 0.0     # one way, each way (sim: a command acts 2 x this after its sample)
 
     def with_seed(self, seed):
         return dataclasses.replace(self, wind=dataclasses.replace(self.wind, seed=int(seed)))
@@ -555,6 +556,9 @@ def load_scenario(name_or_path):
         velocity_time_constant_s=pe.positive("velocity_time_constant_s", default=0.5),
         accel_noise_std_m_s2=pe.number("accel_noise_std_m_s2", default=0.0, lo=0.0))
     pe.done()
+    lk = env.sub("link", {})
+    link_latency_s = lk.number("latency_s", default=0.0, lo=0.0, hi=0.5)
+    lk.done()
     env.done()
 
     vehicle = load_vehicle(r.text("vehicle", default="x450"))
@@ -579,7 +583,8 @@ def load_scenario(name_or_path):
                           f"environment.imu.rate_hz ({imu.rate_hz:g} Hz)")
     return ScenarioConfig(name=path.stem, path=str(path), duration_s=duration, trajectory=traj,
                           wind=wind, gps=gps, imu=imu, lumped=lumped, vehicle=vehicle, plant=plant,
-                          tuning=tuning, estimator=estimator, position_estimate=position_estimate)
+                          tuning=tuning, estimator=estimator, position_estimate=position_estimate,
+                          link_latency_s=link_latency_s)
 
 
 def _is_path(value):

@@ -396,7 +396,10 @@ class Flight:
             target, self.thrust_norm = self._autopilot_target(t_ms)
         else:
             self.ctrl.adapt_thrust = tel.pos[2] > HOVER_REFINE_MIN_ALT_M
-            target = self.ctrl.update_position(tel.pos, tel.vel, ref, t_ms / 1000.0)  # dt from the timestamps
+            # the law acts on the state predicted to when its command arrives: so does its reference
+            lead = self.mission.reference_at(t_ms + 1000.0 * self.ctrl.actuation_delay_s) \
+                if self.ctrl.actuation_delay_s else None
+            target = self.ctrl.update_position(tel.pos, tel.vel, lead or ref, t_ms / 1000.0)  # dt from the timestamps
             self.thrust_norm = self._thrust_norm(target.thrust_n)
         if self.args.setpoint == "attitude":
             q = frames.quat_enu_flu_to_ned_frd(frames.euler_to_quat(target.roll, target.pitch, target.yaw))

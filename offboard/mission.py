@@ -121,6 +121,18 @@ class Mission:
             return Reference(ref_pos, vel, acc, self.yaw)
         raise RuntimeError(f"no reference in phase {self.phase!r}")
 
+    def reference_at(self, t_ms):
+        """The current phase's reference at t_ms (a time ahead: when a command acts), the
+        phase left as it is; None once the mission is over."""
+        elapsed = (t_ms - self.phase_start_ms) / 1000.0
+        if self.phase in ("takeoff", "return"):
+            return Reference(*ramp(self.ramp_from, self.start_point, elapsed, self.transit_speed_m_s)[:3], self.yaw)
+        if self.phase == "settle":
+            return Reference(self.start_point, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), self.yaw)
+        if self.phase == "track":
+            return Reference(*self.traj.at(min((t_ms - self.track_start_ms) / 1000.0, self.duration_s)), self.yaw)
+        return None
+
     def _next_phase(self, t_ms, phase):
         self.phase = phase
         self.phase_start_ms = t_ms

@@ -5,6 +5,8 @@ on each GPS sample (50 Hz), or with an EKF-like position estimate at its rate, s
 function flies one vehicle (floats) or N vehicles (numpy arrays) with their own seeds and,
 for the tuner, their own gains.
 """
+import collections
+
 import numpy as np
 
 from offboard.config import PLANT_RATE_HZ
@@ -81,6 +83,12 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
                            velocity_aided=scenario.estimator.velocity_aided)
     att0 = physics.euler_from_state(x)
     ctrl.reset((x[physics.PX], x[physics.PY], x[physics.PZ]), (like, like, like), att0)
+    # a link: the sample reaches the companion, and its command the autopilot, each
+    # link_latency_s late; the companion predicts over the round trip, as `fly` measures it
+    round_trip_s = 2.0 * scenario.link_latency_s
+    ctrl.actuation_delay_s = round_trip_s
+    in_flight = collections.deque()  # (when it acts [s], attitude target) on the way up
+    acting = ctrl.target
 
     steps = int(round(duration_s * PLANT_RATE_HZ))
     rows = steps // position_period + 1
@@ -103,7 +111,13 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
             t = plant.t_s
             rp, rv, ra = traj.at(t)
             if attitude_step_rad is None:
-                target = ctrl.update_position(pos, vel, Reference(rp, rv, ra, yaw0), t)
+                # the reference of when this sample's command acts (the position loop predicts to then)
+                ref = Reference(*traj.at(t + round_trip_s), yaw0) if round_trip_s else Reference(rp, rv, ra, yaw0)
+                target = ctrl.update_position(pos, vel, ref, t)
+                if round_trip_s:
+                    in_flight.append((t + round_trip_s, AttitudeTarget(target.roll, target.pitch, target.yaw,
+                                                                       target.thrust_n)))
+                    ctrl.set_target(acting)
                 if log_effort:
                     ax, ay, az = ctrl.accel_demand
                     accel_sq = accel_sq + (ax * ax + ay * ay + az * az) * (position_period * PLANT_DT_S)
@@ -122,6 +136,9 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
             if i == steps:
                 break
         if plant.imu_due():
+            while in_flight and in_flight[0][0] <= plant.t_s + 1e-9:  # arrived at the autopilot
+                acting = in_flight.popleft()[1]
+                ctrl.set_target(acting)
             att, rate = imu.sample(x)
             torque = ctrl.update_attitude(att, rate, plant.t_s)
             if log_effort:

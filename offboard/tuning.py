@@ -325,7 +325,8 @@ def robust_draws(scenario):
         plant = apply_overrides(s.plant, overrides, scenario.path)
         known = max(s.gps.delay_s + value.get("delay_error_s", 0.0), 0.0)
         draws.append(dataclasses.replace(s, plant=plant, estimator=dataclasses.replace(s.estimator,
-                                                                                      position_delay_s=known)))
+                                                                                      position_delay_s=known),
+                                         link_latency_s=value.get("link_latency_s", s.link_latency_s)))
     return draws
 
 

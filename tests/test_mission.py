@@ -167,3 +167,21 @@ def test_timestamps_not_sample_counts_drive_it():
     track_start, track_end = phases["track"]
     assert 4700 <= track_end - track_start <= 5000
     assert phases["settle"][1] - phases["settle"][0] >= 1000
+
+
+def test_reference_at_a_later_time_is_the_phases_own_and_leaves_the_phase():
+    """`fly` asks for the reference of when a command acts (the sample's time plus the link's
+    delay): the same phase's reference, further on; the phase does not move."""
+    m = mission(duration_s=5.0, settle_s=1.0)
+    m.start(0, GROUND)
+    assert m.reference_at(300).pos == pytest.approx(ramp(GROUND, m.start_point, 0.3, 1.0)[0])
+    t, pos = 0, GROUND
+    while m.phase != "track":
+        pos = m.update(t, pos).pos
+        t += PERIOD_MS
+    traj = Trajectory(LISSAJOUS)
+    ahead = m.reference_at(m.track_start_ms + 1060)
+    assert m.phase == "track" and ahead.pos == pytest.approx(traj.at(1.06)[0]) and ahead.vel == pytest.approx(traj.at(1.06)[1])
+    assert m.reference_at(m.track_start_ms + 60_000).pos == pytest.approx(traj.at(5.0)[0])  # held at the end
+    m.phase = "land"
+    assert m.reference_at(t) is None

@@ -9,7 +9,7 @@ import pytest
 
 from offboard import laws
 from offboard.config import apply_overrides, load_controller, load_scenario
-from offboard.controllers import Reference, make_controller
+from offboard.controllers import CascadeController, Reference, make_controller
 from offboard.metrics import axis_metrics
 from offboard.prediction import PRUNE_RECORDS, AccelerationHistory
 from offboard.sim import simulate
@@ -122,6 +122,36 @@ def test_the_velocity_aided_observer_keeps_a_slow_late_gps_from_shaking_the_thru
         out[name] = (math.sqrt(sum(m[a]["e_mse"] ** 2 for a in "xyz")), float(np.std(c["thrust_n"])))
     assert out["aided"][0] < 0.7 * out["position only"][0], out
     assert out["aided"][1] < 0.5 * out["position only"][1], out
+
+
+def test_sim_flies_a_link_latency_as_fly_does_and_predicts_over_its_round_trip():
+    """environment.link.latency_s: each command acts twice the latency after its sample; the
+    controller predicts over that round trip, as `fly` does with the delay it measures, to
+    the reference of when its command acts. Measured true x e_mse, seeds 1-3 (gusty paper
+    Lissajous): 0.022 m without a link, 0.034 at 60 ms each way, 0.050 when the round trip is
+    not predicted over (0.057 when predicted to the reference of the sample's time)."""
+    scenario, cfg = load_scenario("paper-lissajous"), load_controller("ladrc-cism")
+    assert scenario.link_latency_s == 0.0
+    late = dataclasses.replace(scenario, link_latency_s=0.06)
+
+    def true_x(s):
+        return float(np.mean([axis_metrics(simulate(s, cfg, seeds=k).columns, truth=True)["x"]["e_mse"]
+                              for k in (1, 2, 3)]))
+
+    class Unpredicted(CascadeController):  # the same flight, the round trip not predicted over
+        def __setattr__(self, name, value):
+            super().__setattr__(name, 0.0 if name == "actuation_delay_s" else value)
+
+    none, predicted = true_x(scenario), true_x(late)
+    import offboard.sim as sim_module
+    original = sim_module.make_controller
+    sim_module.make_controller = Unpredicted
+    try:
+        blind = true_x(late)
+    finally:
+        sim_module.make_controller = original
+    assert none < predicted < 1.8 * none, (none, predicted)
+    assert blind > 1.3 * predicted, (blind, predicted)
 
 
 @pytest.mark.parametrize("rate_hz", [5, 10, 20, 100])

@@ -39,6 +39,15 @@ def test_draws_are_seeded_in_their_ranges_and_draw_zero_is_the_scenario():
     assert other[1].plant.mass_kg != draws[1].plant.mass_kg
 
 
+def test_a_link_latency_range_is_drawn_into_the_draws():
+    scenario = load_scenario("paper-lissajous")
+    ranges = dict(scenario.tuning.robust.ranges, link_latency_s=(0.01, 0.05))
+    draws = robust_draws(_short(scenario, draws=6, ranges=ranges))
+    assert draws[0].link_latency_s == 0.0
+    latencies = [d.link_latency_s for d in draws[1:]]
+    assert all(0.01 <= v <= 0.05 for v in latencies) and len(set(latencies)) == 5
+
+
 def test_risk_is_cvar_of_the_worst_share_or_the_worst():
     costs = np.array([[1.0, 5.0, 2.0, 4.0], [3.0, 3.0, 3.0, 3.0]])
     rc = load_scenario("paper-lissajous").tuning.robust
