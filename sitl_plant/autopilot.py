@@ -30,6 +30,7 @@ LANDED_ON_GROUND, LANDED_IN_AIR, LANDED_TAKEOFF, LANDED_LANDING = 1, 2, 3, 4
 OFFBOARD_STREAM_TIMEOUT_S = 0.5   # PX4: a setpoint older than this is no signal (the 2 Hz proof of life)
 FORCE_DISARM_MAGIC = 21196
 HOLD_MODES = ("POSCTL", "AUTO.LOITER")
+RTL_ARRIVED_M = 2.0  # RTL descends within this of home (PX4's NAV_ACC_RAD default)
 
 
 class Setpoint:
@@ -95,6 +96,7 @@ class Autopilot:
         self.hold_point = (0.0, 0.0, 0.0)
         self.hold_yaw = 0.0
         self.ref_z = 0.0
+        self.rtl_descending = False      # AUTO.RTL: over home, coming down
         self.takeoff_z = 0.0
         self.failsafe_since_s = None     # in a failsafe's mode since then (HEARTBEAT: critical)
         self.failsafe_pending = None     # (action, due time [s]): holding first (COM_FAIL_ACT_T)
@@ -137,6 +139,7 @@ class Autopilot:
         if mode == self.mode:
             return
         self.mode = mode
+        self.rtl_descending = False
         if self.pos is not None:
             self.hold_point = self.pos
             self.hold_yaw = self.att[2]
@@ -245,9 +248,12 @@ class Autopilot:
             vz = speed if self.ref_z < self.takeoff_z else 0.0
             hz = self.ref_z
         elif self.mode in ("AUTO.LAND", "AUTO.RTL"):
-            if self.mode == "AUTO.RTL" and math.hypot(self.pos[0], self.pos[1]) > 0.5:
+            if self.mode == "AUTO.RTL":
                 hx, hy = 0.0, 0.0  # home is the origin of the local frame
-            else:
+                # as PX4's RTL: return at altitude, then descend over home and keep descending
+                # (a gust that pushes it off does not send it back up)
+                self.rtl_descending = self.rtl_descending or math.hypot(self.pos[0], self.pos[1]) <= RTL_ARRIVED_M
+            if self.mode == "AUTO.LAND" or self.rtl_descending:
                 speed = self.params["MPC_LAND_SPEED"]
                 self.ref_z = self.ref_z - speed * self.gps_dt_s
                 vz = -speed

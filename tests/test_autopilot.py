@@ -437,3 +437,21 @@ def test_the_acceleration_feedforward_of_a_position_setpoint_tracks_better():
     rms 0.040 m with it, 0.127 m without (the velocity PID lags a moving reference)."""
     with_ff, without = _track_a_sine_in_offboard_position(True), _track_a_sine_in_offboard_position(False)
     assert with_ff < 0.5 * without, (with_ff, without)
+
+
+def test_rtl_keeps_descending_over_home_when_a_gust_pushes_it_aside():
+    """As PX4's RTL: once over home (within NAV_ACC_RAD's 2 m) it descends and goes on
+    descending; before, a push past 0.5 m sent it back up to where the return began."""
+    sim = Sim()
+    sim.take_off(3.0)
+    assert sim.command(mav.MAV_CMD_NAV_RETURN_TO_LAUNCH) == ACCEPTED
+    assert sim.run(3.0, until=lambda: sim.z < 2.5)  # coming down over home
+    sim.emu.plant.x[physics.PX] += 1.0              # a gust's push: 1 m aside
+    lowest = sim.z
+    for _ in range(200):                            # 20 s, in 0.1 s steps
+        sim.run(0.1)
+        assert sim.z < lowest + 0.2, (sim.z, lowest)  # never back up
+        lowest = min(lowest, sim.z)
+        if not sim.ap.armed:
+            break
+    assert not sim.ap.armed and sim.z < 0.15

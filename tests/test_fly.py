@@ -129,17 +129,23 @@ def test_companion_killed_the_emulator_fails_safe_and_lands(sitl, tmp_path):
     # a ground station that joins after the kill watches what the emulator does alone
     watcher = _gcs(emulator.port)
     try:
-        modes, armed = [], True
-        deadline = time.monotonic() + 30
-        while time.monotonic() < deadline and armed:
-            hb = watcher.recv_match(type="HEARTBEAT", blocking=True, timeout=1)
-            if hb is None:
+        # 60 s of the emulator's clock (return from the track, 9.5 m down at 0.7 m/s, disarm),
+        # bounded in wall time: a loaded machine slows the emulator, not the failsafe's course
+        modes, armed, first_s, now_s = [], True, None, None
+        deadline = time.monotonic() + 180
+        while time.monotonic() < deadline and armed and (first_s is None or now_s - first_s < 60.0):
+            msg = watcher.recv_match(type=["HEARTBEAT", "ATTITUDE"], blocking=True, timeout=1)
+            if msg is None:
                 continue
-            mode = split_custom_mode(hb.custom_mode)
+            if msg.get_type() == "ATTITUDE":
+                now_s = msg.time_boot_ms / 1000.0
+                first_s = now_s if first_s is None else first_s
+                continue
+            mode = split_custom_mode(msg.custom_mode)
             if not modes or modes[-1] != mode:
                 modes.append(mode)
-            armed = bool(hb.base_mode & 128)
-        assert not armed, f"still armed after 30 s; modes seen {modes}"
+            armed = bool(msg.base_mode & 128)
+        assert not armed, f"still armed after {0 if first_s is None else now_s - first_s:.0f} s of emulator time; modes seen {modes}"
         # PX4's defaults, no RC: COM_OBL_RC_ACT 0 (Position mode) falls through to NAV_RCL_ACT 2,
         # Return, which lands at home and disarms
         assert (MAIN_AUTO, SUB_AUTO_RTL) in modes, modes
