@@ -74,7 +74,8 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
     w_model = autopilot_mixer_model.hover_motor_rad_s
     for i in (physics.M1, physics.M2, physics.M3, physics.M4):
         x[i] = w_model
-    plant = Plant(scenario, plant_model, seeds, PLANT_DT_S, x, compiled=compiled)
+    # one vehicle on floats: numba's import would cost `sim` more than its step saves
+    plant = Plant(scenario, plant_model, seeds, PLANT_DT_S, x, compiled=compiled and batch)
     imu = plant.imu
 
     position_period = plant.position_period_steps  # the GPS's, or the estimate's

@@ -12,6 +12,8 @@ Model (DESIGN.md, with the paper's errata):
 The wrench from the motors is held over each 1 ms step (the motor time constant is 30 times
 longer); the motor lag itself is integrated exactly.
 """
+import array
+
 from offboard import ops
 from offboard.config import motors_thrust_n, roll_pitch_lever
 from offboard.laws import GRAVITY_M_S2
@@ -206,15 +208,16 @@ INPUT_SIZE = 14
 _jit_step = None  # physics_step as numba compiles it (rates registered as jitable), set once
 
 
-def _compiled_batch_step():
-    """The same physics_step source compiled by numba and looped over the batch's columns.
+def _compiled_steps():
+    """The same physics_step source compiled by numba: (one vehicle's step, on float
+    buffers; the batch's step, looped over its columns), or None without numba.
 
-    numba is optional: without it the batch runs physics_step on numpy rows, slower.
-    The functions the step calls are registered as jitable, not wrapped as dispatchers:
-    numba keys its on-disk cache of a closure by its pickled free variables, and a
-    dispatcher pickles differently in every process, so each process compiled again (and
-    added an entry to the cache); plain functions pickle by name, the same everywhere, so a
-    new process (a worker of `tune` or `sweep`) loads the compiled step instead.
+    numba is optional: without it one vehicle runs physics_step on floats, a batch on numpy
+    rows, both slower. The functions the steps call are registered as jitable, not wrapped
+    as dispatchers: numba keys its on-disk cache of a closure by its pickled free variables,
+    and a dispatcher pickles differently in every process, so each process compiled again
+    (and added an entry to the cache); plain functions pickle by name, the same everywhere,
+    so a new process (a worker of `tune` or `sweep`, a sitl-plant) loads the compiled step.
     """
     try:
         import numba
@@ -227,29 +230,42 @@ def _compiled_batch_step():
         _jit_step = register_jitable(_make_physics_step(_rigid_body_rates))
 
     @numba.njit(cache=True)
+    def single_step(x, u, c, h):
+        _jit_step(x, u, c, h)
+
+    @numba.njit(cache=True)
     def batch_step(X, U, C, h):
         for i in range(X.shape[1]):
             _jit_step(X[:, i], U[:, i], C[:, i], h)
-    return batch_step
+    return single_step, batch_step
 
 
 class RigidBodyStepper:
-    """Steps one vehicle (state: a list of 17 floats) or a batch (a (17, N) array) by dt_s."""
+    """Steps one vehicle (state: a list of 17 floats) or a batch (a (17, N) array) by dt_s.
+
+    compiled: with numba installed, the step it compiles from physics_step's source (the
+    same floats to the last bit for one vehicle, tested); else, or False, the source as is."""
 
     def __init__(self, vehicle, dt_s, n=None, compiled=True):
         self.vehicle = vehicle
         self.dt_s = dt_s
         coeffs = step_coefficients(vehicle, dt_s)
         self.n = n
+        kernels = _kernels() if compiled else None
+        self._single_step = self._batch_step = None
         if n is None:
-            self.c = coeffs
-            self.u = [0.0] * INPUT_SIZE
-            self._batch_step = None
+            if kernels is not None:  # float buffers that numba reads without conversion
+                self.c = array.array("d", coeffs)
+                self.u = array.array("d", [0.0] * INPUT_SIZE)
+                self._single_step = kernels[0]
+            else:
+                self.c = coeffs
+                self.u = [0.0] * INPUT_SIZE
         else:
             import numpy as np
             self.c = np.asfortranarray([np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in coeffs])
             self.u = np.zeros((INPUT_SIZE, n), order="F")
-            self._batch_step = _batch_kernel() if compiled else None
+            self._batch_step = kernels[1] if kernels is not None else None
 
     def step(self, x, motor_cmd, wind, accel_disturbance):
         """Advance x in place by one step.
@@ -261,19 +277,23 @@ class RigidBodyStepper:
         u[0], u[1], u[2], u[3] = motor_cmd
         u[4], u[5], u[6] = wind
         u[7], u[8], u[9] = accel_disturbance
-        if self._batch_step is not None:
+        if self._single_step is not None:
+            buf = array.array("d", x)  # the state stays a list of floats for everyone else
+            self._single_step(buf, u, self.c, self.dt_s)
+            x[:] = buf
+        elif self._batch_step is not None:
             self._batch_step(x, u, self.c, self.dt_s)
         else:
             physics_step(x, u, self.c, self.dt_s)
 
 
-_KERNEL = []
+_KERNELS = []
 
 
-def _batch_kernel():
-    if not _KERNEL:
-        _KERNEL.append(_compiled_batch_step())
-    return _KERNEL[0]
+def _kernels():
+    if not _KERNELS:
+        _KERNELS.append(_compiled_steps())
+    return _KERNELS[0]
 
 
 def hover_state(x_m, y_m, z_m, yaw_rad, vehicle, n=None):

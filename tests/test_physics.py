@@ -259,6 +259,23 @@ def _drive(stepper, x, v, steps):
         stepper.step(x, cmd, (1.5 * s, -0.5, 0.2), (0.1, 0.0, -0.05 * s))
 
 
+def test_compiled_step_of_one_vehicle_equals_the_float_step_to_the_last_bit(x450):
+    """The emulator steps one vehicle with numba's compilation of physics_step where numba is
+    installed, and on floats where it is not: the same flight either way."""
+    pytest.importorskip("numba")
+    v = x450
+    states = []
+    for compiled in (False, True):
+        x = physics.hover_state(0.3, -1.0, 9.5, 0.7, v)
+        stepper = physics.RigidBodyStepper(v, DT, compiled=compiled)
+        assert (stepper._single_step is not None) == compiled
+        _drive(stepper, x, v, 3000)
+        assert all(type(c) is float for c in x)
+        states.append(x)
+    assert states[0] == states[1]
+    assert abs(states[0][physics.PX] - 0.3) > 1e-3  # it did move
+
+
 def test_batch_of_vehicles_equals_single_runs(x450_cfg):
     masses = np.array([1.2, 1.515, 1.9])
     arms = np.array([0.5, 0.63, 0.7])
