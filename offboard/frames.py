@@ -131,7 +131,8 @@ def quat_conjugate(q: Quat) -> Quat:
 
 def quat_normalize(q: Quat) -> Quat:
     """Return q / |q|. Raises ValueError on zero or non-finite norm."""
-    w, x, y, z = (float(c) for c in q)
+    w, x, y, z = q
+    w, x, y, z = float(w), float(x), float(y), float(z)  # unpacked, not a generator: the emulator's hot path
     n = math.sqrt(w * w + x * x + y * y + z * z)
     if not math.isfinite(n) or n == 0.0:
         raise ValueError(f"quat_normalize: invalid quaternion {q!r} (norm {n})")
@@ -144,7 +145,8 @@ def quat_rotate(q: Quat, v: Vec3) -> Vec3:
     q is normalised first (ValueError if invalid). Units of v are preserved.
     """
     w, x, y, z = quat_normalize(q)
-    vx, vy, vz = (float(c) for c in v)
+    vx, vy, vz = v
+    vx, vy, vz = float(vx), float(vy), float(vz)
     # t = 2 * (u x v);  v' = v + w t + u x t   with u = (x, y, z)
     tx = 2.0 * (y * vz - z * vy)
     ty = 2.0 * (z * vx - x * vz)

@@ -316,8 +316,13 @@ def euler_from_state(x):
     qw, qx, qy, qz = x[QW], x[QX], x[QY], x[QZ]
     roll = ops.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
     pitch = ops.asin_clamped(2.0 * (qw * qy - qz * qx))
-    yaw = ops.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-    return roll, pitch, yaw
+    return roll, pitch, yaw_from_state(x)
+
+
+def yaw_from_state(x):
+    """The ZYX yaw of the state's quaternion."""
+    qw, qx, qy, qz = x[QW], x[QX], x[QY], x[QZ]
+    return ops.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
 def ground_contact(x):
@@ -325,7 +330,7 @@ def ground_contact(x):
     level at its yaw (a landing skid's contact, no bounce). Only the emulator uses it."""
     if x[PZ] >= 0.0:
         return False
-    roll, pitch, yaw = euler_from_state(x)
+    yaw = yaw_from_state(x)  # on the ground at every step: not the whole euler_from_state
     x[PZ] = 0.0
     x[VX] = x[VY] = x[VZ] = 0.0
     x[WX] = x[WY] = x[WZ] = 0.0
