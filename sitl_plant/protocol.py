@@ -91,6 +91,7 @@ class Protocol:
         self.stream_bytes = {name: 40 for name in self.intervals}  # measured as each is sent
         self.rate_mult = 1.0
         self._clock_due = -math.inf  # no clock stream is due before this (a shortcut for each plant step)
+        self._att_ned = (None, None, None)  # (the attitude sample, its NED/FRD quaternion, its Euler angles)
 
     def write(self, buf):
         self.bytes_out += len(buf)
@@ -152,6 +153,15 @@ class Protocol:
             self._clock_due = min((self.next_due[n] for n in CLOCK_STREAMS if self.intervals[n] > 0),
                                   default=math.inf)
 
+    def attitude_ned(self):
+        """The published attitude in NED/FRD: (quaternion, Euler angles), worked out once per
+        IMU sample for the three streams that send it."""
+        att = self.vehicle.att
+        if self._att_ned[0] is not att:
+            q = frames.quat_enu_flu_to_ned_frd(frames.euler_to_quat(*att))
+            self._att_ned = (att, q, frames.quat_to_euler(q))
+        return self._att_ned[1:]
+
     def send_message(self, name):
         m = self.mav
         a = self.ap
@@ -171,10 +181,10 @@ class Protocol:
                               int(b.current_a * 100), int(b.remaining * 100),
                               0, self.errors + self.transport_errors(), 0, 0, 0, 0)
         elif name in ("ATTITUDE", "ATTITUDE_QUATERNION"):
-            q = frames.quat_enu_flu_to_ned_frd(frames.euler_to_quat(*v.att))
+            q, euler = self.attitude_ned()
             rates = frames.flu_to_frd(*v.rate)
             if name == "ATTITUDE":
-                m.attitude_send(self.time_boot_ms(), *frames.quat_to_euler(q), *rates)
+                m.attitude_send(self.time_boot_ms(), *euler, *rates)
             else:
                 m.attitude_quaternion_send(self.time_boot_ms(), *q, *rates)
         elif name == "LOCAL_POSITION_NED":
@@ -185,7 +195,7 @@ class Protocol:
             lat, lon, alt = geodetic(pos)
             vn, ve, vd = frames.enu_to_ned(*vel)
             if name == "GLOBAL_POSITION_INT":
-                _, _, yaw_ned = frames.euler_enu_flu_to_ned_frd(*v.att)
+                _, _, yaw_ned = self.attitude_ned()[1]
                 hdg = int(round(math.degrees(yaw_ned) % 360.0 * 100)) % 36000
                 m.global_position_int_send(self.time_boot_ms(), lat, lon, int(alt * 1000),
                                            int(v.est_pos[2] * 1000), int(vn * 100), int(ve * 100),
