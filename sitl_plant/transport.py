@@ -6,8 +6,10 @@ MAVLink object writes there, so every message, from any encoder, meets the same 
 and parsed messages come back from FaultyLink.receive. The fault model (`Faults`) runs on a
 clock it is given: the wall clock for the socket, the emulator's own for a link in memory.
 """
+import functools
 import os
 import random
+import select
 import time
 from collections import deque
 
@@ -99,6 +101,8 @@ class Faults:
 
     def arrive(self, items):
         """Messages in (anything): each dropped or held; returns those whose latency has passed."""
+        if not items and not self.in_queue:
+            return ()  # the common case, at every read of the link
         now = self.clock()
         for item in items:
             if self.loss and self.rng.random() < self.loss:
@@ -138,6 +142,13 @@ class FaultyLink:
         serial = isinstance(self.conn, mavutil.mavserial)
         self.baud = int(self.conn.baud) if serial else None
         self.uart = Uart(self.conn.port.fileno(), self.baud, speed) if serial else None
+        # a UDP socket is asked whether anything came before it is read: far cheaper when
+        # nothing did, as at most of the emulator's reads (once per IMU step)
+        self.readable = None
+        if isinstance(self.conn, mavutil.mavudp):
+            poll = select.poll()
+            poll.register(self.conn.port.fileno(), select.POLLIN)
+            self.readable = functools.partial(poll.poll, 0)
 
     # the faults, as SIM_LOSS_PCT and SIM_LATENCY_MS set them
     @property
@@ -199,7 +210,8 @@ class FaultyLink:
 
     def receive(self):
         """Messages that arrived (and whose added latency has passed); never raises."""
-        return self.faults.arrive(read_available(self.conn))
+        arrived = () if self.readable is not None and not self.readable() else read_available(self.conn)
+        return self.faults.arrive(arrived)
 
     def close(self):
         try:
