@@ -66,7 +66,11 @@ class Emulator:
         x0 = physics.hover_state(0.0, 0.0, 0.0, scenario.trajectory.yaw_rad, plant_model)
         for i in (physics.M1, physics.M2, physics.M3, physics.M4):
             x0[i] = 0.0
-        self.plant = Plant(scenario, plant_model, scenario.wind.seed, PLANT_DT_S, x0, ground=True)
+        # numba's step (where installed) saves 3.6 us of a plant step, a fifth of it at --speed 50,
+        # and costs 100 MB of memory and 0.2 s at start: only faster than real time (in memory, its
+        # caller steps it as fast as it can); the same flight either way, to the last bit
+        compiled = out is not None or speed > 1.0
+        self.plant = Plant(scenario, plant_model, scenario.wind.seed, PLANT_DT_S, x0, compiled=compiled, ground=True)
         gps_dt = self.plant.gps.period_steps * PLANT_DT_S
         imu_dt = self.plant.imu.period_steps * PLANT_DT_S
         self.params = px4.Params(px4.param_table(scenario.vehicle.hover_thrust, scenario)
