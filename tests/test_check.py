@@ -3,7 +3,7 @@
 Against the emulator: its defaults pass; each bad parameter, set through the parameter
 protocol (PARAM_SET, int32 bit patterns as PX4 takes them), is caught and named with exit 1;
 a link that delivers less than the loop needs (packet loss, MAV_1_RATE) is caught. The
-emulator runs at --speed 2: the check measures on the autopilot's clock, so its figures are
+emulator runs at --speed 8: the check measures on the autopilot's clock, so its figures are
 those of real time.
 """
 import os
@@ -19,7 +19,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as mav  # noqa: E402
 
-SPEED = "2"
+SPEED = "8"
 INT32, REAL32 = mav.MAV_PARAM_TYPE_INT32, mav.MAV_PARAM_TYPE_REAL32
 DEFAULTS = {"COM_OF_LOSS_T": 1.0, "COM_OBL_RC_ACT": 0, "COM_RC_IN_MODE": 3, "COM_RCL_EXCEPT": 0, "NAV_DLL_ACT": 0,
             "NAV_RCL_ACT": 2, "MAV_1_MODE": 2, "MAV_1_RATE": 0, "MPC_THR_HOVER": 0.393, "MAV_1_CONFIG": 102,
