@@ -2,7 +2,7 @@
 end of a pseudo-terminal pair (socat), the companion on the other.
 
 A pty has no baud rate, so the emulator paces what it sends as a UART would, at baud/10
-bytes per second of its own clock (at --speed 2, 2 x 92160 B/s of wall time: the byte
+bytes per second of its own clock (at --speed 4, 4 x 92160 B/s of wall time: the byte
 budget scales with the speed, as every other rate does); the companion's output is not
 paced, but check counts it against the same capacity.
 
@@ -29,7 +29,7 @@ from test_fly import FLOWN_M, SMOKE_TRACK_S, finish, smoke_scenario, track_metri
 
 pytestmark = pytest.mark.slow  # a MAVLink mission over a pty pair: three processes
 
-SPEED = "2"  # emulator time runs twice as fast as the wall: about 12 s for the mission
+SPEED = "4"  # emulator time runs four times as fast as the wall: about 6 s for the mission
 BAUD = 921600
 PHASES = ["takeoff", "settle", "track", "return", "land"]
 
