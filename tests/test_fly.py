@@ -1,11 +1,13 @@
 """`offboard fly` against `sitl-plant` on loopback, two processes: smoke flights of the whole
 mission in each setpoint interface (the attitude one over 30 ms of added latency each way),
 and the fail-safes and faults it must survive (the companion or the emulator killed, the
-mode taken away, SIGINT, the geofence, the position lost, signing). Both run at --speed 8
-(the emulator's clock; the companion runs on the autopilot's timestamps, and its waits and
-the tests' are bounded in wall time with room for that), but the flight over added latency
-at --speed 4: the link delay it measures includes the companion's own turnaround, wall time
-that counts K times in emulator time. Every process started is stopped. The emulator flies paper-lissajous (its gusts,
+mode taken away, SIGINT, the geofence, the position lost, signing). The fail-safe tests run
+at --speed 8 (the emulator's clock; the companion runs on the autopilot's timestamps, and
+its waits and the tests' are bounded in wall time with room for that); the full missions at
+--speed 4: the companion's turnaround is wall time, K times as long in emulator time, and
+it is in the link delay the attitude flight measures and in the inner loop that rates and
+torque fly on the companion (at 8, one torque flight in three here diverged). Every process
+started is stopped. The emulator flies paper-lissajous (its gusts,
 its GPS); the companion flies the same trajectory 3 m up instead of 9.5 m (a shorter climb
 and landing), and the full missions track for 5 s instead of 20 (the fail-safe tests act
 while it tracks, so theirs keep the 20 s): all that the plumbing between two processes needs.
@@ -35,7 +37,7 @@ from pymavlink import mavutil  # noqa: E402
 pytestmark = pytest.mark.slow  # MAVLink flights: two processes each
 
 SPEED = "8"
-LATENCY_SPEED = "4"  # the measured link delay holds the companion's wall-clock turnaround, x speed
+MISSION_SPEED = "4"  # the full missions: the companion's wall-clock turnaround counts x speed (module doc)
 FLOWN_M = 1.0  # a smoke flight flew the trajectory: e_max under this on every axis (the Lissajous is 1 m wide)
 FLIGHT_TIMEOUT_S = 120
 SMOKE_TRACK_S = 5  # the full missions' tracking [s]: 250 samples at 50 Hz
@@ -96,8 +98,7 @@ LATENCY_MS = {"attitude": 30}  # the transport's added latency, measured by TIME
 @pytest.mark.parametrize("setpoint", ["attitude", "rates", "torque"])
 def test_full_mission_in_gusts(sitl, tmp_path, setpoint):
     latency = LATENCY_MS.get(setpoint, 0)
-    emulator = sitl("--scenario", "paper-lissajous", "--speed", LATENCY_SPEED if latency else SPEED,
-                    "--latency-ms", latency)
+    emulator = sitl("--scenario", "paper-lissajous", "--speed", MISSION_SPEED, "--latency-ms", latency)
     log = tmp_path / "flight.csv"
     code, out, err = finish(start_fly(emulator.port, log, "--setpoint", setpoint,
                                       scenario=smoke_scenario(tmp_path, SMOKE_TRACK_S)))
