@@ -161,9 +161,11 @@ def main():
           f"(target < 150 MB), {rate:.0f} messages/s received, clock x{factor:.2f}")
     for hover in (False, True):
         (cpu, _, factor, rate), each = median_run(50, args.seconds, args.repeats, hover)
+        # per second of its CPU: what it reaches on a core of its own (this machine is shared)
         print(f"--speed 50, every default stream read, {'hovering' if hover else 'on the ground'}: "
               f"x{factor:.1f} emulator s per wall s (target >= 45), median of {args.repeats} "
-              f"({', '.join(f'{f:.1f}' for f in each)}), CPU {cpu * 100:.0f}%, {rate:.0f} messages/s received")
+              f"({', '.join(f'{f:.1f}' for f in each)}), CPU {cpu * 100:.0f}% (x{factor / cpu:.1f} per CPU s), "
+              f"{rate:.0f} messages/s received")
     if args.profile:
         with tempfile.TemporaryDirectory() as tmp:
             for hover in (False, True):
