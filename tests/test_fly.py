@@ -6,11 +6,11 @@ at --speed 8 (the emulator's clock; the companion runs on the autopilot's timest
 its waits and the tests' are bounded in wall time with room for that); the full missions at
 --speed 4: the companion's turnaround is wall time, K times as long in emulator time, and
 it is in the link delay the attitude flight measures and in the inner loop that rates and
-torque fly on the companion (at 8, one torque flight in three here diverged). Every process
-started is stopped. The emulator flies paper-lissajous (its gusts,
-its GPS); the companion flies the same trajectory 3 m up instead of 9.5 m (a shorter climb
-and landing), and the full missions track for 5 s instead of 20 (the fail-safe tests act
-while it tracks, so theirs keep the 20 s): all that the plumbing between two processes needs.
+torque fly on the companion (at 8, torque flights diverged in two runs of five here). Every
+process started is stopped. The emulator flies paper-lissajous (its gusts, its GPS); the
+companion flies the same trajectory 3 m up instead of 9.5 m (a shorter climb and landing),
+and the full missions track for 5 s instead of 20 (the fail-safe tests act while it tracks,
+so theirs keep the 20 s): all that the plumbing between two processes needs.
 
 How well the flights track (the bounds on e_mse and e_max, the mass mismatch, another
 hover thrust, loss and latency) is checked in one process, deterministically, by
