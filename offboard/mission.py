@@ -45,11 +45,16 @@ def stream_rates(setpoint):
     return rates
 
 
+def ramp_duration_s(start, target, transit_speed_m_s):
+    """How long a ramp from start to target lasts [s]."""
+    return max(RAMP_TIME_FACTOR * math.dist(start, target) / transit_speed_m_s, RAMP_MIN_S)
+
+
 def ramp(start, target, elapsed_s, transit_speed_m_s):
     """Smoothstep from start to target (positions, ENU): (pos, vel, acc, done). Its velocity
     is zero at both ends (no velocity step where it joins a hold); it lasts
     RAMP_TIME_FACTOR x distance / transit speed, at least RAMP_MIN_S."""
-    duration = max(RAMP_TIME_FACTOR * math.dist(start, target) / transit_speed_m_s, RAMP_MIN_S)
+    duration = ramp_duration_s(start, target, transit_speed_m_s)
     s = min(elapsed_s / duration, 1.0)
     blend = s * s * (3.0 - 2.0 * s)
     rate = 6.0 * s * (1.0 - s) / duration
@@ -97,29 +102,25 @@ class Mission:
 
     def update(self, t_ms, pos):
         """The position reference at t_ms of the current phase, advancing the phase on time."""
+        ref = self.reference_at(t_ms)
+        if ref is None:
+            raise RuntimeError(f"no reference in phase {self.phase!r}")
         p0 = self.start_point
         elapsed = (t_ms - self.phase_start_ms) / 1000.0
         if self.phase in ("takeoff", "return"):
-            ref_pos, vel, acc, done = ramp(self.ramp_from, p0, elapsed, self.transit_speed_m_s)
-            if done:
+            if elapsed / ramp_duration_s(self.ramp_from, p0, self.transit_speed_m_s) >= 1.0:
                 self._next_phase(t_ms, "settle" if self.phase == "takeoff" else "land")
-            return Reference(ref_pos, vel, acc, self.yaw)
-        if self.phase == "settle":
+        elif self.phase == "settle":
             err = math.dist(pos, p0)
             self.settled_since_ms = (self.settled_since_ms or t_ms) if err < SETTLED_M else None
             settled = self.settled_since_ms is not None and t_ms - self.settled_since_ms >= SETTLED_FOR_S * 1000
             if elapsed >= self.settle_s and (settled or elapsed >= SETTLE_MAX_S):
                 self._next_phase(t_ms, "track")
                 self.track_start_ms = t_ms
-            return Reference(p0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), self.yaw)
-        if self.phase == "track":
-            t = (t_ms - self.track_start_ms) / 1000.0
-            if t >= self.duration_s:
-                self.ramp_from = self.traj.at(self.duration_s)[0]
-                self._next_phase(t_ms, "return")
-            ref_pos, vel, acc = self.traj.at(min(t, self.duration_s))
-            return Reference(ref_pos, vel, acc, self.yaw)
-        raise RuntimeError(f"no reference in phase {self.phase!r}")
+        elif (t_ms - self.track_start_ms) / 1000.0 >= self.duration_s:  # track
+            self.ramp_from = self.traj.at(self.duration_s)[0]
+            self._next_phase(t_ms, "return")
+        return ref
 
     def reference_at(self, t_ms):
         """The current phase's reference at t_ms (a time ahead: when a command acts), the

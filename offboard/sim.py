@@ -1,9 +1,9 @@
 """`offboard sim`: the closed loop in one process, one vehicle or a batch.
 
 Rates: plant 1 kHz (RK4), attitude loop at the IMU rate (250 Hz by default), position loop
-on each GPS sample (50 Hz), or with an EKF-like position estimate at its rate, starting in hover at the trajectory's first point. The same
-function flies one vehicle (floats) or N vehicles (numpy arrays) with their own seeds and,
-for the tuner, their own gains.
+on each GPS sample (50 Hz; with an EKF-like position estimate, at its rate), starting in
+hover at the trajectory's first point. The same function flies one vehicle (floats) or N
+vehicles (numpy arrays) with their own seeds and, for the tuner, their own gains.
 """
 import collections
 

@@ -101,12 +101,6 @@ class Protocol:
     def t_s(self):
         return self.vehicle.t_s
 
-    def time_boot_ms(self):
-        return int(self.t_s * 1000.0)
-
-    def time_usec(self):
-        return int(self.t_s * 1e6)
-
     # ------------------------------------------------------------------ telemetry
 
     def data_rate_b_s(self):
@@ -184,11 +178,11 @@ class Protocol:
             q, euler = self.attitude_ned()
             rates = frames.flu_to_frd(*v.rate)
             if name == "ATTITUDE":
-                m.attitude_send(self.time_boot_ms(), *euler, *rates)
+                m.attitude_send(self.vehicle.time_boot_ms(), *euler, *rates)
             else:
-                m.attitude_quaternion_send(self.time_boot_ms(), *q, *rates)
+                m.attitude_quaternion_send(self.vehicle.time_boot_ms(), *q, *rates)
         elif name == "LOCAL_POSITION_NED":
-            m.local_position_ned_send(self.time_boot_ms(), *frames.enu_to_ned(*v.est_pos),
+            m.local_position_ned_send(self.vehicle.time_boot_ms(), *frames.enu_to_ned(*v.est_pos),
                                       *frames.enu_to_ned(*v.est_vel))
         elif name in ("GLOBAL_POSITION_INT", "GPS_RAW_INT"):
             pos, vel = (v.est_pos, v.est_vel) if name == "GLOBAL_POSITION_INT" else (v.gps_pos, v.gps_vel)
@@ -197,17 +191,17 @@ class Protocol:
             if name == "GLOBAL_POSITION_INT":
                 _, _, yaw_ned = self.attitude_ned()[1]
                 hdg = int(round(math.degrees(yaw_ned) % 360.0 * 100)) % 36000
-                m.global_position_int_send(self.time_boot_ms(), lat, lon, int(alt * 1000),
+                m.global_position_int_send(self.vehicle.time_boot_ms(), lat, lon, int(alt * 1000),
                                            int(v.est_pos[2] * 1000), int(vn * 100), int(ve * 100),
                                            int(vd * 100), hdg)
             else:
                 fix = 3 if v.gps_valid else 0
                 cog = int(round(math.degrees(math.atan2(ve, vn)) % 360.0 * 100)) % 36000
-                m.gps_raw_int_send(self.time_usec(), fix, lat, lon, int(alt * 1000), 80, 120,
+                m.gps_raw_int_send(self.vehicle.time_usec(), fix, lat, lon, int(alt * 1000), 80, 120,
                                    int(math.hypot(vn, ve) * 100), cog, 14 if v.gps_valid else 0)
         elif name == "HIGHRES_IMU":
             fx, fy, fz = v.specific_force_frd
-            m.highres_imu_send(self.time_usec(), fx, fy, fz, *frames.flu_to_frd(*v.rate),
+            m.highres_imu_send(self.vehicle.time_usec(), fx, fy, fz, *frames.flu_to_frd(*v.rate),
                                0.2, 0.0, 0.4, 1013.25 - v.est_pos[2] * 0.12, 0.0,
                                HOME_ALT_M + v.est_pos[2], 25.0, 0x1FFF)
         elif name == "BATTERY_STATUS":
@@ -219,18 +213,18 @@ class Protocol:
             m.extended_sys_state_send(mav.MAV_VTOL_STATE_UNDEFINED, a.landed_state())
         elif name == "HOME_POSITION":
             m.home_position_send(int(HOME_LAT_DEG * 1e7), int(HOME_LON_DEG * 1e7), int(HOME_ALT_M * 1000),
-                                 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, self.time_usec())
+                                 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, self.vehicle.time_usec())
         elif name == "ALTITUDE":
             z = v.est_pos[2]
-            m.altitude_send(self.time_usec(), HOME_ALT_M + z, HOME_ALT_M + z, z, z, math.nan, -1.0)
+            m.altitude_send(self.vehicle.time_usec(), HOME_ALT_M + z, HOME_ALT_M + z, z, z, math.nan, -1.0)
         elif name == "ATTITUDE_TARGET":
             target = a.ctrl.target
             if target is not None and a.armed:  # as PX4, which publishes it once its controllers run
                 q = frames.quat_enu_flu_to_ned_frd(frames.euler_to_quat(target.roll, target.pitch, target.yaw))
-                m.attitude_target_send(self.time_boot_ms(), ATT_BODY_RATES_IGNORE, q, 0.0, 0.0, 0.0,
+                m.attitude_target_send(self.vehicle.time_boot_ms(), ATT_BODY_RATES_IGNORE, q, 0.0, 0.0, 0.0,
                                        min(max(target.thrust_n / a.thrust_max_n, 0.0), 1.0))
         elif name == "SYSTEM_TIME":
-            m.system_time_send(int((v.unix_at_boot + self.t_s) * 1e6), self.time_boot_ms())
+            m.system_time_send(int((v.unix_at_boot + self.t_s) * 1e6), self.vehicle.time_boot_ms())
         elif name == "AUTOPILOT_VERSION":
             m.autopilot_version_send(CAPABILITIES, (1 << 24) | (15 << 16) | (0 << 8) | 0xFF, 0, 0, 0,
                                      [0] * 8, [0] * 8, [0] * 8, 0x26AC, 0x0011, 0x5E17)

@@ -165,6 +165,16 @@ def test_the_same_flight_every_run(tmp_path):
     assert stats_of(logs[0]) == stats_of(logs[1])
 
 
+def assert_tracked_with_the_thrust_scale(log, thrust_scale):
+    """The track within 1.5x of the nominal bounds, and the hover thrust refined to this
+    ratio of true to assumed thrust by the track's end."""
+    m, phases = track_metrics(log)
+    assert_within(m, 1.5)
+    _, cols, _ = read_csv_log(log)
+    track = np.array([p == "track" for p in phases])
+    assert cols["thrust_scale"][track][-1] == pytest.approx(thrust_scale, rel=0.03)
+
+
 @pytest.mark.parametrize("mass_ratio", [0.7, 1.3])
 def test_a_plant_30_percent_off_the_model_still_flies(tmp_path, mass_ratio):
     """The plant is 30% lighter or heavier than the model the companion flies with (and the
@@ -176,11 +186,7 @@ def test_a_plant_30_percent_off_the_model_still_flies(tmp_path, mass_ratio):
     log = tmp_path / "mismatch.csv"
     code, _ = fly_in_process(scenario=scenario, log=log)
     assert code == 0
-    m, phases = track_metrics(log)
-    assert_within(m, 1.5)
-    _, cols, _ = read_csv_log(log)
-    track = np.array([p == "track" for p in phases])
-    assert cols["thrust_scale"][track][-1] == pytest.approx(mass_ratio, rel=0.03)
+    assert_tracked_with_the_thrust_scale(log, mass_ratio)
 
 
 def test_an_airframe_with_another_hover_thrust_setting_still_flies(tmp_path):
@@ -191,11 +197,7 @@ def test_an_airframe_with_another_hover_thrust_setting_still_flies(tmp_path):
     log = tmp_path / "other-airframe.csv"
     code, _ = fly_in_process(log=log, wire=wire)
     assert code == 0
-    m, phases = track_metrics(log)
-    assert_within(m, 1.5)
-    _, cols, _ = read_csv_log(log)
-    track = np.array([p == "track" for p in phases])
-    assert cols["thrust_scale"][track][-1] == pytest.approx(0.393 / 0.5, rel=0.03)
+    assert_tracked_with_the_thrust_scale(log, 0.393 / 0.5)
 
 
 def test_ten_percent_loss_keeps_the_tracking(tmp_path):
