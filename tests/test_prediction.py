@@ -124,7 +124,7 @@ def test_the_velocity_aided_observer_keeps_a_slow_late_gps_from_shaking_the_thru
     assert out["aided"][1] < 0.5 * out["position only"][1], out
 
 
-def test_sim_flies_a_link_latency_as_fly_does_and_predicts_over_its_round_trip():
+def test_sim_flies_a_link_latency_as_fly_does_and_predicts_over_its_round_trip(monkeypatch):
     """environment.link.latency_s: each command acts twice the latency after its sample; the
     controller predicts over that round trip, as `fly` does with the delay it measures, to
     the reference of when its command acts. Measured true x e_mse, seeds 1-3 (gusty paper
@@ -143,13 +143,8 @@ def test_sim_flies_a_link_latency_as_fly_does_and_predicts_over_its_round_trip()
             super().__setattr__(name, 0.0 if name == "actuation_delay_s" else value)
 
     none, predicted = true_x(scenario), true_x(late)
-    import offboard.sim as sim_module
-    original = sim_module.make_controller
-    sim_module.make_controller = Unpredicted
-    try:
-        blind = true_x(late)
-    finally:
-        sim_module.make_controller = original
+    monkeypatch.setattr("offboard.sim.make_controller", Unpredicted)
+    blind = true_x(late)
     assert none < predicted < 1.8 * none, (none, predicted)
     assert blind > 1.3 * predicted, (blind, predicted)
 
