@@ -371,8 +371,9 @@ class RobustConfig:
     """`offboard tune --robust`: the risk of the tracking cost over scenario draws.
 
     Each draw takes every quantity of `ranges` uniformly in its [lo, hi] and a GPS rate from
-    `gps_rate_hz`; draw 0 is the scenario itself. risk: `cvar` (the mean over the worst
-    `cvar_share` of the draws) or `worst`."""
+    `gps_rate_hz`; draw 0 is the scenario itself. The draws fly the scenario's trajectory and
+    the `trajectories` in turn (draw j the (j mod (1 + len))-th). risk: `cvar` (the mean over
+    the worst `cvar_share` of the draws) or `worst`."""
     draws: int
     seed: int
     risk: str
@@ -380,6 +381,7 @@ class RobustConfig:
     duration_s: float
     gps_rate_hz: Tuple[float, ...]
     ranges: dict  # name (ROBUST_RANGES) -> (lo, hi)
+    trajectories: Tuple[TrajectoryConfig, ...] = ()
 
 
 def _robust(t, path):
@@ -407,10 +409,15 @@ def _robust(t, path):
                 raise ConfigError(f"{path}: 'tuning.robust.ranges.{key}' must be [lo, hi] with lo <= hi")
             ranges[key] = (lo, hi)
     g.done()
+    listed = r.raw("trajectories", [])
+    if not isinstance(listed, list):
+        raise ConfigError(f"{path}: 'tuning.robust.trajectories' must be a list of trajectory sections")
+    trajectories = tuple(_trajectory(_Reader(item, path, f"tuning.robust.trajectories.{i}"))
+                         for i, item in enumerate(listed))
     cfg = RobustConfig(draws=draws, seed=seed, risk=r.text("risk", default="cvar", choices=("cvar", "worst")),
                        cvar_share=r.number("cvar_share", default=0.25, lo=0.0, lo_open=True, hi=1.0),
                        duration_s=r.positive("duration_s", default=10.0),
-                       gps_rate_hz=tuple(float(v) for v in rates), ranges=ranges)
+                       gps_rate_hz=tuple(float(v) for v in rates), ranges=ranges, trajectories=trajectories)
     r.done()
     return cfg
 
@@ -498,13 +505,7 @@ class ScenarioConfig:
         return dataclasses.replace(self, wind=dataclasses.replace(self.wind, seed=int(seed)))
 
 
-def load_scenario(name_or_path):
-    path = resolve("scenarios", name_or_path)
-    r = _Reader(_read_yaml(path), path)
-    r.raw("description", "")
-    duration = r.positive("duration_s")
-
-    t = r.sub("trajectory")
+def _trajectory(t):
     traj = TrajectoryConfig(
         type=t.text("type", choices=TRAJECTORY_TYPES),
         center_m=t.vector("center_m"),
@@ -516,6 +517,16 @@ def load_scenario(name_or_path):
         attitude_step_rad=t.vector("attitude_step_rad") if t.has("attitude_step_rad") else None,
     )
     t.done()
+    return traj
+
+
+def load_scenario(name_or_path):
+    path = resolve("scenarios", name_or_path)
+    r = _Reader(_read_yaml(path), path)
+    r.raw("description", "")
+    duration = r.positive("duration_s")
+
+    traj = _trajectory(r.sub("trajectory"))
 
     env = r.sub("environment")
     w = env.sub("wind")

@@ -306,12 +306,14 @@ def tune(start_cfg, scenario, optimizer="afoa", population=30, iterations=100, s
 def robust_draws(scenario):
     """The scenarios of `tuning.robust`: draw 0 is the scenario itself, each other draw takes
     every range uniformly and a GPS rate from the list, from the section's own seed (the
-    same draws for every controller and candidate). The companion is told each draw's GPS
-    delay plus its `delay_error_s` (a delay known only roughly)."""
+    same draws for every controller and candidate), and flies the scenario's trajectory and
+    the section's `trajectories` in turn. The companion is told each draw's GPS delay plus
+    its `delay_error_s` (a delay known only roughly)."""
     rc = scenario.tuning.robust
     rng = np.random.default_rng(np.random.SeedSequence([rc.seed, 45]))
+    trajectories = (scenario.trajectory,) + tuple(rc.trajectories)
     draws = [scenario]
-    for _ in range(rc.draws - 1):
+    for j in range(1, rc.draws):
         value = {k: float(rng.uniform(lo, hi)) for k, (lo, hi) in rc.ranges.items()}
         rate = float(rc.gps_rate_hz[rng.integers(len(rc.gps_rate_hz))]) if rc.gps_rate_hz else None
         s = cell_scenario(scenario, value.get("gust_max_m_s", scenario.wind.gust_max_m_s), value.get("mass_scale", 1.0),
@@ -324,19 +326,26 @@ def robust_draws(scenario):
                 overrides[key] = value[key]
         plant = apply_overrides(s.plant, overrides, scenario.path)
         known = max(s.gps.delay_s + value.get("delay_error_s", 0.0), 0.0)
-        draws.append(dataclasses.replace(s, plant=plant, estimator=dataclasses.replace(s.estimator,
-                                                                                      position_delay_s=known),
+        draws.append(dataclasses.replace(s, plant=plant, trajectory=trajectories[j % len(trajectories)],
+                                         estimator=dataclasses.replace(s.estimator, position_delay_s=known),
                                          link_latency_s=value.get("link_latency_s", s.link_latency_s)))
     return draws
 
 
 def risk(costs, robust_cfg):
     """The risk measure over draws of each candidate (costs (P, D)): the worst, or the CVaR,
-    the mean of the worst ceil(cvar_share D) draws."""
-    if robust_cfg.risk == "worst":
-        return costs.max(axis=1)
-    worst_k = max(1, int(math.ceil(robust_cfg.cvar_share * costs.shape[1])))
-    return np.sort(costs, axis=1)[:, -worst_k:].mean(axis=1)
+    the mean of the worst ceil(cvar_share D) draws; with several trajectories, that of each
+    trajectory's draws, averaged, so that a manoeuvre's larger errors do not hide the others'."""
+    turns = 1 + len(robust_cfg.trajectories)
+    per_trajectory = []
+    for k in range(min(turns, costs.shape[1])):
+        group = costs[:, k::turns]
+        if robust_cfg.risk == "worst":
+            per_trajectory.append(group.max(axis=1))
+        else:
+            worst_k = max(1, int(math.ceil(robust_cfg.cvar_share * group.shape[1])))
+            per_trajectory.append(np.sort(group, axis=1)[:, -worst_k:].mean(axis=1))
+    return np.mean(per_trajectory, axis=0)
 
 
 def robust_cost(space, draws, vectors, seeds, robust_cfg, weights=CostWeights(), pool=None, done=None):
@@ -392,6 +401,7 @@ def tune_robust(start_cfg, scenario, optimizer="cma", population=16, iterations=
     origin = (f"offboard tune --robust: {optimizer} (seed {seed}), population {population} x {iterations} iterations, "
               f"{rc.risk}{f' {rc.cvar_share:g}' if rc.risk == 'cvar' else ''} of the tracking cost over {len(draws)} "
               f"draws of {scenario.name} (draw seed {rc.seed}; {', '.join(sorted(rc.ranges))}"
-              f"{', gps_rate_hz' if rc.gps_rate_hz else ''}), {rc.duration_s:g} s flights, tuning seeds {list(seeds)}, "
+              f"{', gps_rate_hz' if rc.gps_rate_hz else ''}"
+              f"{f'; {1 + len(rc.trajectories)} trajectories' if rc.trajectories else ''}), {rc.duration_s:g} s flights, tuning seeds {list(seeds)}, "
               f"from {config_label(start_cfg.path) or start_cfg.name}; risk {start_cost:.4g} -> {best_cost:.4g}")
     return dataclasses.replace(space.decode(best_x), origin=origin), result

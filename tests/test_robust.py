@@ -48,12 +48,27 @@ def test_a_link_latency_range_is_drawn_into_the_draws():
     assert all(0.01 <= v <= 0.05 for v in latencies) and len(set(latencies)) == 5
 
 
+def test_the_draws_fly_the_listed_trajectories_in_turn():
+    scenario = load_scenario("paper-lissajous")
+    listed = scenario.tuning.robust.trajectories
+    assert [t.type for t in listed] == ["figure8", "circle"]
+    draws = robust_draws(scenario)
+    turn = (scenario.trajectory,) + listed
+    assert [d.trajectory for d in draws] == [turn[j % 3] for j in range(len(draws))]
+    assert all(d.duration_s == scenario.duration_s for d in draws)
+
+
 def test_risk_is_cvar_of_the_worst_share_or_the_worst():
     costs = np.array([[1.0, 5.0, 2.0, 4.0], [3.0, 3.0, 3.0, 3.0]])
-    rc = load_scenario("paper-lissajous").tuning.robust
+    rc = dataclasses.replace(load_scenario("paper-lissajous").tuning.robust, trajectories=())
     assert risk(costs, dataclasses.replace(rc, risk="worst")).tolist() == [5.0, 3.0]
     assert risk(costs, dataclasses.replace(rc, risk="cvar", cvar_share=0.5)).tolist() == [4.5, 3.0]
     assert risk(costs, dataclasses.replace(rc, risk="cvar", cvar_share=0.1)).tolist() == [5.0, 3.0]  # at least one
+    # two trajectories in turn (draws 0, 2 and 1, 3): each one's risk, averaged
+    two = dataclasses.replace(rc, trajectories=load_scenario("paper-lissajous").tuning.robust.trajectories[:1])
+    assert risk(costs, dataclasses.replace(two, risk="worst")).tolist() == [(2.0 + 5.0) / 2, 3.0]
+    assert risk(costs, dataclasses.replace(two, risk="cvar", cvar_share=0.5)).tolist() == [(2.0 + 5.0) / 2, 3.0]
+    assert risk(costs, dataclasses.replace(two, risk="cvar", cvar_share=1.0)).tolist() == [(1.5 + 4.5) / 2, 3.0]
 
 
 def test_robust_cost_flies_every_draw_and_a_bad_candidate_costs_more():
@@ -95,6 +110,15 @@ def test_robust_section_errors_name_the_key(tmp_path):
     base["tuning"]["robust"]["ranges"]["wingspan_m"] = [1, 2]
     path.write_text(yaml.safe_dump(base))
     with pytest.raises(ConfigError, match="tuning.robust.ranges.wingspan_m"):
+        load_scenario(str(path))
+    del base["tuning"]["robust"]["ranges"]["wingspan_m"]
+    base["tuning"]["robust"]["trajectories"][1]["type"] = "spiral"
+    path.write_text(yaml.safe_dump(base))
+    with pytest.raises(ConfigError, match=r"tuning.robust.trajectories.1.type"):
+        load_scenario(str(path))
+    base["tuning"]["robust"]["trajectories"] = {"type": "circle"}
+    path.write_text(yaml.safe_dump(base))
+    with pytest.raises(ConfigError, match="tuning.robust.trajectories' must be a list"):
         load_scenario(str(path))
 
 

@@ -17,9 +17,9 @@ plant_overrides: {}
 tuning:            # `offboard tune --robust`: the tracking cost's risk over draws of what a real X450 may differ in
   seeds: [101]               # every candidate flies each draw on each seed
   robust:
-    draws: 16                # draw 0 is this scenario; 15 more from the ranges (8 fitted the draws)
+    draws: 24                # draw 0 is this scenario; 23 more from the ranges (8 fitted the draws)
     seed: 1                  # the draws' own seed: the same draws for every controller
-    risk: cvar               # the mean of the worst quarter of the draws (4 of 16)
+    risk: cvar               # per trajectory the mean of its worst quarter (2 of 8), averaged
     cvar_share: 0.25
     duration_s: 10           # half the Lissajous per flight
     gps_rate_hz: [10, 20, 50]
@@ -31,3 +31,8 @@ tuning:            # `offboard tune --robust`: the tracking cost's risk over dra
       motor_time_constant_s: [0.02, 0.06]
       gust_max_m_s: [0.0, 7.0]
       arm_length_m: [0.225, 0.63]         # a real 450 frame's arms to the paper's L (its erratum)
+      link_latency_s: [0.0, 0.03]         # each way, companion to autopilot
+    trajectories:            # flown in turn with the Lissajous, which alone asks for no manoeuvre:
+      # a figure eight beyond the tilt limit (y up to 7.9 m/s^2 of 6.6) and a circle at 4.9 m/s^2
+      - {type: figure8, center_m: [0.0, 0.0, 9.5], amplitude_m: [3.0, 1.5, 0.5], omega_rad_s: [1.15, 0.0, 0.6]}
+      - {type: circle, center_m: [0.0, 0.0, 9.5], amplitude_m: [2.5, 0.0, 0.0], omega_rad_s: [1.4, 0.0, 0.0]}
