@@ -229,6 +229,20 @@ class VehicleConfig:
         """(roll, pitch, yaw) torque of one normalized unit [N m] (torque_max_nm())."""
         return torque_max_nm(self.thrust_coeff, self.arm_length_m, self.moment_coeff, self.motor_max_rad_s)
 
+    @property
+    def hover_ang_accel_max_rad_s2(self):
+        """(roll, pitch, yaw) angular acceleration the motors can add while they hold the
+        hover thrust [rad/s^2]: each motor's squared-speed headroom at hover, d = min(w_max^2
+        - w_h^2, w_h^2 - w_min^2), spread over the four as eq. (5) does (4 d k_t L sqrt(1/2)
+        about roll and pitch, 4 d k_m about yaw), per inertia. A demand beyond it makes the
+        mixer give up collective thrust (roll and pitch come first, as on PX4)."""
+        hover_speed2 = self.hover_thrust_n / (4.0 * self.thrust_coeff)
+        headroom = max(min(self.motor_max_rad_s ** 2 - hover_speed2, hover_speed2 - self.motor_min_rad_s ** 2), 0.0)
+        roll_pitch = 4.0 * headroom * roll_pitch_lever(self.thrust_coeff, self.arm_length_m)
+        yaw = 4.0 * headroom * self.moment_coeff
+        ixx, iyy, izz = self.inertia_kg_m2
+        return (roll_pitch / ixx, roll_pitch / iyy, yaw / izz)
+
 
 def _vehicle_from(r, name):
     cfg = VehicleConfig(

@@ -372,7 +372,11 @@ class CascadeController:
         lim = cfg.limits
         self.tilt_max_rad = lim.tilt_max_rad
         self.tan_tilt_max = ops.tan(lim.tilt_max_rad)
-        self.ang_accel_max = lim.ang_accel_max_rad_s2
+        # never more than the model can give while it holds its weight: beyond that the mixer
+        # trades collective thrust for roll and pitch (a law tuned for a stronger frame
+        # chattering at full authority leaves a weaker one no thrust to climb with)
+        self.ang_accel_max = tuple(min(limit, authority) for limit, authority in
+                                   zip(lim.ang_accel_max_rad_s2, vehicle.hover_ang_accel_max_rad_s2))
         self.position_dt_s = position_dt_s  # the interval assumed before the first two samples
         self.measurement_delay_s = measurement_delay_s
         # from a sample's timestamp to when the command it makes acts (autopilot clock): the

@@ -354,3 +354,43 @@ def test_a_bad_autopilot_param_is_one_line_naming_it(tmp_path, params, named):
     data["autopilot_params"] = params
     message = _error(load_vehicle, _write(tmp_path, "bad-autopilot.yaml", data))
     assert named in message and "\n" not in message
+
+
+@pytest.mark.parametrize("name", ["x450", "px4-sih-quadx"])
+def test_hover_authority_is_what_the_mixer_gives_while_holding_the_weight(name):
+    """hover_ang_accel_max_rad_s2: a demand of exactly it about one axis at hover thrust is
+    mixed without losing thrust, and puts a motor at its limit (so no more fits)."""
+    from sitl_plant import physics
+
+    v = load_vehicle(name)
+    m = physics.vehicle_model(v)
+    authority = v.hover_ang_accel_max_rad_s2
+    for axis in range(3):
+        torque = [0.0, 0.0, 0.0]
+        torque[axis] = authority[axis] * v.inertia_kg_m2[axis]
+        speeds = physics.mix(v.hover_thrust_n, *torque, m)
+        thrust, *wrench = physics.wrench_from_motor_speeds(*speeds, m)
+        assert thrust == pytest.approx(v.hover_thrust_n, rel=1e-9)
+        assert wrench == pytest.approx(torque, rel=1e-9, abs=1e-12)
+        squared = [s * s for s in speeds]
+        assert max(squared) == pytest.approx(m.speed2_max, rel=1e-9) or min(squared) == pytest.approx(m.speed2_min, abs=1e-6)
+
+
+def test_a_controller_never_asks_more_than_the_model_can_give_at_hover():
+    """The x450's gains flown on PX4's SIH frame (a quarter of the roll authority): clipped
+    at SIH's hover authority, CISM leaves the mixer thrust to hold altitude; at the config's
+    200 rad/s^2 it chattered the collective away (3D true e_mse 1.8 m, z falling)."""
+    from offboard import metrics
+    from offboard.controllers import make_controller
+    from offboard.sim import simulate
+
+    sih = load_vehicle("px4-sih-quadx")
+    cfg = load_controller("ladrc-cism")
+    assert cfg.limits.ang_accel_max_rad_s2[0] > 2.0 * sih.hover_ang_accel_max_rad_s2[0]
+    ctrl = make_controller(cfg, sih, 0.02, 0.004)
+    assert ctrl.ang_accel_max == pytest.approx(sih.hover_ang_accel_max_rad_s2)
+    assert make_controller(cfg, load_vehicle("x450"), 0.02, 0.004).ang_accel_max[:2] == cfg.limits.ang_accel_max_rad_s2[:2]
+    result = simulate(load_scenario("px4-sih-lissajous"), cfg)
+    errors, finite = metrics.true_position_errors(result.columns)
+    assert finite
+    assert max(e_mse for _, e_mse in errors.values()) < 0.3
