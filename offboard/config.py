@@ -155,7 +155,8 @@ class _Reader:
 # ----------------------------------------------------------------------------- vehicle
 
 VEHICLE_KEYS = ("mass_kg", "inertia_kg_m2", "arm_length_m", "thrust_coeff", "moment_coeff",
-                "drag_coeff", "motor_max_rad_s", "motor_min_rad_s", "motor_time_constant_s")
+                "drag_coeff", "motor_max_rad_s", "motor_min_rad_s", "motor_time_constant_s",
+                "linear_drag_n_per_m_s", "angular_damping_n_m_per_rad_s")
 SQRT_HALF = math.sqrt(0.5)
 
 
@@ -199,6 +200,11 @@ class VehicleConfig:
     motor_max_rad_s: float
     motor_min_rad_s: float
     motor_time_constant_s: float
+    # optional, 0 unless a vehicle says otherwise (a linear drag -c v_air per world axis [N/(m/s)],
+    # as PX4's SIH has it, beside drag_coeff's quadratic one; a damping torque -c w per body
+    # axis [N m/(rad/s)], SIH's SIH_KDW)
+    linear_drag_n_per_m_s: Tuple[float, float, float] = (0.0, 0.0, 0.0)
+    angular_damping_n_m_per_rad_s: Tuple[float, float, float] = (0.0, 0.0, 0.0)
     # its autopilot's parameters where they differ from PX4's defaults, as a PX4 airframe
     # file sets them: ((name, value), ...), names of offboard.px4.CASCADE_PARAMS
     autopilot_params: Tuple[Tuple[str, float], ...] = ()
@@ -242,6 +248,8 @@ def _vehicle_from(r, name):
         motor_max_rad_s=r.positive("motor_max_rad_s"),
         motor_min_rad_s=r.number("motor_min_rad_s", lo=0.0),
         motor_time_constant_s=r.positive("motor_time_constant_s"),
+        linear_drag_n_per_m_s=r.vector("linear_drag_n_per_m_s", default=(0.0, 0.0, 0.0), lo=0.0),
+        angular_damping_n_m_per_rad_s=r.vector("angular_damping_n_m_per_rad_s", default=(0.0, 0.0, 0.0), lo=0.0),
     )
     if cfg.motor_min_rad_s >= cfg.motor_max_rad_s:
         raise ConfigError(f"{r.path}: 'motor_min_rad_s' must be below 'motor_max_rad_s'")

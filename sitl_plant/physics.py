@@ -6,8 +6,10 @@ per-vehicle parameters); the same code runs both (see offboard.ops).
 
 Model (DESIGN.md, with the paper's errata):
     m p'' = T R e3 - m g e3 - k (v - w_air) |v - w_air|     (eq. 2; drag outside the
-                                                            denominator, erratum of eq. 4)
-    I w'  = tau - w x I w                                  (eq. 2 with w x I w, erratum)
+              - c_v (v - w_air)                            denominator, erratum of eq. 4)
+    I w'  = tau - w x I w - c_w w                          (eq. 2 with w x I w, erratum)
+k, c_v per world axis, c_w per body axis; c_v (a linear drag) and c_w (an angular damping)
+are PX4's SIH model (SIH_KDV, SIH_KDW) and 0 unless the vehicle gives them.
     q'    = 1/2 q (x) (0, w)
 The wrench from the motors is held over each 1 ms step (the motor time constant is 30 times
 longer); the motor lag itself is integrated exactly.
@@ -27,7 +29,8 @@ class VehicleModel:
     """Physical parameters and the coefficients derived from them (floats or arrays)."""
 
     def __init__(self, mass_kg, inertia_kg_m2, arm_length_m, thrust_coeff, moment_coeff,
-                 drag_coeff, motor_max_rad_s, motor_min_rad_s, motor_time_constant_s):
+                 drag_coeff, motor_max_rad_s, motor_min_rad_s, motor_time_constant_s,
+                 linear_drag_n_per_m_s=(0.0, 0.0, 0.0), angular_damping_n_m_per_rad_s=(0.0, 0.0, 0.0)):
         self.mass_kg = mass_kg
         self.ixx, self.iyy, self.izz = inertia_kg_m2
         self.arm_length_m = arm_length_m
@@ -37,6 +40,8 @@ class VehicleModel:
         self.motor_max_rad_s = motor_max_rad_s
         self.motor_min_rad_s = motor_min_rad_s
         self.motor_time_constant_s = motor_time_constant_s
+        self.linear_drag_n_per_m_s = tuple(linear_drag_n_per_m_s)
+        self.angular_damping_n_m_per_rad_s = tuple(angular_damping_n_m_per_rad_s)
         # eq. (5): roll/pitch lever of one motor's thrust on the X frame; the limits as the
         # vehicle config derives them (offboard.config), here for floats or arrays
         self.lever = roll_pitch_lever(thrust_coeff, arm_length_m)
@@ -55,7 +60,8 @@ class VehicleModel:
 
 
 VEHICLE_FIELDS = ("mass_kg", "inertia_kg_m2", "arm_length_m", "thrust_coeff", "moment_coeff", "drag_coeff",
-                  "motor_max_rad_s", "motor_min_rad_s", "motor_time_constant_s")
+                  "motor_max_rad_s", "motor_min_rad_s", "motor_time_constant_s",
+                  "linear_drag_n_per_m_s", "angular_damping_n_m_per_rad_s")
 
 
 def vehicle_model(cfg, overrides=None):
@@ -109,26 +115,32 @@ def _rigid_body_rates(vx, vy, vz, qw, qx, qy, qz, wx, wy, wz, u, c):
     """Derivatives of (v, q, w) with the inputs u and thrust per mass tpm held; pure."""
     tpm = u[10]
     avx, avy, avz = vx - u[4], vy - u[5], vz - u[6]
-    # third column of R (body z in the world), times thrust / m; drag relative to the air
-    ax = tpm * 2.0 * (qx * qz + qw * qy) - c[C_DRAG_X] * avx * abs(avx) + u[7]
-    ay = tpm * 2.0 * (qy * qz - qw * qx) - c[C_DRAG_Y] * avy * abs(avy) + u[8]
-    az = tpm * (1.0 - 2.0 * (qx * qx + qy * qy)) - c[C_DRAG_Z] * avz * abs(avz) + u[9] - GRAVITY_M_S2
+    # third column of R (body z in the world), times thrust / m; drag relative to the air,
+    # quadratic and linear: (k |v| + c_v) v / m (with c_v = 0 the same bits as k v |v| / m)
+    ax = tpm * 2.0 * (qx * qz + qw * qy) - (c[C_DRAG_X] * abs(avx) + c[C_LINEAR_DRAG_X]) * avx + u[7]
+    ay = tpm * 2.0 * (qy * qz - qw * qx) - (c[C_DRAG_Y] * abs(avy) + c[C_LINEAR_DRAG_Y]) * avy + u[8]
+    az = (tpm * (1.0 - 2.0 * (qx * qx + qy * qy)) - (c[C_DRAG_Z] * abs(avz) + c[C_LINEAR_DRAG_Z]) * avz
+          + u[9] - GRAVITY_M_S2)
     hx, hy, hz = 0.5 * wx, 0.5 * wy, 0.5 * wz
     dqw = -(qx * hx + qy * hy + qz * hz)
     dqx = qw * hx + qy * hz - qz * hy
     dqy = qw * hy + qz * hx - qx * hz
     dqz = qw * hz + qx * hy - qy * hx
-    # I w' = tau - w x I w, with tau / I in u[11:14]
-    dwx = u[11] - c[C_GYRO_X] * wy * wz
-    dwy = u[12] - c[C_GYRO_Y] * wz * wx
-    dwz = u[13] - c[C_GYRO_Z] * wx * wy
+    # I w' = tau - w x I w - c_w w, with tau / I in u[11:14]
+    dwx = u[11] - c[C_GYRO_X] * wy * wz - c[C_ANGULAR_DAMPING_X] * wx
+    dwy = u[12] - c[C_GYRO_Y] * wz * wx - c[C_ANGULAR_DAMPING_Y] * wy
+    dwz = u[13] - c[C_GYRO_Z] * wx * wy - c[C_ANGULAR_DAMPING_Z] * wz
     return ax, ay, az, dqw, dqx, dqy, dqz, dwx, dwy, dwz
 
 
 # Coefficients of one vehicle, in the order of the tuple/array `c` the step takes.
+# C_DRAG_*: quadratic drag per mass k / m [1/m]; C_LINEAR_DRAG_*: linear drag per mass
+# c_v / m [1/s]; C_ANGULAR_DAMPING_*: angular damping per inertia c_w / I [1/s].
 (C_MOTOR_ALPHA, C_THRUST, C_LEVER, C_MOMENT, C_INV_MASS, C_INV_IXX, C_INV_IYY, C_INV_IZZ,
- C_DRAG_X, C_DRAG_Y, C_DRAG_Z, C_GYRO_X, C_GYRO_Y, C_GYRO_Z) = range(14)
-COEFF_SIZE = 14
+ C_DRAG_X, C_DRAG_Y, C_DRAG_Z, C_GYRO_X, C_GYRO_Y, C_GYRO_Z,
+ C_LINEAR_DRAG_X, C_LINEAR_DRAG_Y, C_LINEAR_DRAG_Z,
+ C_ANGULAR_DAMPING_X, C_ANGULAR_DAMPING_Y, C_ANGULAR_DAMPING_Z) = range(20)
+COEFF_SIZE = 20
 
 
 def step_coefficients(v, dt_s):
@@ -136,7 +148,11 @@ def step_coefficients(v, dt_s):
     return (1.0 - ops.exp(-dt_s / v.motor_time_constant_s), v.thrust_coeff, v.lever, v.moment_coeff,
             1.0 / v.mass_kg, 1.0 / v.ixx, 1.0 / v.iyy, 1.0 / v.izz,
             v.drag_coeff[0] / v.mass_kg, v.drag_coeff[1] / v.mass_kg, v.drag_coeff[2] / v.mass_kg,
-            (v.izz - v.iyy) / v.ixx, (v.ixx - v.izz) / v.iyy, (v.iyy - v.ixx) / v.izz)
+            (v.izz - v.iyy) / v.ixx, (v.ixx - v.izz) / v.iyy, (v.iyy - v.ixx) / v.izz,
+            v.linear_drag_n_per_m_s[0] / v.mass_kg, v.linear_drag_n_per_m_s[1] / v.mass_kg,
+            v.linear_drag_n_per_m_s[2] / v.mass_kg,
+            v.angular_damping_n_m_per_rad_s[0] / v.ixx, v.angular_damping_n_m_per_rad_s[1] / v.iyy,
+            v.angular_damping_n_m_per_rad_s[2] / v.izz)
 
 
 def _make_physics_step(rates):

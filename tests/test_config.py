@@ -86,6 +86,38 @@ def test_x450_has_the_papers_parameters():
     assert v.moment_coeff == pytest.approx(2.783e-7)
 
 
+def test_linear_drag_and_angular_damping_default_to_none():
+    """Optional keys: a vehicle that does not give them (the X450) has neither."""
+    v = load_vehicle("x450")
+    assert v.linear_drag_n_per_m_s == (0.0, 0.0, 0.0)
+    assert v.angular_damping_n_m_per_rad_s == (0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("key", ["linear_drag_n_per_m_s", "angular_damping_n_m_per_rad_s"])
+@pytest.mark.parametrize("value", [[1.0, -0.5, 0.0], [1.0, 1.0], "fast", [1.0, float("nan"), 0.0]])
+def test_bad_linear_drag_or_angular_damping_names_the_key(tmp_path, key, value):
+    data = _shipped("vehicles", "x450")
+    data[key] = value
+    message = _error(load_vehicle, _write(tmp_path, "bad-drag.yaml", data))
+    assert key in message
+
+
+@pytest.mark.parametrize("key", ["linear_drag_n_per_m_s", "angular_damping_n_m_per_rad_s"])
+def test_plant_overrides_linear_drag_and_angular_damping(tmp_path, key):
+    """The plant may differ from the model in them (plant_overrides), checked as in a vehicle;
+    an override of another key keeps the vehicle's (robust draws, sweep cells)."""
+    data = _shipped("scenarios", "paper-lissajous")
+    data["plant_overrides"] = {key: [0.5, 0.25, 0.125]}
+    s = load_scenario(str(_write(tmp_path, "damped.yaml", data)))
+    assert getattr(s.plant, key) == (0.5, 0.25, 0.125)
+    assert getattr(s.vehicle, key) == (0.0, 0.0, 0.0)
+    heavier = config.apply_overrides(s.plant, {"mass_kg": 2.0}, s.path)
+    assert getattr(heavier, key) == (0.5, 0.25, 0.125) and heavier.mass_kg == 2.0
+    data["plant_overrides"] = {key: [0.5, -1.0, 0.0]}
+    message = _error(load_scenario, _write(tmp_path, "ov-damped.yaml", data))
+    assert f"plant_overrides.{key}" in message
+
+
 # ----------------------------------------------------------------------------- malformed / missing / unknown
 
 def test_malformed_yaml_names_the_file(tmp_path):

@@ -276,6 +276,173 @@ def test_compiled_step_of_one_vehicle_equals_the_float_step_to_the_last_bit(x450
     assert abs(states[0][physics.PX] - 0.3) > 1e-3  # it did move
 
 
+def _rates_before_linear_drag(vx, vy, vz, qw, qx, qy, qz, wx, wy, wz, u, c):
+    """_rigid_body_rates as it was before the linear drag and the angular damping (a copy):
+    the reference that the zero defaults must reproduce bit for bit."""
+    tpm = u[10]
+    avx, avy, avz = vx - u[4], vy - u[5], vz - u[6]
+    ax = tpm * 2.0 * (qx * qz + qw * qy) - c[physics.C_DRAG_X] * avx * abs(avx) + u[7]
+    ay = tpm * 2.0 * (qy * qz - qw * qx) - c[physics.C_DRAG_Y] * avy * abs(avy) + u[8]
+    az = tpm * (1.0 - 2.0 * (qx * qx + qy * qy)) - c[physics.C_DRAG_Z] * avz * abs(avz) + u[9] - G
+    hx, hy, hz = 0.5 * wx, 0.5 * wy, 0.5 * wz
+    dqw = -(qx * hx + qy * hy + qz * hz)
+    dqx = qw * hx + qy * hz - qz * hy
+    dqy = qw * hy + qz * hx - qx * hz
+    dqz = qw * hz + qx * hy - qy * hx
+    dwx = u[11] - c[physics.C_GYRO_X] * wy * wz
+    dwy = u[12] - c[physics.C_GYRO_Y] * wz * wx
+    dwz = u[13] - c[physics.C_GYRO_Z] * wx * wy
+    return ax, ay, az, dqw, dqx, dqy, dqz, dwx, dwy, dwz
+
+
+class _ReferenceStepper(physics.RigidBodyStepper):
+    """The uncompiled stepper with another step function."""
+
+    def __init__(self, vehicle, dt_s, step, n=None):
+        super().__init__(vehicle, dt_s, n=n, compiled=False)
+        self._step = step
+
+    def step(self, x, motor_cmd, wind, accel_disturbance):
+        u = self.u
+        u[0], u[1], u[2], u[3] = motor_cmd
+        u[4], u[5], u[6] = wind
+        u[7], u[8], u[9] = accel_disturbance
+        self._step(x, u, self.c, self.dt_s)
+
+
+def _bits(values):
+    return np.asarray(values, dtype=float).tobytes()  # the sign of a zero included
+
+
+def test_no_linear_drag_or_damping_is_the_step_before_them_to_the_last_bit(x450_cfg):
+    """The two optional terms at their default 0 change no bit of any vehicle's flight (the
+    X450's quadratic drag, wind and disturbances on): floats, compiled and a batch."""
+    v = physics.vehicle_model(x450_cfg)
+    assert v.linear_drag_n_per_m_s == v.angular_damping_n_m_per_rad_s == (0.0, 0.0, 0.0)
+    before = physics._make_physics_step(_rates_before_linear_drag)
+    x_ref = physics.hover_state(0.3, -1.0, 9.5, 0.7, v)
+    _drive(_ReferenceStepper(v, DT, before), x_ref, v, 3000)
+    assert abs(x_ref[physics.PX] - 0.3) > 1e-3  # it did move
+    for compiled in (False, True) if _has_numba() else (False,):
+        x = physics.hover_state(0.3, -1.0, 9.5, 0.7, v)
+        _drive(physics.RigidBodyStepper(v, DT, compiled=compiled), x, v, 3000)
+        assert _bits(x) == _bits(x_ref), compiled
+    masses = np.array([1.2, 1.515, 1.9])
+    vb = physics.vehicle_model(x450_cfg, overrides={"mass_kg": masses})
+    xs = [physics.hover_state(np.zeros(3), np.arange(3.0), 9.5 + np.zeros(3), np.zeros(3), vb, n=3)
+          for _ in range(2)]
+    _drive(_ReferenceStepper(vb, DT, before, n=3), xs[0], vb, 500)
+    _drive(physics.RigidBodyStepper(vb, DT, n=3, compiled=False), xs[1], vb, 500)
+    assert _bits(xs[0]) == _bits(xs[1])
+
+
+def _has_numba():
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _coast(v, x, seconds, wind=(0.0, 0.0, 0.0), compiled=True):
+    """Motors off, x stepped for `seconds`; the states after every step."""
+    for i in (physics.M1, physics.M2, physics.M3, physics.M4):
+        x[i] = 0.0
+    stepper = physics.RigidBodyStepper(v, DT, compiled=compiled)
+    states = []
+    for _ in range(int(round(seconds / DT))):
+        stepper.step(x, [0.0] * 4, wind, (0.0, 0.0, 0.0))
+        states.append(list(x))
+    return np.array(states)
+
+
+def test_linear_drag_slows_a_coasting_body_at_c_over_m(x450_cfg):
+    """m v' = -c (v - w_air) - m g e3 per world axis, whatever the attitude: v = w + (v0 - w)
+    e^(-c t / m) in x and y, v -> -m g / c in z (and the positions, their integrals)."""
+    c = (1.0, 2.0, 0.5)
+    v = _free_model(x450_cfg, linear_drag_n_per_m_s=c)
+    m = v.mass_kg
+    x = physics.hover_state(0.0, 0.0, 100.0, 0.0, v)
+    x[physics.QW], x[physics.QX], x[physics.QY], x[physics.QZ] = _quat_from_euler(0.4, -0.3, 1.1)  # tilted, yawed
+    v0 = np.array([3.0, -2.0, 1.5])
+    x[physics.VX], x[physics.VY], x[physics.VZ] = v0
+    wind = np.array([0.5, 0.0, 0.0])
+    states = _coast(v, x, 1.0, wind=tuple(wind))
+    t = (np.arange(len(states)) + 1) * DT
+    k = np.array(c) / m
+    v_end = wind - np.array([0.0, 0.0, G]) / k  # the terminal velocity, relative to the air
+    vel = v_end + (v0 - v_end) * np.exp(-np.outer(t, k))
+    pos = np.array([0.0, 0.0, 100.0]) + np.outer(t, v_end) + (v0 - v_end) * (1.0 - np.exp(-np.outer(t, k))) / k
+    # RK4 at h k <= 1.4e-3: local error (h k)^5 / 120 ~ 1e-17 of |v|; rounding dominates
+    np.testing.assert_allclose(states[:, physics.VX:physics.VZ + 1], vel, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(states[:, physics.PX:physics.PZ + 1], pos, rtol=0, atol=1e-11)
+    # the attitude is untouched (no torque, no rate): the drag acts in the world frame
+    assert np.all(states[:, physics.WX:physics.WZ + 1] == 0.0)
+    assert abs(states[-1, physics.VX] - v0[0]) > 0.5  # it did slow down
+
+
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_angular_damping_decays_a_body_rate_at_c_over_i(x450_cfg, axis):
+    """I w' = -c w about a principal axis (no gyroscopic term): w = w0 e^(-c t / I)."""
+    c = [0.0, 0.0, 0.0]
+    c[axis] = (0.025, 0.05, 0.03)[axis]
+    v = _free_model(x450_cfg, inertia_kg_m2=(0.0211, 0.03, 0.0366), angular_damping_n_m_per_rad_s=c)
+    inertia = (v.ixx, v.iyy, v.izz)[axis]
+    x = physics.hover_state(0.0, 0.0, 100.0, 0.3, v)
+    x[physics.WX + axis] = 4.0
+    states = _coast(v, x, 1.0)
+    t = (np.arange(len(states)) + 1) * DT
+    w = 4.0 * np.exp(-c[axis] / inertia * t)
+    np.testing.assert_allclose(states[:, physics.WX + axis], w, rtol=1e-12, atol=0)
+    others = [physics.WX + a for a in range(3) if a != axis]
+    assert np.all(states[:, others] == 0.0)
+    assert states[-1, physics.WX + axis] < 0.5 * 4.0  # it did decay (c / I >= 1.2 s^-1)
+
+
+def test_angular_damping_is_in_the_body_frame(x450_cfg):
+    """c_w = lambda I on every body axis: the angular momentum in the world decays as
+    e^(-lambda t) and the energy as e^(-2 lambda t), through the gyroscopic coupling of an
+    asymmetric body (a world-frame damping would not give either)."""
+    inertia = (0.0211, 0.03, 0.0366)
+    lam = 0.8
+    v = _free_model(x450_cfg, inertia_kg_m2=inertia, angular_damping_n_m_per_rad_s=[lam * i for i in inertia])
+    L0, E0, L1, E1, ws = _spin(v, (3.0, 1.0, 2.0), t_end=2.0)
+    decay = math.exp(-lam * 2.0)
+    np.testing.assert_allclose(L1, L0 * decay, rtol=0, atol=1e-9 * np.linalg.norm(L0))
+    assert E1 == pytest.approx(E0 * decay * decay, rel=1e-9)
+    assert np.max(np.abs(ws - ws[0])) > 0.5  # the rates really coupled
+
+
+def test_compiled_step_equals_the_float_step_with_linear_drag_and_damping(x450_cfg):
+    """The new terms non-zero (with the X450's quadratic drag): numba's compilation of the
+    one source gives the float step's flight to the last bit, and a batch gives the singles'."""
+    pytest.importorskip("numba")
+    v = physics.vehicle_model(x450_cfg, overrides={"linear_drag_n_per_m_s": (0.3, 0.6, 0.9),
+                                                   "angular_damping_n_m_per_rad_s": (0.02, 0.03, 0.05)})
+    states = []
+    for compiled in (False, True):
+        x = physics.hover_state(0.3, -1.0, 9.5, 0.7, v)
+        _drive(physics.RigidBodyStepper(v, DT, compiled=compiled), x, v, 3000)
+        states.append(x)
+    assert _bits(states[0]) == _bits(states[1])
+    plain = physics.vehicle_model(x450_cfg)
+    x = physics.hover_state(0.3, -1.0, 9.5, 0.7, plain)
+    _drive(physics.RigidBodyStepper(plain, DT), x, plain, 3000)
+    assert abs(x[physics.PX] - states[0][physics.PX]) > 1e-4  # the terms did act
+    lin = np.array([0.0, 0.5, 1.0])
+    damp = np.array([0.0, 0.025, 0.05])
+    vb = physics.vehicle_model(x450_cfg, overrides={"linear_drag_n_per_m_s": (lin, lin, lin),
+                                                    "angular_damping_n_m_per_rad_s": (damp, damp, damp)})
+    xb = physics.hover_state(np.zeros(3), np.zeros(3), 9.5 + np.zeros(3), np.zeros(3), vb, n=3)
+    _drive(physics.RigidBodyStepper(vb, DT, n=3), xb, vb, 500)
+    for j in range(3):
+        vs = physics.vehicle_model(x450_cfg, overrides={"linear_drag_n_per_m_s": (lin[j],) * 3,
+                                                        "angular_damping_n_m_per_rad_s": (damp[j],) * 3})
+        xs = physics.hover_state(0.0, 0.0, 9.5, 0.0, vs)
+        _drive(physics.RigidBodyStepper(vs, DT), xs, vs, 500)
+        np.testing.assert_allclose([c[j] for c in xb], xs, rtol=1e-12, atol=1e-12)
+
+
 def test_batch_of_vehicles_equals_single_runs(x450_cfg):
     masses = np.array([1.2, 1.515, 1.9])
     arms = np.array([0.5, 0.63, 0.7])
