@@ -93,6 +93,15 @@ def test_linear_drag_and_angular_damping_default_to_none():
     assert v.angular_damping_n_m_per_rad_s == (0.0, 0.0, 0.0)
 
 
+def test_px4_sih_quadx_has_sihs_drag_and_damping():
+    """SIH_KDV = 1.0 N/(m/s) (linear, isotropic) and SIH_KDW = 0.025 N m/(rad/s), no quadratic
+    drag (sih_params.c, sih.cpp's generate_force_and_torques)."""
+    v = load_vehicle("px4-sih-quadx")
+    assert v.linear_drag_n_per_m_s == (1.0, 1.0, 1.0)
+    assert v.angular_damping_n_m_per_rad_s == (0.025, 0.025, 0.025)
+    assert v.drag_coeff == (0.0, 0.0, 0.0)
+
+
 @pytest.mark.parametrize("key", ["linear_drag_n_per_m_s", "angular_damping_n_m_per_rad_s"])
 @pytest.mark.parametrize("value", [[1.0, -0.5, 0.0], [1.0, 1.0], "fast", [1.0, float("nan"), 0.0]])
 def test_bad_linear_drag_or_angular_damping_names_the_key(tmp_path, key, value):

@@ -5,14 +5,16 @@ description: >
   Sih::equations_of_motion), in PX4-Autopilot main of 2026-03. SIH has no rotor speeds: each
   motor's thrust is SIH_T_MAX u and its yaw moment SIH_Q_MAX u for the motor signal u in
   [0, 1], so the speeds below are a scale chosen to give those forces through this schema's
-  k w^2. What this schema cannot say (SIH's linear drag and angular damping) is in
-  assumptions, with the closest equivalent used meanwhile.
+  k w^2. SIH's linear drag and angular damping are the schema's linear_drag_n_per_m_s and
+  angular_damping_n_m_per_rad_s, as SIH has them (see assumptions).
 mass_kg: 1.0                      # SIH_MASS
 inertia_kg_m2: [0.025, 0.025, 0.030]  # SIH_IXX, SIH_IYY, SIH_IZZ (SIH_IXY = IXZ = IYZ = 0)
 arm_length_m: 0.282843          # SIH_L_ROLL = SIH_L_PITCH = 0.2 m is each motor's lever, L sqrt(1/2) here
 thrust_coeff: 5.0e-6              # k_t [N/(rad/s)^2]: k_t w_max^2 = SIH_T_MAX = 5 N a motor
 moment_coeff: 1.0e-7              # k_m [N m/(rad/s)^2]: k_m w_max^2 = SIH_Q_MAX = 0.1 N m a motor
-drag_coeff: [2.356, 4.712, 1.0]   # quadratic stand-ins for SIH_KDV = 1.0 N/(m/s), linear (see assumptions)
+drag_coeff: [0.0, 0.0, 0.0]       # SIH's quadrotor has no quadratic drag
+linear_drag_n_per_m_s: [1.0, 1.0, 1.0]            # SIH_KDV: Fa = -SIH_KDV v, world frame
+angular_damping_n_m_per_rad_s: [0.025, 0.025, 0.025]  # SIH_KDW: Ma = -SIH_KDW w_B, body frame
 motor_max_rad_s: 1000.0           # a scale, not a measured speed (SIH has none): see assumptions
 motor_min_rad_s: 0.0              # SIH's motor signal goes down to 0 while armed
 motor_time_constant_s: 0.05       # SIH_T_TAU
@@ -64,21 +66,19 @@ assumptions:
     lags the speed w, with thrust k_t w^2. Linearised about any operating point the two are
     the same first-order lag (dT = 2 k_t w dw); they differ only in large steps.
   drag_coeff: >
-    SIH's drag is linear, Fa = -SIH_KDV v with SIH_KDV = 1.0 N/(m/s), isotropic, in the
-    world frame (no wind in SIH). This schema's drag is quadratic, -k v|v| per world axis
-    (sitl_plant/physics.py), so it cannot say SIH's: a linear term (or a drag model
-    choice) in the schema would. Meanwhile each axis takes the quadratic k that dissipates
-    the same energy over the motion it flies (the describing function of k v|v| for v = A
-    cos wt is 8 k A / (3 pi), set equal to SIH_KDV): k = 3 pi SIH_KDV / (8 A). On the
-    px4-sih-lissajous reference x moves with A = 0.5 m/s (1 m at 0.5 rad/s), y with 0.25
-    m/s: k_x = 2.356, k_y = 4.712 N/(m/s)^2. z moves only in the climb and the return, at
-    the mission's 1 m/s: k_z = 1.0 matches SIH's force there. Where it differs: near rest
-    the quadratic drag vanishes where SIH's damps at 1 s^-1 (SIH_KDV / SIH_MASS), and the
-    x and y values fit this Lissajous only (faster flight is over-damped).
-  angular_damping: >
-    Not in this schema: SIH adds Ma = -SIH_KDW w_B, SIH_KDW = 0.025 N m/(rad/s), 1 rad/s^2
-    per rad/s about roll and pitch (0.83 about yaw). Left out; the attitude loops see it as
-    a small disturbance (their bandwidths are tens of rad/s).
+    0: SIH's quadrotor has no quadratic drag (sih.cpp generate_force_and_torques; only its
+    rover has a second-order one). Until 2026-12-15 this schema had no linear drag and this
+    key held quadratic stand-ins fitted to the Lissajous, [2.356, 4.712, 1.0] (the quadratic
+    k dissipating SIH_KDV's energy over each axis's motion, k = 3 pi SIH_KDV / (8 A)).
+  linear_drag_n_per_m_s: >
+    SIH_KDV = 1.0 N/(m/s) on every axis (sih_params.c: "D=-KDV*V"): sih.cpp's quadrotor has
+    _Fa_E = -_KDV * _v_E, the velocity in the (Earth-fixed) world frame, isotropic, so the
+    same on each axis of ENU. SIH has no wind; this schema's drag is relative to the air,
+    the same here. 1 s^-1 of velocity decay at SIH_MASS = 1 kg.
+  angular_damping_n_m_per_rad_s: >
+    SIH_KDW = 0.025 N m/(rad/s) on every body axis (sih_params.c: "Ma=-KDW*W_B"): sih.cpp's
+    _Ma_B = -_KDW * _w_B, added to the motors' moment in I w' = M + Ma - w x I w. With
+    SIH's inertia: 1 s^-1 of rate decay about roll and pitch, 0.83 s^-1 about yaw.
   not_modelled: >
     SIH also clamps body rates to 6 pi rad/s, adds Coriolis and transport-rate terms (below
     1e-4 m/s^2 here) and stops the vehicle on a flat ground at the home altitude, as the
