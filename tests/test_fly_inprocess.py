@@ -246,10 +246,11 @@ def test_30_ms_latency_each_way_is_measured_and_predicted_over(tmp_path):
 # px4-sih-lissajous in `attitude` on the emulator flying PX4's own loops at PX4's defaults, as
 # real PX4 flies SIH (it aborted before: the X450's gains limit-cycled on SIH's 50 ms motor
 # lag). Measured (2026-12-15, deterministic, SIH's GPS fused by the EKF-like estimate with 2 s
-# time constants, the LESO on the position alone as the scenario says) e_mse / e_max: x 0.078
-# / 0.181, y 0.054 / 0.151, z 0.021 / 0.058 m; real PX4 SIH with the same gains: x / y / z
-# e_mse 0.080 / 0.051 / 0.014 (docs/px4-sitl.md).
-SIH_MEASURED = {"x": (0.078, 0.181), "y": (0.054, 0.151), "z": (0.021, 0.058)}
+# time constants, the LESO on the position alone as the scenario says, SIH's linear drag and
+# angular damping) e_mse / e_max: x 0.078 / 0.201, y 0.057 / 0.147, z 0.019 / 0.049 m (with the
+# former quadratic stand-in drag: 0.077 / 0.181, 0.054 / 0.151, 0.021 / 0.058); real PX4 SIH
+# with the same gains: x / y / z e_mse 0.075-0.086 / 0.049-0.096 / 0.011-0.017 (docs/px4-sitl.md).
+SIH_MEASURED = {"x": (0.078, 0.201), "y": (0.057, 0.147), "z": (0.019, 0.049)}
 SIH_BOUNDS = {a: (1.25 * mse + 0.005, 1.5 * emax + 0.05) for a, (mse, emax) in SIH_MEASURED.items()}
 
 

@@ -79,6 +79,16 @@ assumptions:
     SIH_KDW = 0.025 N m/(rad/s) on every body axis (sih_params.c: "Ma=-KDW*W_B"): sih.cpp's
     _Ma_B = -_KDW * _w_B, added to the motors' moment in I w' = M + Ma - w x I w. With
     SIH's inertia: 1 s^-1 of rate decay about roll and pitch, 0.83 s^-1 about yaw.
+  parity: >
+    With the two keys above instead of the quadratic stand-ins (flown 2026-12-15, commands
+    and table in docs/px4-sitl.md, "With SIH's linear drag and angular damping"): sitl-plant,
+    px4-sih-lissajous, track e_mse x / y / z, attitude (ladrc-cism) 0.078-0.081 / 0.049-0.053
+    / 0.018-0.019 m over four socket flights (before 0.089-0.092 / 0.058 / 0.020-0.021),
+    position (PX4's cascade) 0.189-0.190 / 0.167 / 0.068 (before 0.185 / 0.198 / 0.060);
+    real PX4 SIH in the same session 0.075-0.086 / 0.054-0.096 / 0.010-0.017 (one outlier
+    flight, 0.129 / 0.122 / 0.030, left out) and 0.257-0.304
+    / 0.223-0.409 / 0.072-0.198. In one process the rates flight's yaw e_mse fell from 0.73
+    to 0.17 rad (real PX4 0.008-0.053).
   not_modelled: >
     SIH also clamps body rates to 6 pi rad/s, adds Coriolis and transport-rate terms (below
     1e-4 m/s^2 here) and stops the vehicle on a flat ground at the home altitude, as the
