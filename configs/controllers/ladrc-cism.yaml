@@ -1,8 +1,8 @@
 controller: ladrc-cism
 origin: 'offboard tune --robust: cma (seed 1), population 16 x 40 iterations, cvar 0.25 of the tracking
-  cost over 16 draws of paper-lissajous (draw seed 1; arm_length_m, delay_error_s, gps_delay_s, gust_max_m_s,
-  inertia_scale, mass_scale, motor_time_constant_s, gps_rate_hz), 10 s flights, tuning seeds [101], from
-  configs/controllers/nominal/ladrc-cism.yaml; risk 0.4554 -> 0.1934'
+  cost over 24 draws of paper-lissajous (draw seed 1; arm_length_m, delay_error_s, gps_delay_s, gust_max_m_s,
+  inertia_scale, link_latency_s, mass_scale, motor_time_constant_s, gps_rate_hz; 3 trajectories), 10 s
+  flights, tuning seeds [101], from configs/controllers/nominal/ladrc-cism.yaml; risk 1.626 -> 1.038'
 description: >
   disturbance_bound_rad_s2 is the stated bound on CISM's lumped disturbance Delta (eq. 34,
   the angular acceleration the model leaves undone), checked against eq. (39), k >= 1.5 +
@@ -13,35 +13,35 @@ description: >
 reference_feedforward: true
 position:
   x:
-    omega_o_rad_s: 3.3
-    omega_c_rad_s: 2.607
+    omega_o_rad_s: 4.3257
+    omega_c_rad_s: 1.8163
     b0: 1.0
   y:
-    omega_o_rad_s: 3.3
-    omega_c_rad_s: 2.607
+    omega_o_rad_s: 4.3257
+    omega_c_rad_s: 1.8163
     b0: 1.0
   z:
-    omega_o_rad_s: 11.562
-    omega_c_rad_s: 2.386
+    omega_o_rad_s: 13.574
+    omega_c_rad_s: 2.0873
     b0: 1.0
 attitude:
   roll:
-    k0: 5.6671
-    k1: 59.6
-    k: 143.51
-    mu: 13.074
+    k0: 12.212
+    k1: 32.424
+    k: 116.96
+    mu: 37.534
     disturbance_bound_rad_s2: 75.0
   pitch:
-    k0: 5.6671
-    k1: 59.6
-    k: 143.51
-    mu: 13.074
+    k0: 12.212
+    k1: 32.424
+    k: 116.96
+    mu: 37.534
     disturbance_bound_rad_s2: 75.0
   yaw:
-    k0: 2.3132
-    k1: 2.3931
-    k: 10.323
-    mu: 2.2195
+    k0: 0.3318
+    k1: 1.6579
+    k: 7.7541
+    mu: 10.099
     disturbance_bound_rad_s2: 6.0
 limits:
   tilt_max_rad: 0.6
