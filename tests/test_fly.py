@@ -25,6 +25,7 @@ import time
 
 import numpy as np
 import pytest
+import yaml
 
 from conftest import ROOT, SitlProcess, _env, stop_process
 from offboard import metrics
@@ -46,13 +47,12 @@ SMOKE_TRACK_S = 5  # the full missions' tracking [s]: 250 samples at 50 Hz
 def smoke_scenario(directory, duration_s=20):
     """paper-lissajous 3 m up instead of 9.5 m (a shorter climb and landing), tracking for
     duration_s; written into `directory`, its path returned."""
-    text = (ROOT / "configs" / "scenarios" / "paper-lissajous.yaml").read_text()
-    for old, new in (("duration_s: 20\n", f"duration_s: {duration_s}\n"),
-                     ("center_m: [0.0, 0.0, 9.5]", "center_m: [0.0, 0.0, 3.0]")):
-        assert text.count(old) == 1, old
-        text = text.replace(old, new)
+    data = yaml.safe_load((ROOT / "configs" / "scenarios" / "paper-lissajous.yaml").read_text())
+    assert data["duration_s"] == 20 and data["trajectory"]["center_m"] == [0.0, 0.0, 9.5]
+    data["duration_s"] = duration_s
+    data["trajectory"]["center_m"] = [0.0, 0.0, 3.0]
     path = directory / f"smoke-{duration_s}s.yaml"
-    path.write_text(text)
+    path.write_text(yaml.safe_dump(data))
     return path
 
 
