@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 import yaml
 
-from conftest import ROOT, SitlProcess, _env, stop_process
+from conftest import ROOT, _env, stop_process
 from offboard import metrics
 from offboard.px4 import MAIN_AUTO, SUB_AUTO_RTL, split_custom_mode
 from offboard.logfile import read_csv_log
@@ -56,14 +56,28 @@ def smoke_scenario(directory, duration_s=20):
     return path
 
 
+_COMPANIONS = []  # every `offboard fly` a test started, stopped after it whatever happened
+
+
+@pytest.fixture(autouse=True)
+def _stop_leftover_companions():
+    yield
+    while _COMPANIONS:
+        proc = _COMPANIONS.pop()
+        if proc.poll() is None:
+            stop_process(proc, timeout_s=10.0)
+
+
 def start_fly(port, log, *extra, scenario=None):
     """`offboard fly` connected to the emulator listening on 127.0.0.1:port; the companion's
     scenario is the smoke one (written beside the log) unless one is given."""
     scenario = scenario or smoke_scenario(log.parent)
-    return subprocess.Popen(
+    proc = subprocess.Popen(
         [sys.executable, "-m", "offboard.cli", "fly", "--controller", "ladrc-cism", "--scenario", str(scenario),
          "--connect", f"udpout:127.0.0.1:{port}", "--log", str(log), *map(str, extra)],
         cwd=str(ROOT), env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _COMPANIONS.append(proc)
+    return proc
 
 
 def finish(proc, timeout_s=FLIGHT_TIMEOUT_S):
@@ -160,8 +174,8 @@ def test_companion_killed_the_emulator_fails_safe_and_lands(sitl, tmp_path):
     assert "track" in phases
 
 
-def test_emulator_killed_the_companion_notices_and_keeps_its_log(tmp_path):
-    emulator = SitlProcess(("--scenario", "paper-lissajous", "--speed", SPEED))
+def test_emulator_killed_the_companion_notices_and_keeps_its_log(sitl, tmp_path):
+    emulator = sitl("--scenario", "paper-lissajous", "--speed", SPEED)
     log = tmp_path / "orphan.csv"
     fly = start_fly(emulator.port, log, "--setpoint", "attitude")
     try:
@@ -178,8 +192,8 @@ def test_emulator_killed_the_companion_notices_and_keeps_its_log(tmp_path):
     assert meta["source"] == "fly" and "settle" in phases
 
 
-def test_mode_taken_away_the_companion_stops_and_does_not_fight(tmp_path):
-    emulator = SitlProcess(("--speed", SPEED))  # a UDP server: a pilot's GCS can talk to it too
+def test_mode_taken_away_the_companion_stops_and_does_not_fight(sitl, tmp_path):
+    emulator = sitl("--speed", SPEED)  # a UDP server: a pilot's GCS can talk to it too
     port = emulator.port
     log = tmp_path / "taken.csv"
     fly = start_fly(port, log)
@@ -258,8 +272,8 @@ def test_geofence_breach_aborts_to_land(sitl, tmp_path):
     assert "track" in phases and phases[-1] == "land" and cols["z"][-1] < 0.3
 
 
-def test_position_lost_stops_the_stream_and_hands_over(tmp_path):
-    emulator = SitlProcess(("--speed", SPEED, "--scenario", "paper-lissajous"))
+def test_position_lost_stops_the_stream_and_hands_over(sitl, tmp_path):
+    emulator = sitl("--speed", SPEED, "--scenario", "paper-lissajous")
     port = emulator.port
     log = tmp_path / "blind.csv"
     fly = start_fly(port, log)
