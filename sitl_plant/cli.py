@@ -49,7 +49,7 @@ def main(argv=None):
         emu.stop = True
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
-    print(f"sitl-plant: X450 ({scenario.name}) on {args.mavlink or DEFAULT_URL + ' from :14580'}, "
+    print(f"sitl-plant: {scenario.vehicle.name} ({scenario.name}) on {args.mavlink or DEFAULT_URL + ' from :14580'}, "
           f"speed x{args.speed:g}{', signing on' if args.signing_key else ''}", flush=True)
     emu.run()
     uart = emu.link.uart
