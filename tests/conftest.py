@@ -102,6 +102,11 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if "sitl" in getattr(item, "fixturenames", ()):
             item.add_marker(pytest.mark.slow)
+        # with pytest-xdist (tools/run-tests.sh: -n auto --dist loadgroup) the process-heavy
+        # tests run one after another on one worker, as they were written to (their waits
+        # are emulator time on a core of their own), the rest file by file beside them
+        heavy = item.get_closest_marker("slow") is not None or item.get_closest_marker("px4") is not None
+        item.add_marker(pytest.mark.xdist_group("processes" if heavy else item.path.stem))
         if item.get_closest_marker("px4") is not None and not (px4_dir and Path(px4_dir).is_dir()):
             why = f"PX4_SITL_DIR={px4_dir} is not a folder" if px4_dir else "PX4_SITL_DIR is not set"
             item.add_marker(pytest.mark.skip(reason=f"{why}: the test needs a PX4 SITL build"))
