@@ -9,7 +9,7 @@ and tuning seed, the same population, iterations, draws and start for all three:
 nominal-tuned sets in configs/controllers/nominal/. Writes OUT/NAME-seedK.yaml (kept if it
 is there already).
 compare: each of those configs on draws that tuning never saw (paper-lissajous's
-tuning.robust ranges with draw seed 2: 15 draws besides the nominal one, the whole 20 s Lissajous, flight seeds 1-3)
+tuning.robust ranges and trajectories with draw seed 2: 15 draws besides the nominal one, 20 s each, flight seeds 1-3)
 and on the nominal gusty Lissajous (seeds 1-10); per controller the mean and spread over
 the tuning seeds of: the CVaR (worst quarter) and the worst of the held-out draws' tracking
 cost, the worst held-out 3D true e_mse, and the nominal 3D true e_mse.
