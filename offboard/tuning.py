@@ -311,7 +311,7 @@ def robust_draws(scenario):
     its `delay_error_s` (a delay known only roughly)."""
     rc = scenario.tuning.robust
     rng = np.random.default_rng(np.random.SeedSequence([rc.seed, 45]))
-    trajectories = (scenario.trajectory,) + tuple(rc.trajectories)
+    trajectories = (scenario.trajectory,) + rc.trajectories
     draws = [scenario]
     for j in range(1, rc.draws):
         value = {k: float(rng.uniform(lo, hi)) for k, (lo, hi) in rc.ranges.items()}

@@ -27,14 +27,15 @@ from pathlib import Path
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
+from pymavlink.dialects.v20 import common as mav  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from offboard.px4 import FLAG_SAFETY_ARMED  # noqa: E402
 from offboard.transport import read_available  # noqa: E402
 from sitl_plant import autopilot, environment, launch, physics, protocol, server, transport  # noqa: E402
 
-GCS, ARM, TAKEOFF = 6, 400, 22  # MAV_TYPE_GCS, MAV_CMD_COMPONENT_ARM_DISARM, MAV_CMD_NAV_TAKEOFF
 
 
 def cpu_seconds(pid):
@@ -75,17 +76,17 @@ def run(speed, seconds, hover=False, profile_to=None):
     cmd = [sys.executable] + (["-m", "cProfile", "-o", str(profile_to)] if profile_to else []) + ["-m", "sitl_plant.cli"]
     proc, port = launch.start(["--speed", str(speed)], cwd=ROOT, command=cmd)  # a port of its own
     conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=255, source_component=190)
-    conn.mav.heartbeat_send(GCS, 8, 0, 0, 0)  # a GCS: the emulator answers whom it has heard from
+    conn.mav.heartbeat_send(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, 0)  # a GCS: the emulator answers whom it has heard from
     try:
         if conn.wait_heartbeat(timeout=10) is None:
             raise SystemExit("no heartbeat from sitl-plant within 10 s")
         read(conn, 1.0)  # past start-up, and a GPS fix
         if hover:
-            command(conn, ARM, 1.0)
-            command(conn, TAKEOFF, 0, 0, 0, float("nan"), float("nan"), float("nan"), float("nan"))
+            command(conn, mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
+            command(conn, mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, float("nan"), float("nan"), float("nan"), float("nan"))
             read(conn, 20.0 / speed + 0.5)  # the climb, then it holds
             hb = conn.recv_match(type="HEARTBEAT", blocking=True, timeout=2)
-            if hb is None or not hb.base_mode & 128:
+            if hb is None or not hb.base_mode & FLAG_SAFETY_ARMED:
                 raise SystemExit("sitl-plant did not arm for the hover run")
         read(conn, 0.3)  # drain what queued up, so that the first timestamp read is a fresh one
         cpu0, wall0 = cpu_seconds(proc.pid), time.monotonic()
