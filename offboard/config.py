@@ -235,6 +235,15 @@ class VehicleConfig:
         """(roll, pitch, yaw) torque of one normalized unit [N m] (torque_max_nm())."""
         return torque_max_nm(self.thrust_coeff, self.arm_length_m, self.moment_coeff, self.motor_max_rad_s)
 
+    def rate_loop_time_constants_s(self, rate_p, rate_k):
+        """(roll, pitch, yaw) time constant [s] of an autopilot's P rate loop with PX4's gains
+        MC_*RATE_P and MC_*RATE_K (normalized torque per rad/s): its torque K P (w_sp - w)
+        torque_max_nm gives this frame the angular acceleration (w_sp - w) / tau, so
+        w_sp = w + tau alpha asks it for alpha. tau = I / (K P torque_max_nm); PX4's defaults
+        give 0.029 / 0.029 / 0.34 s on the x450 and 0.059 / 0.059 / 0.375 s on SIH's quadrotor."""
+        return tuple(i / (k * p * unit) for i, p, k, unit in
+                     zip(self.inertia_kg_m2, rate_p, rate_k, self.torque_max_nm))
+
     @property
     def hover_ang_accel_max_rad_s2(self):
         """(roll, pitch, yaw) angular acceleration the motors can add while they hold the

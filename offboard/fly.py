@@ -43,7 +43,6 @@ LINK_DELAY_MAX_S = 0.25         # beyond this, a link too slow to fly offboard o
 AUTOPILOT_LOST_S = 0.5
 ATTITUDE_TARGET_STALE_S = 0.5  # `position`: an autopilot attitude target older than this is not logged as the reference
 GEOFENCE_ALT_MIN_M = 1.0  # once at the start point, below this is a breach
-RATE_LOOP_TIME_CONSTANT_S = 0.03  # rates interface: demand alpha becomes w_sp = w + tau alpha
 HOVER_REFINE_MIN_ALT_M = 0.5  # on the ground the observer sees the ground, not the thrust
 LOG_COLUMNS = ("t", "phase", "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw",
                "x_ref", "y_ref", "z_ref", "roll_ref", "pitch_ref", "yaw_ref", "thrust_n", "thrust_norm")
@@ -198,6 +197,7 @@ class Flight:
             controller_cfg, v, 1.0 / POSITION_RATE_HZ, 1.0 / ATTITUDE_RATE_HZ, scenario.estimator.position_delay_s,
             velocity_aided=scenario.estimator.velocity_aided)
         self.hover_thrust = None
+        self.rate_loop_tau_s = None  # `rates`: the autopilot's rate loop time constants, read in prepare
         self.last_pos_ms = None
         self.last_timesync_ms = None
         self.start_pos = None
@@ -286,8 +286,26 @@ class Flight:
         self.hover_thrust = float(link.read_param("MPC_THR_HOVER", on_message=tel.update))
         if not 0.05 < self.hover_thrust < 0.95:
             raise LinkError(f"MPC_THR_HOVER = {self.hover_thrust:g} is not a usable hover thrust")
+        if self.args.setpoint == "rates":
+            self.rate_loop_tau_s = self._rate_loop_time_constants()
         self.wait_for("a 3D GPS fix, home and a valid position",
                       lambda: tel.gps_fix >= 3 and tel.home is not None and tel.pos is not None, 15.0)
+
+    def _rate_loop_time_constants(self):
+        """`rates`: the autopilot's rate loop time constants from its own gains (MC_*RATE_P
+        and _K), so that an angular acceleration demand becomes the rate setpoint that makes
+        it on this autopilot (VehicleConfig.rate_loop_time_constants_s)."""
+        gains = {}
+        for axis in ("ROLL", "PITCH", "YAW"):
+            for term in ("P", "K"):
+                name = f"MC_{axis}RATE_{term}"
+                value = float(self.link.read_param(name, on_message=self.tel.update))
+                if not (math.isfinite(value) and value > 0.0):
+                    raise LinkError(f"{name} = {value:g}: the rates interface needs a positive rate gain")
+                gains[axis, term] = value
+        axes = ("ROLL", "PITCH", "YAW")
+        return self.scenario.vehicle.rate_loop_time_constants_s([gains[a, "P"] for a in axes],
+                                                                 [gains[a, "K"] for a in axes])
 
     def arm_into_offboard(self):
         """Stream setpoints for a second, switch to OFFBOARD, confirm it, arm, confirm it."""
@@ -460,7 +478,7 @@ class Flight:
             self.link.send_torque(tel.att_time_ms * 1000, norm, self.thrust_norm)
         else:
             inertia = self.scenario.vehicle.inertia_kg_m2
-            rate_sp = [w + RATE_LOOP_TIME_CONSTANT_S * tq / i for w, tq, i in zip(tel.rate, torque, inertia)]
+            rate_sp = [w + tau * tq / i for w, tau, tq, i in zip(tel.rate, self.rate_loop_tau_s, torque, inertia)]
             rate_sp = [max(-4.0, min(4.0, r)) for r in rate_sp]
             rates_frd = frames.flu_to_frd(*rate_sp)
             if not all(map(math.isfinite, rates_frd)):

@@ -264,3 +264,15 @@ def test_px4_sih_lissajous_completes_on_px4s_own_loops(tmp_path):
     assert phase_runs(phases) == PHASES and phases.count("track") == 1000
     for axis, (mse_bound, max_bound) in SIH_BOUNDS.items():
         assert m[axis]["e_mse"] <= mse_bound and m[axis]["e_max"] <= max_bound, (axis, m[axis])
+
+
+def test_rates_reads_the_autopilots_rate_gains_and_refuses_a_zero_one(tmp_path, capsys):
+    """`rates` turns the laws' angular accelerations into rate setpoints through the
+    autopilot's own rate gains, read before arming: a zero MC_YAWRATE_P (no yaw rate loop to
+    ask) stops the flight there, on one line naming it, with the vehicle still on the ground."""
+    wire = InProcessEmulator(load_scenario("paper-lissajous"))
+    wire.set_param("MC_YAWRATE_P", 0.0)
+    code, _ = fly_in_process(setpoint="rates", log=tmp_path / "no-yaw-rate-gain.csv", wire=wire)
+    assert code != 0
+    assert "MC_YAWRATE_P = 0: the rates interface needs a positive rate gain" in capsys.readouterr().out
+    assert not wire.emu.ap.armed and wire.emu.ap.landed

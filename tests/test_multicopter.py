@@ -119,3 +119,25 @@ def test_a_parameter_set_is_flown_at_once():
     emu.params.set("MPC_XY_P", 1.5)
     emu.protocol.apply_param("MPC_XY_P")
     assert emu.ap.ctrl.cfg.position["x"]["kp_pos"] == emu.ap.ctrl.cfg.position["y"]["kp_pos"] == pytest.approx(1.5)
+
+
+@pytest.mark.parametrize("vehicle_name", ["x450", "px4-sih-quadx"])
+def test_the_rates_interfaces_time_constants_ask_px4s_rate_loop_for_the_demanded_acceleration(vehicle_name):
+    """`fly --setpoint rates` sends w_sp = w + tau alpha with tau from the autopilot's MC_*RATE_P
+    and _K (VehicleConfig.rate_loop_time_constants_s): PX4's rate P then makes the angular
+    acceleration alpha on the vehicle, on each axis (the yaw torque before its low-pass)."""
+    vehicle = load_vehicle(vehicle_name)
+    params = {**PX4_DEFAULTS, **dict(vehicle.autopilot_params)}
+    gains = multicopter.AttitudeRateGains(params)
+    tau = vehicle.rate_loop_time_constants_s([params[f"MC_{a}RATE_P"] for a in ("ROLL", "PITCH", "YAW")],
+                                             [params[f"MC_{a}RATE_K"] for a in ("ROLL", "PITCH", "YAW")])
+    rate = (0.3, -0.2, 0.1)
+    demand = (12.0, -7.0, 2.5)  # rad/s^2
+    rate_sp = tuple(w + t * a for w, t, a in zip(rate, tau, demand))
+    # the rate loop's P alone acts (no integral yet, no rate derivative, no feedforward by default)
+    no_d = (0.0, 0.0, 0.0)
+    torque_norm = multicopter.rate_torque(rate_sp, rate, no_d, (0.0, 0.0, 0.0), gains)
+    delivered = tuple(n * unit / i for n, unit, i in zip(torque_norm, vehicle.torque_max_nm, vehicle.inertia_kg_m2))
+    assert delivered == pytest.approx(demand, rel=1e-12)
+    # the yaw loop is an order slower than roll and pitch (PX4's MC_YAWRATE_P on a small yaw moment)
+    assert tau[2] > 5.0 * tau[0] and tau[0] == tau[1]
