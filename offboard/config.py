@@ -404,7 +404,10 @@ class RobustConfig:
     Each draw takes every quantity of `ranges` uniformly in its [lo, hi] and a GPS rate from
     `gps_rate_hz`; draw 0 is the scenario itself. The draws fly the scenario's trajectory and
     the `trajectories` in turn (draw j the (j mod (1 + len))-th). risk: `cvar` (the mean over
-    the worst `cvar_share` of the draws) or `worst`."""
+    the worst `cvar_share` of the draws) or `worst`. validation_draws: that many draws more,
+    from a stream of their own, on which the best candidate so far at `checkpoints` evenly
+    spaced iterations is judged at the end (early stopping: a run that fits its draws late
+    gives back an earlier candidate)."""
     draws: int
     seed: int
     risk: str
@@ -413,6 +416,8 @@ class RobustConfig:
     gps_rate_hz: Tuple[float, ...]
     ranges: dict  # name (ROBUST_RANGES) -> (lo, hi)
     trajectories: Tuple[TrajectoryConfig, ...] = ()
+    validation_draws: int = 0  # > 0: the run's checkpoints are judged on these many more draws
+    checkpoints: int = 5       # the best so far at this many evenly spaced iterations
 
 
 def _robust(t, path):
@@ -421,9 +426,13 @@ def _robust(t, path):
     r = t.sub("robust")
     draws = r.raw("draws", 8)
     seed = r.raw("seed", 1)
-    for key, value in (("draws", draws), ("seed", seed)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < (1 if key == "draws" else 0):
-            raise ConfigError(f"{path}: 'tuning.robust.{key}' must be a {'positive' if key == 'draws' else 'non-negative'} integer")
+    validation_draws = r.raw("validation_draws", 0)
+    checkpoints = r.raw("checkpoints", 5)
+    for key, value, least in (("draws", draws, 1), ("seed", seed, 0), ("validation_draws", validation_draws, 0),
+                              ("checkpoints", checkpoints, 2)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < least:
+            kind = {0: "a non-negative integer", 1: "a positive integer"}.get(least, f"an integer >= {least}")
+            raise ConfigError(f"{path}: 'tuning.robust.{key}' must be {kind}")
     rates = r.raw("gps_rate_hz", [])
     if not isinstance(rates, list) or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in rates):
         raise ConfigError(f"{path}: 'tuning.robust.gps_rate_hz' must be a list of rates [Hz]")
@@ -448,7 +457,8 @@ def _robust(t, path):
     cfg = RobustConfig(draws=draws, seed=seed, risk=r.text("risk", default="cvar", choices=("cvar", "worst")),
                        cvar_share=r.number("cvar_share", default=0.25, lo=0.0, lo_open=True, hi=1.0),
                        duration_s=r.positive("duration_s", default=10.0),
-                       gps_rate_hz=tuple(float(v) for v in rates), ranges=ranges, trajectories=trajectories)
+                       gps_rate_hz=tuple(float(v) for v in rates), ranges=ranges, trajectories=trajectories,
+                       validation_draws=validation_draws, checkpoints=checkpoints)
     r.done()
     return cfg
 

@@ -259,13 +259,17 @@ class _Counted:
         self.progress(self.stage, self.flown, self.total, self.best)
 
 
-def _minimise(space, x0, stage, optimizer, population, iterations, seed, progress, cost_of):
+def _minimise(space, x0, stage, optimizer, population, iterations, seed, progress, cost_of, trace=None):
     """The optimiser's loop, on the unit box of `space` from x0: cost_of(x (P, D) log-gains,
     done) -> costs (P,), done counting the candidates flown for the progress bar. The best
-    candidate, never worse than the start (iteration 0). Returns (best log-gains, StageResult)."""
+    candidate, never worse than the start (iteration 0). trace: a list that gets the best
+    log-gains so far after each iteration (iteration 0: x0). Returns (best log-gains,
+    StageResult)."""
     width = space.upper - space.lower
     start_cost = float(cost_of(x0[None, :], None)[0])
     best_x, best_cost, curve = x0, start_cost, [start_cost]
+    if trace is not None:
+        trace.append(x0)
     opt = make_optimizer(optimizer, (x0 - space.lower) / width, population, seed)
     for k in range(iterations):
         z = opt.ask()
@@ -276,6 +280,8 @@ def _minimise(space, x0, stage, optimizer, population, iterations, seed, progres
         if costs[i] < best_cost:
             best_x, best_cost = x[i], float(costs[i])
         curve.append(best_cost)
+        if trace is not None:
+            trace.append(best_x)
     return best_x, StageResult(stage, space.names(), start_cost, best_cost, curve, population * iterations)
 
 
@@ -303,17 +309,21 @@ def tune(start_cfg, scenario, optimizer="afoa", population=30, iterations=100, s
 
 # ----------------------------------------------------------------------------- offboard tune --robust
 
-def robust_draws(scenario):
+TUNING_DRAWS, VALIDATION_DRAWS = 45, 46  # the two random streams of a draw seed (eq. 45's number)
+
+
+def robust_draws(scenario, stream=TUNING_DRAWS):
     """The scenarios of `tuning.robust`: draw 0 is the scenario itself, each other draw takes
     every range uniformly and a GPS rate from the list, from the section's own seed (the
     same draws for every controller and candidate), and flies the scenario's trajectory and
     the section's `trajectories` in turn. The companion is told each draw's GPS delay plus
-    its `delay_error_s` (a delay known only roughly)."""
+    its `delay_error_s` (a delay known only roughly). stream VALIDATION_DRAWS: the section's
+    `validation_draws` others of the same seed, none of them the scenario itself."""
     rc = scenario.tuning.robust
-    rng = np.random.default_rng(np.random.SeedSequence([rc.seed, 45]))
+    rng = np.random.default_rng(np.random.SeedSequence([rc.seed, stream]))
     trajectories = (scenario.trajectory,) + rc.trajectories
-    draws = [scenario]
-    for j in range(1, rc.draws):
+    draws, count = ([scenario], rc.draws) if stream == TUNING_DRAWS else ([], rc.validation_draws)
+    for j in range(len(draws), count):
         value = {k: float(rng.uniform(lo, hi)) for k, (lo, hi) in rc.ranges.items()}
         rate = float(rc.gps_rate_hz[rng.integers(len(rc.gps_rate_hz))]) if rc.gps_rate_hz else None
         s = cell_scenario(scenario, value.get("gust_max_m_s", scenario.wind.gust_max_m_s), value.get("mass_scale", 1.0),
@@ -395,13 +405,40 @@ def tune_robust(start_cfg, scenario, optimizer="cma", population=16, iterations=
     draws = robust_draws(scenario)
     seeds = scenario.tuning.seeds
     space = GainSpace(start_cfg)
+    trace = []
     best_x, result = _minimise(space, space.encode(start_cfg), "robust", optimizer, population, iterations, seed,
-                               progress, lambda x, done: robust_cost(space, draws, x, seeds, rc, pool=pool, done=done)[0])
+                               progress, lambda x, done: robust_cost(space, draws, x, seeds, rc, pool=pool, done=done)[0],
+                               trace)
+    chosen = ""
+    if rc.validation_draws:
+        best_x, result, chosen = _validated(space, scenario, trace, result, seeds, pool)
     start_cost, best_cost = result.start_cost, result.best_cost
     origin = (f"offboard tune --robust: {optimizer} (seed {seed}), population {population} x {iterations} iterations, "
               f"{rc.risk}{f' {rc.cvar_share:g}' if rc.risk == 'cvar' else ''} of the tracking cost over {len(draws)} "
               f"draws of {scenario.name} (draw seed {rc.seed}; {', '.join(sorted(rc.ranges))}"
               f"{', gps_rate_hz' if rc.gps_rate_hz else ''}"
               f"{f'; {1 + len(rc.trajectories)} trajectories' if rc.trajectories else ''}), {rc.duration_s:g} s flights, tuning seeds {list(seeds)}, "
-              f"from {config_label(start_cfg.path) or start_cfg.name}; risk {start_cost:.4g} -> {best_cost:.4g}")
+              f"from {config_label(start_cfg.path) or start_cfg.name}; risk {start_cost:.4g} -> {best_cost:.4g}{chosen}")
     return dataclasses.replace(space.decode(best_x), origin=origin), result
+
+
+def _validated(space, scenario, trace, result, seeds, pool):
+    """Early stopping on held-out draws: the best candidate so far at `checkpoints` evenly
+    spaced iterations (the start among them) flies the section's validation draws, and the one
+    with the least mean of its two risks (tuning draws, validation draws: the same measure on
+    as many draws again) is chosen. Returns (its log-gains, its StageResult, what the origin
+    says of the choice)."""
+    rc = scenario.tuning.robust
+    iterations = len(trace) - 1
+    at = sorted({int(round(k)) for k in np.linspace(0, iterations, rc.checkpoints)})
+    at = [k for i, k in enumerate(at) if i == 0 or not np.array_equal(trace[k], trace[at[i - 1]])]
+    validation, _ = robust_cost(space, robust_draws(scenario, VALIDATION_DRAWS), np.vstack([trace[k] for k in at]),
+                                seeds, rc, pool=pool)
+    tuning = np.array([result.curve[k] for k in at])
+    score = 0.5 * (tuning + validation)
+    i = int(np.argmin(score))
+    k = at[i]
+    said = (f"; of the best at iterations {at} (tuning draws' risk {', '.join(f'{v:.4g}' for v in tuning)}), "
+            f"judged on {rc.validation_draws} validation draws ({', '.join(f'{v:.4g}' for v in validation)}), "
+            f"iteration {k}'s: mean risk {score[i]:.4g}")
+    return trace[k], dataclasses.replace(result, best_cost=float(tuning[i])), said

@@ -137,3 +137,43 @@ def test_sweep_has_a_gps_rate_axis(run_offboard, tmp_path):
     assert all(row["broken"] == "False" for row in rows)
     bad = run_offboard("sweep", "--gps-rate-hz", "30", "--out", tmp_path)
     assert bad.returncode == 2 and "--gps-rate-hz 30" in bad.stderr
+
+
+def test_validation_draws_are_a_stream_of_their_own():
+    from offboard.tuning import VALIDATION_DRAWS
+    scenario = _short(load_scenario("paper-lissajous"), validation_draws=6)
+    tuning, validation = robust_draws(scenario), robust_draws(scenario, VALIDATION_DRAWS)
+    assert len(validation) == 6 and all(v is not scenario for v in validation)
+    masses = {d.plant.mass_kg for d in tuning}
+    assert not masses & {v.plant.mass_kg for v in validation}
+    turn = (scenario.trajectory,) + scenario.tuning.robust.trajectories
+    assert [v.trajectory for v in validation] == [turn[j % 3] for j in range(6)]  # as risk() groups them
+
+
+def test_early_stopping_gives_back_a_checkpoint_that_the_validation_draws_prefer():
+    """A run whose late best only seems best (its tuning risk given here as 0, far below the
+    start's): on the validation draws the limp candidate costs more than the start, so the
+    start is chosen, with its own tuning risk, and the origin says how."""
+    from offboard.tuning import StageResult, _validated
+    scenario = _short(load_scenario("paper-lissajous"), draws=3, duration_s=3.0, validation_draws=3, checkpoints=2)
+    cfg = load_controller("ladrc-cism")
+    space = GainSpace(cfg)
+    good = space.encode(cfg)
+    limp = good.copy()
+    limp[space.names().index("position.x/y.omega_c_rad_s")] = math.log(0.1)
+    result = StageResult("robust", space.names(), 1.0, 0.0, [1.0, 0.5, 0.0], 8)
+    x, chosen, said = _validated(space, scenario, [good, limp, limp], result, [101], None)
+    assert np.array_equal(x, good) and chosen.best_cost == 1.0
+    assert "iterations [0, 2]" in said and "3 validation draws" in said and "iteration 0's" in said
+    # the other way round: a candidate as good on both is kept at the end
+    x, chosen, _ = _validated(space, scenario, [limp, good, good], StageResult("robust", space.names(), 9.0, 1.0,
+                                                                           [9.0, 1.0, 1.0], 8), [101], None)
+    assert np.array_equal(x, good) and chosen.best_cost == 1.0
+
+
+def test_tune_robust_with_validation_draws_says_which_checkpoint_it_chose():
+    scenario = _short(load_scenario("paper-lissajous"), draws=2, duration_s=2.0, validation_draws=2, checkpoints=3)
+    cfg, result = tune_robust(load_controller("pid"), scenario, optimizer="cma", population=4, iterations=2, seed=3)
+    # the checkpoints are iterations 0, 1 and 2, a repeated best listed once
+    assert "judged on 2 validation draws" in cfg.origin and "of the best at iterations [0" in cfg.origin
+    assert result.best_cost in result.curve

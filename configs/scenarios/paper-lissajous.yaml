@@ -18,6 +18,8 @@ tuning:            # `offboard tune --robust`: the tracking cost's risk over dra
   seeds: [101]               # every candidate flies each draw on each seed
   robust:
     draws: 24                # draw 0 is this scenario; 23 more from the ranges (8 fitted the draws)
+    validation_draws: 24     # early stopping: the best so far at 5 checkpoints judged on 24 draws more
+    checkpoints: 5
     seed: 1                  # the draws' own seed: the same draws for every controller
     risk: cvar               # per trajectory the mean of its worst quarter (2 of 8), averaged
     cvar_share: 0.25
