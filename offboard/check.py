@@ -44,6 +44,13 @@ WALL_LIMIT_S = 20.0                     # bound on the measuring window in wall 
 REQUIRED_PARAMS = ("COM_OF_LOSS_T", "COM_OBL_RC_ACT", "COM_RC_IN_MODE", "COM_RCL_EXCEPT", "NAV_DLL_ACT",
                    "NAV_RCL_ACT", "MAV_1_MODE", "MAV_1_RATE", "MPC_THR_HOVER")
 OPTIONAL_PARAMS = ("MAV_1_CONFIG", "SER_TEL2_BAUD")
+# `rates` asks the autopilot's rate loop for the laws' angular acceleration through these (fly.py)
+RATE_GAIN_PARAMS = tuple(f"MC_{axis}RATE_{term}" for axis in ("ROLL", "PITCH", "YAW") for term in ("P", "K"))
+
+
+def params_needed(setpoint):
+    """The parameters `check` must read for this interface (a missing one is a no-go)."""
+    return REQUIRED_PARAMS + (RATE_GAIN_PARAMS if setpoint == "rates" else ())
 
 
 @dataclass
@@ -90,7 +97,7 @@ def judge(f):
                       f"{'PX4' if f.autopilot == mav.MAV_AUTOPILOT_PX4 else f'autopilot type {f.autopilot}'}"
                       f"{' ' + f.version if f.version else ''}, system {f.sysid}",
                       "" if f.autopilot == mav.MAV_AUTOPILOT_PX4 else "not PX4: the parameters checked are PX4's"))
-    missing = [n for n in REQUIRED_PARAMS if p.get(n) is None]
+    missing = [n for n in params_needed(f.setpoint) if p.get(n) is None]
     for name in missing:
         lines.append(Line(NO_GO, name, "unreadable", "could not be read: the checks that need it cannot be made",
                           "check the link and the firmware; PX4 >= 1.14 has every parameter checked here"))
@@ -227,6 +234,16 @@ def _interface_lines(f):
                             "(docs/real-x450.md)"))
         else:
             out.append(Line(GO, "MPC_THR_HOVER", f"{hover:.3f}", "fly's thrust scale starts from it"))
+    if f.setpoint == "rates" and not any(p.get(n) is None for n in RATE_GAIN_PARAMS):
+        gains = [p[f"MC_{axis}RATE_P"] * p[f"MC_{axis}RATE_K"] for axis in ("ROLL", "PITCH", "YAW")]
+        value = " / ".join(f"{g:g}" for g in gains)
+        if all(g > 0.0 for g in gains):
+            out.append(Line(GO, "MC_*RATE_P x K", value, "fly turns CISM's angular acceleration into rate setpoints "
+                            "through these rate gains (roll / pitch / yaw)"))
+        else:
+            out.append(Line(NO_GO, "MC_*RATE_P x K", value, "a rate loop with no P gain cannot be asked for an "
+                            "angular acceleration: fly refuses it", "set MC_*RATE_P and MC_*RATE_K positive (PX4's "
+                            "defaults: P 0.15 / 0.15 / 0.2, K 1)"))
     msg, need = SETPOINT_MESSAGES[f.setpoint]
     if f.capabilities is None:
         out.append(Line(WARN, f"--setpoint {f.setpoint}", "unknown", "no AUTOPILOT_VERSION: support for "
@@ -429,7 +446,7 @@ def collect(link, setpoint, serial_baud=None):
             link.command(mav.MAV_CMD_REQUEST_MESSAGE, (msg_id,), on_message=observe)
         except LinkError:
             pass  # judged from what arrives (no HOME_POSITION: no-go; no AUTOPILOT_VERSION: a warning)
-    for name in REQUIRED_PARAMS + OPTIONAL_PARAMS:
+    for name in params_needed(setpoint) + OPTIONAL_PARAMS:
         optional = name in OPTIONAL_PARAMS
         try:
             # an optional one (not every PX4 has it) gets two tries, a required one the link's default

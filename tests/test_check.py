@@ -23,7 +23,9 @@ SPEED = "8"
 INT32, REAL32 = mav.MAV_PARAM_TYPE_INT32, mav.MAV_PARAM_TYPE_REAL32
 DEFAULTS = {"COM_OF_LOSS_T": 1.0, "COM_OBL_RC_ACT": 0, "COM_RC_IN_MODE": 3, "COM_RCL_EXCEPT": 0, "NAV_DLL_ACT": 0,
             "NAV_RCL_ACT": 2, "MAV_1_MODE": 2, "MAV_1_RATE": 0, "MPC_THR_HOVER": 0.393, "MAV_1_CONFIG": 102,
-            "SER_TEL2_BAUD": 921600}
+            "SER_TEL2_BAUD": 921600,
+            **{f"MC_{a}RATE_{t}": v for a, p in (("ROLL", 0.15), ("PITCH", 0.15), ("YAW", 0.2))
+               for t, v in (("P", p), ("K", 1.0))}}  # PX4's rate gains (read for `rates`)
 
 
 # ----------------------------------------------------------------------------- the rules
@@ -173,6 +175,18 @@ def test_position_without_the_autopilots_attitude_target_is_only_a_warning():
 def test_position_takes_px4s_default_hover_thrust():
     """In position the autopilot's own controller flies on MPC_THR_HOVER (and its estimator)."""
     assert statuses(judge(position_facts(params=dict(DEFAULTS, MPC_THR_HOVER=0.5))))["MPC_THR_HOVER"] == GO
+
+
+def test_rates_needs_positive_rate_gains_and_names_them():
+    """`rates` asks the rate loop for an angular acceleration through K P (fly reads them too)."""
+    good = [x for x in judge(good_facts("rates")) if x.item == "MC_*RATE_P x K"]
+    assert [(x.status, x.value) for x in good] == [(GO, "0.15 / 0.15 / 0.2")]
+    lines = judge(good_facts("rates", params=dict(DEFAULTS, MC_YAWRATE_P=0.0)))
+    assert [x.value for x in no_go(lines)] == ["0.15 / 0.15 / 0"]
+    unread = judge(good_facts("rates", params=dict(DEFAULTS, MC_PITCHRATE_K=None)))
+    assert [x.item for x in no_go(unread)] == ["MC_PITCHRATE_K"]
+    # the other interfaces do not need them
+    assert "MC_*RATE_P x K" not in statuses(judge(good_facts("attitude")))
 
 
 def test_an_unreadable_parameter_is_a_no_go():
