@@ -44,13 +44,11 @@ WALL_LIMIT_S = 20.0                     # bound on the measuring window in wall 
 REQUIRED_PARAMS = ("COM_OF_LOSS_T", "COM_OBL_RC_ACT", "COM_RC_IN_MODE", "COM_RCL_EXCEPT", "NAV_DLL_ACT",
                    "NAV_RCL_ACT", "MAV_1_MODE", "MAV_1_RATE", "MPC_THR_HOVER")
 OPTIONAL_PARAMS = ("MAV_1_CONFIG", "SER_TEL2_BAUD")
-# `rates` asks the autopilot's rate loop for the laws' angular acceleration through these (fly.py)
-RATE_GAIN_PARAMS = tuple(f"MC_{axis}RATE_{term}" for axis in ("ROLL", "PITCH", "YAW") for term in ("P", "K"))
 
 
 def params_needed(setpoint):
     """The parameters `check` must read for this interface (a missing one is a no-go)."""
-    return REQUIRED_PARAMS + (RATE_GAIN_PARAMS if setpoint == "rates" else ())
+    return REQUIRED_PARAMS + (px4.RATE_GAIN_PARAMS if setpoint == "rates" else ())
 
 
 @dataclass
@@ -234,8 +232,8 @@ def _interface_lines(f):
                             "(docs/real-x450.md)"))
         else:
             out.append(Line(GO, "MPC_THR_HOVER", f"{hover:.3f}", "fly's thrust scale starts from it"))
-    if f.setpoint == "rates" and not any(p.get(n) is None for n in RATE_GAIN_PARAMS):
-        gains = [p[f"MC_{axis}RATE_P"] * p[f"MC_{axis}RATE_K"] for axis in ("ROLL", "PITCH", "YAW")]
+    if f.setpoint == "rates" and not any(p.get(n) is None for n in px4.RATE_GAIN_PARAMS):
+        gains = [p[f"MC_{axis}RATE_P"] * p[f"MC_{axis}RATE_K"] for axis in px4.PARAM_AXES]
         value = " / ".join(f"{g:g}" for g in gains)
         if all(g > 0.0 for g in gains):
             out.append(Line(GO, "MC_*RATE_P x K", value, "fly turns CISM's angular acceleration into rate setpoints "

@@ -296,16 +296,13 @@ class Flight:
         and _K), so that an angular acceleration demand becomes the rate setpoint that makes
         it on this autopilot (VehicleConfig.rate_loop_time_constants_s)."""
         gains = {}
-        for axis in ("ROLL", "PITCH", "YAW"):
-            for term in ("P", "K"):
-                name = f"MC_{axis}RATE_{term}"
-                value = float(self.link.read_param(name, on_message=self.tel.update))
-                if not (math.isfinite(value) and value > 0.0):
-                    raise LinkError(f"{name} = {value:g}: the rates interface needs a positive rate gain")
-                gains[axis, term] = value
-        axes = ("ROLL", "PITCH", "YAW")
-        return self.scenario.vehicle.rate_loop_time_constants_s([gains[a, "P"] for a in axes],
-                                                                 [gains[a, "K"] for a in axes])
+        for name in px4.RATE_GAIN_PARAMS:
+            value = float(self.link.read_param(name, on_message=self.tel.update))
+            if not (math.isfinite(value) and value > 0.0):
+                raise LinkError(f"{name} = {value:g}: the rates interface needs a positive rate gain")
+            gains[name] = value
+        return self.scenario.vehicle.rate_loop_time_constants_s([gains[f"MC_{a}RATE_P"] for a in px4.PARAM_AXES],
+                                                                 [gains[f"MC_{a}RATE_K"] for a in px4.PARAM_AXES])
 
     def arm_into_offboard(self):
         """Stream setpoints for a second, switch to OFFBOARD, confirm it, arm, confirm it."""

@@ -140,6 +140,10 @@ RCL_EXCEPT_MISSION, RCL_EXCEPT_HOLD, RCL_EXCEPT_OFFBOARD = 1, 2, 4   # COM_RCL_E
 # them as a PX4 airframe file does (autopilot_params). name: (default, min, max, meaning).
 # The rate gains act on normalized torque, as PX4's: a unit of it is the vehicle's
 # torque per normalized unit (offboard.config.torque_max_nm, PX4's control allocation).
+PARAM_AXES = ("ROLL", "PITCH", "YAW")  # as PX4 spells them in MC_{axis}RATE_* and MC_{axis}_P
+# the rate loop's gains the `rates` interface asks it through: MC_{axis}RATE_P and _K per axis
+RATE_GAIN_PARAMS = tuple(f"MC_{axis}RATE_{term}" for axis in PARAM_AXES for term in ("P", "K"))
+
 CASCADE_PARAMS = {
     "MC_ROLL_P": (4.0, 0.0, 30.0, "roll attitude gain [rad/s per rad]"),
     "MC_PITCH_P": (4.0, 0.0, 30.0, "pitch attitude gain [rad/s per rad]"),

@@ -309,7 +309,7 @@ def tune(start_cfg, scenario, optimizer="afoa", population=30, iterations=100, s
 
 # ----------------------------------------------------------------------------- offboard tune --robust
 
-TUNING_DRAWS, VALIDATION_DRAWS = 45, 46  # the two random streams of a draw seed (eq. 45's number)
+TUNING_DRAWS, VALIDATION_DRAWS = 45, 46  # a draw seed's two random streams (45 as the draws always had)
 
 
 def robust_draws(scenario, stream=TUNING_DRAWS):
