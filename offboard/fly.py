@@ -197,7 +197,7 @@ class Flight:
             controller_cfg, v, 1.0 / POSITION_RATE_HZ, 1.0 / ATTITUDE_RATE_HZ, scenario.estimator.position_delay_s,
             velocity_aided=scenario.estimator.velocity_aided)
         self.hover_thrust = None
-        self.rate_loop_tau_s = None  # `rates`: the autopilot's rate loop time constants, read in prepare
+        self.rate_per_torque = None  # `rates`: rate setpoint offset per N m [rad/s per N m], set in prepare
         self.last_pos_ms = None
         self.last_timesync_ms = None
         self.start_pos = None
@@ -287,7 +287,9 @@ class Flight:
         if not 0.05 < self.hover_thrust < 0.95:
             raise LinkError(f"MPC_THR_HOVER = {self.hover_thrust:g} is not a usable hover thrust")
         if self.args.setpoint == "rates":
-            self.rate_loop_tau_s = self._rate_loop_time_constants()
+            # w_sp = w + tau alpha = w + (tau / I) torque: the division once, not per attitude sample
+            self.rate_per_torque = tuple(tau / i for tau, i in
+                                         zip(self._rate_loop_time_constants(), self.scenario.vehicle.inertia_kg_m2))
         self.wait_for("a 3D GPS fix, home and a valid position",
                       lambda: tel.gps_fix >= 3 and tel.home is not None and tel.pos is not None, 15.0)
 
@@ -474,8 +476,7 @@ class Flight:
                 raise Aborted("non-finite torque setpoint (not sent)")
             self.link.send_torque(tel.att_time_ms * 1000, norm, self.thrust_norm)
         else:
-            inertia = self.scenario.vehicle.inertia_kg_m2
-            rate_sp = [w + tau * tq / i for w, tau, tq, i in zip(tel.rate, self.rate_loop_tau_s, torque, inertia)]
+            rate_sp = [w + k * tq for w, k, tq in zip(tel.rate, self.rate_per_torque, torque)]
             rate_sp = [max(-4.0, min(4.0, r)) for r in rate_sp]
             rates_frd = frames.flu_to_frd(*rate_sp)
             if not all(map(math.isfinite, rates_frd)):

@@ -11,7 +11,7 @@ os.environ.setdefault("MAVLINK20", "1")
 import pytest  # noqa: E402
 
 from offboard.config import load_scenario, load_vehicle  # noqa: E402
-from offboard.px4 import CASCADE_PARAMS  # noqa: E402
+from offboard.px4 import CASCADE_PARAMS, PARAM_AXES  # noqa: E402
 from sitl_plant import multicopter, physics  # noqa: E402
 from sitl_plant.autopilot import Setpoint  # noqa: E402
 from sitl_plant.server import Emulator  # noqa: E402
@@ -129,8 +129,8 @@ def test_the_rates_interfaces_time_constants_ask_px4s_rate_loop_for_the_demanded
     vehicle = load_vehicle(vehicle_name)
     params = {**PX4_DEFAULTS, **dict(vehicle.autopilot_params)}
     gains = multicopter.AttitudeRateGains(params)
-    tau = vehicle.rate_loop_time_constants_s([params[f"MC_{a}RATE_P"] for a in ("ROLL", "PITCH", "YAW")],
-                                             [params[f"MC_{a}RATE_K"] for a in ("ROLL", "PITCH", "YAW")])
+    tau = vehicle.rate_loop_time_constants_s([params[f"MC_{a}RATE_P"] for a in PARAM_AXES],
+                                             [params[f"MC_{a}RATE_K"] for a in PARAM_AXES])
     rate = (0.3, -0.2, 0.1)
     demand = (12.0, -7.0, 2.5)  # rad/s^2
     rate_sp = tuple(w + t * a for w, t, a in zip(rate, tau, demand))

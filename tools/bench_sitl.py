@@ -37,7 +37,6 @@ from offboard.transport import read_available  # noqa: E402
 from sitl_plant import autopilot, environment, launch, physics, protocol, server, transport  # noqa: E402
 
 
-
 def cpu_seconds(pid):
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
