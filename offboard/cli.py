@@ -325,7 +325,8 @@ def _tune_robust(args, start, scenario, out, pool):
     from offboard.tuning import tune_robust
     rc = scenario.tuning.robust
     print(f"offboard tune --robust: {start.name} from {start.path}, {args.optimizer}, population {args.population} x "
-          f"{args.iterations} iterations, {rc.risk} over {rc.draws} draws of {scenario.name}, {pool.describe()}",
+          f"{args.iterations} iterations, {rc.risk} over {rc.draws} draws"
+          f"{f' and {len(rc.corners)} corners' if rc.corners else ''} of {scenario.name}, {pool.describe()}",
           file=sys.stderr)
     cfg, result = tune_robust(start, scenario, args.optimizer, args.population, args.iterations, args.seed,
                               Progress("best risk"), pool=pool)

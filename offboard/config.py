@@ -407,7 +407,9 @@ class RobustConfig:
     the worst `cvar_share` of the draws) or `worst`. validation_draws: that many draws more,
     from a stream of their own, on which the best candidate so far at `checkpoints` evenly
     spaced iterations is judged at the end (early stopping: a run that fits its draws late
-    gives back an earlier candidate)."""
+    gives back an earlier candidate). corners: fixed draws, each flown on every trajectory
+    besides the random ones: the vertices of the ranges where random draws seldom go and a
+    law tuned without them breaks (the weakest plant with the slowest motors)."""
     draws: int
     seed: int
     risk: str
@@ -418,6 +420,7 @@ class RobustConfig:
     trajectories: Tuple[TrajectoryConfig, ...] = ()
     validation_draws: int = 0  # > 0: the run's checkpoints are judged on these many more draws
     checkpoints: int = 5       # the best so far at this many evenly spaced iterations
+    corners: Tuple[dict, ...] = ()  # fixed draws ({name of ROBUST_RANGES or gps_rate_hz: value}), each flying every trajectory
 
 
 def _robust(t, path):
@@ -437,9 +440,7 @@ def _robust(t, path):
     if not isinstance(rates, list) or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in rates):
         raise ConfigError(f"{path}: 'tuning.robust.gps_rate_hz' must be a list of rates [Hz]")
     for rate in rates:
-        steps = PLANT_RATE_HZ / rate if rate > 0 else 0.5
-        if rate > PLANT_RATE_HZ or abs(steps - round(steps)) > 1e-9:
-            raise ConfigError(f"{path}: 'tuning.robust.gps_rate_hz' {rate:g} must divide {PLANT_RATE_HZ:g} Hz")
+        _check_divides_plant_rate(rate, path, "tuning.robust.gps_rate_hz")
     g = r.sub("ranges", {})
     ranges = {}
     for key in ROBUST_RANGES:
@@ -454,13 +455,37 @@ def _robust(t, path):
         raise ConfigError(f"{path}: 'tuning.robust.trajectories' must be a list of trajectory sections")
     trajectories = tuple(_trajectory(_Reader(item, path, f"tuning.robust.trajectories.{i}"))
                          for i, item in enumerate(listed))
+    listed = r.raw("corners", [])
+    if not isinstance(listed, list):
+        raise ConfigError(f"{path}: 'tuning.robust.corners' must be a list of mappings")
+    corners = tuple(_corner(_Reader(item, path, f"tuning.robust.corners.{i}")) for i, item in enumerate(listed))
     cfg = RobustConfig(draws=draws, seed=seed, risk=r.text("risk", default="cvar", choices=("cvar", "worst")),
                        cvar_share=r.number("cvar_share", default=0.25, lo=0.0, lo_open=True, hi=1.0),
                        duration_s=r.positive("duration_s", default=10.0),
                        gps_rate_hz=tuple(float(v) for v in rates), ranges=ranges, trajectories=trajectories,
-                       validation_draws=validation_draws, checkpoints=checkpoints)
+                       validation_draws=validation_draws, checkpoints=checkpoints, corners=corners)
     r.done()
     return cfg
+
+
+def _check_divides_plant_rate(rate, path, key):
+    steps = PLANT_RATE_HZ / rate if rate > 0 else 0.5
+    if rate > PLANT_RATE_HZ or abs(steps - round(steps)) > 1e-9:
+        raise ConfigError(f"{path}: '{key}' {rate:g} must divide {PLANT_RATE_HZ:g} Hz")
+    return rate
+
+
+def _corner(r):
+    """One fixed draw of tuning.robust.corners: values of ROBUST_RANGES' quantities (and a
+    gps_rate_hz), each a number; a quantity left out keeps the scenario's own value."""
+    corner = {}
+    for key in ROBUST_RANGES:
+        if r.has(key):
+            corner[key] = r.number(key, lo=None if key == "delay_error_s" else 0.0)
+    if r.has("gps_rate_hz"):
+        corner["gps_rate_hz"] = _check_divides_plant_rate(r.positive("gps_rate_hz"), r.path, r._key("gps_rate_hz"))
+    r.done()
+    return corner
 
 
 @dataclasses.dataclass(frozen=True)

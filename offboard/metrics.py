@@ -49,6 +49,14 @@ def true_position_errors(columns):
     return out, finite
 
 
+def true_attitude_errors(columns):
+    """Per axis roll, pitch, yaw of a batch: the e_mse arrays (N,) [rad] of the true attitude
+    against the attitude loop's reference (yaw wrapped), a NaN error counted as infinite."""
+    return {axis: e_max_mse(np.nan_to_num(tracking_errors(columns[f"{axis}_ref"], columns[f"{axis}_true"], angle=True),
+                                          nan=np.inf))[1]
+            for axis in ANGLE_AXES}
+
+
 def scorable_rows(columns):
     """The rows where every axis has a finite measurement and reference (fly logs carry no
     reference while the autopilot lands the vehicle)."""

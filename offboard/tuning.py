@@ -50,8 +50,14 @@ SPACES = {
 @dataclasses.dataclass(frozen=True)
 class CostWeights:
     """Tracking cost per flight: sum over x, y, z of (e_mse + peak * e_max) of the true
-    position; a flight that diverges or leaves a `diverged_m` error costs `diverged`."""
+    position, plus attitude_m_per_rad times the sum over roll, pitch, yaw of the true
+    attitude's e_mse against the attitude loop's reference; a flight that diverges or leaves a
+    `diverged_m` error costs `diverged`. The attitude term is there because position alone
+    hides an attitude loop at the edge of stability: an attitude limit cycle of 0.27 rad rms
+    (PID's robust gains with 0.08 s motors) costs the position 0.02 m, so a tuner on position
+    alone settles where slower motors or less authority than its draws set the vehicle shaking."""
     peak: float = 0.25
+    attitude_m_per_rad: float = 1.0
     diverged_m: float = 5.0
     diverged: float = 100.0
 
@@ -105,8 +111,10 @@ def flight_costs(result, weights=CostWeights()):
     """Cost of each flight of a batch SimResult (array (N,)), from the true position."""
     errors, finite = metrics.true_position_errors(result.columns)
     total = sum(e_mse + weights.peak * e_max for e_max, e_mse in errors.values())
+    if weights.attitude_m_per_rad:
+        total = total + weights.attitude_m_per_rad * sum(metrics.true_attitude_errors(result.columns).values())
     worst = np.maximum.reduce([e_max for e_max, _ in errors.values()])
-    return np.where(finite & (worst < weights.diverged_m), total, weights.diverged)
+    return np.where(finite & (worst < weights.diverged_m) & np.isfinite(total), total, weights.diverged)
 
 
 def population_cost(space, scenario, vectors, seeds, weights=CostWeights()):
@@ -316,40 +324,66 @@ def robust_draws(scenario, stream=TUNING_DRAWS):
     """The scenarios of `tuning.robust`: draw 0 is the scenario itself, each other draw takes
     every range uniformly and a GPS rate from the list, from the section's own seed (the
     same draws for every controller and candidate), and flies the scenario's trajectory and
-    the section's `trajectories` in turn. The companion is told each draw's GPS delay plus
-    its `delay_error_s` (a delay known only roughly). stream VALIDATION_DRAWS: the section's
-    `validation_draws` others of the same seed, none of them the scenario itself."""
+    the section's `trajectories` in turn; then each of the section's `corners` flies every
+    trajectory. The companion is told each draw's GPS delay plus its `delay_error_s` (a delay
+    known only roughly). stream VALIDATION_DRAWS: the section's `validation_draws` others of
+    the same seed, none of them the scenario itself, and no corners."""
     rc = scenario.tuning.robust
     rng = np.random.default_rng(np.random.SeedSequence([rc.seed, stream]))
-    trajectories = (scenario.trajectory,) + rc.trajectories
+    trajectories = draw_trajectories(scenario)
     draws, count = ([scenario], rc.draws) if stream == TUNING_DRAWS else ([], rc.validation_draws)
     for j in range(len(draws), count):
         value = {k: float(rng.uniform(lo, hi)) for k, (lo, hi) in rc.ranges.items()}
         rate = float(rc.gps_rate_hz[rng.integers(len(rc.gps_rate_hz))]) if rc.gps_rate_hz else None
-        s = cell_scenario(scenario, value.get("gust_max_m_s", scenario.wind.gust_max_m_s), value.get("mass_scale", 1.0),
-                          value.get("gps_delay_s", scenario.gps.delay_s), rate)
-        overrides = {}
-        if "inertia_scale" in value:
-            overrides["inertia_kg_m2"] = [i * value["inertia_scale"] for i in s.plant.inertia_kg_m2]
-        for key in ("motor_time_constant_s", "arm_length_m"):
-            if key in value:
-                overrides[key] = value[key]
-        plant = apply_overrides(s.plant, overrides, scenario.path)
-        known = max(s.gps.delay_s + value.get("delay_error_s", 0.0), 0.0)
-        draws.append(dataclasses.replace(s, plant=plant, trajectory=trajectories[j % len(trajectories)],
-                                         estimator=dataclasses.replace(s.estimator, position_delay_s=known),
-                                         link_latency_s=value.get("link_latency_s", s.link_latency_s)))
+        draws.append(drawn_scenario(scenario, value, rate, trajectories[j % len(trajectories)]))
+    if stream == TUNING_DRAWS:
+        for corner in rc.corners:
+            value = {k: v for k, v in corner.items() if k != "gps_rate_hz"}
+            draws += [drawn_scenario(scenario, value, corner.get("gps_rate_hz"), t) for t in trajectories]
     return draws
 
 
-def risk(costs, robust_cfg):
+def draw_trajectories(scenario):
+    """The trajectories the draws fly in turn: the scenario's, then the section's."""
+    return (scenario.trajectory,) + scenario.tuning.robust.trajectories
+
+
+def draw_groups(scenario, draws):
+    """Which of draw_trajectories each draw flies (its index), for risk()."""
+    trajectories = draw_trajectories(scenario)
+    return [trajectories.index(d.trajectory) for d in draws]
+
+
+def drawn_scenario(scenario, value, gps_rate_hz, trajectory):
+    """The scenario with one draw's values (names of ROBUST_RANGES; a name left out keeps the
+    scenario's own value), GPS rate (None: the scenario's) and trajectory."""
+    s = cell_scenario(scenario, value.get("gust_max_m_s", scenario.wind.gust_max_m_s), value.get("mass_scale", 1.0),
+                      value.get("gps_delay_s", scenario.gps.delay_s), gps_rate_hz)
+    overrides = {}
+    if "inertia_scale" in value:
+        overrides["inertia_kg_m2"] = [i * value["inertia_scale"] for i in s.plant.inertia_kg_m2]
+    for key in ("motor_time_constant_s", "arm_length_m"):
+        if key in value:
+            overrides[key] = value[key]
+    plant = apply_overrides(s.plant, overrides, scenario.path)
+    known = max(s.gps.delay_s + value.get("delay_error_s", 0.0), 0.0)
+    return dataclasses.replace(s, plant=plant, trajectory=trajectory,
+                               estimator=dataclasses.replace(s.estimator, position_delay_s=known),
+                               link_latency_s=value.get("link_latency_s", s.link_latency_s))
+
+
+def risk(costs, robust_cfg, groups=None):
     """The risk measure over draws of each candidate (costs (P, D)): the worst, or the CVaR,
     the mean of the worst ceil(cvar_share D) draws; with several trajectories, that of each
-    trajectory's draws, averaged, so that a manoeuvre's larger errors do not hide the others'."""
+    trajectory's draws, averaged, so that a manoeuvre's larger errors do not hide the others'.
+    groups: the trajectory of each draw (draw_groups; None: draw j flies j mod their number)."""
     turns = 1 + len(robust_cfg.trajectories)
+    groups = np.arange(costs.shape[1]) % turns if groups is None else np.asarray(groups)
     per_trajectory = []
-    for k in range(min(turns, costs.shape[1])):
-        group = costs[:, k::turns]
+    for k in range(turns):
+        group = costs[:, groups == k]
+        if group.shape[1] == 0:
+            continue
         if robust_cfg.risk == "worst":
             per_trajectory.append(group.max(axis=1))
         else:
@@ -358,13 +392,13 @@ def risk(costs, robust_cfg):
     return np.mean(per_trajectory, axis=0)
 
 
-def robust_cost(space, draws, vectors, seeds, robust_cfg, weights=CostWeights(), pool=None, done=None):
+def robust_cost(space, draws, vectors, seeds, robust_cfg, groups=None, weights=CostWeights(), pool=None, done=None):
     """Risk over the draws of each candidate's tracking cost (mean over seeds), each flight
     `duration_s` long; each draw flown as one batch of the whole population in this process
     (pool None), or across `pool` (offboard.parallel) as one task per draw and chunk of the
     population, as few chunks as give every slot a task; the same costs either way.
-    done((start, stop), risk of those candidates) as a chunk's last draw finishes.
-    Returns (risk (P,), costs (P, draws))."""
+    done((start, stop), risk of those candidates) as a chunk's last draw finishes. groups:
+    risk()'s. Returns (risk (P,), costs (P, draws))."""
     vectors = np.atleast_2d(vectors)
     pool = pool or parallel.InProcess()
     chunks = parallel.split(len(vectors), math.ceil(pool.slots / len(draws)))
@@ -377,11 +411,11 @@ def robust_cost(space, draws, vectors, seeds, robust_cfg, weights=CostWeights(),
         costs[a:b, j] = part
         left[(a, b)] -= 1
         if done and not left[(a, b)]:
-            done((a, b), risk(costs[a:b], robust_cfg))
+            done((a, b), risk(costs[a:b], robust_cfg, groups))
 
     pool.map(robust_batch, [(space, draws[j], vectors[a:b], seeds, robust_cfg.duration_s, weights)
                             for (a, b), j in tasks], finished)
-    return risk(costs, robust_cfg), costs
+    return risk(costs, robust_cfg, groups), costs
 
 
 def robust_batch(space, scenario, vectors, seeds, duration_s, weights=CostWeights()):
@@ -406,8 +440,10 @@ def tune_robust(start_cfg, scenario, optimizer="cma", population=16, iterations=
     seeds = scenario.tuning.seeds
     space = GainSpace(start_cfg)
     trace = []
+    groups = draw_groups(scenario, draws)
     best_x, result = _minimise(space, space.encode(start_cfg), "robust", optimizer, population, iterations, seed,
-                               progress, lambda x, done: robust_cost(space, draws, x, seeds, rc, pool=pool, done=done)[0],
+                               progress, lambda x, done: robust_cost(space, draws, x, seeds, rc, groups, pool=pool,
+                                                                     done=done)[0],
                                trace)
     chosen = ""
     if rc.validation_draws:
@@ -417,7 +453,8 @@ def tune_robust(start_cfg, scenario, optimizer="cma", population=16, iterations=
               f"{rc.risk}{f' {rc.cvar_share:g}' if rc.risk == 'cvar' else ''} of the tracking cost over {len(draws)} "
               f"draws of {scenario.name} (draw seed {rc.seed}; {', '.join(sorted(rc.ranges))}"
               f"{', gps_rate_hz' if rc.gps_rate_hz else ''}"
-              f"{f'; {1 + len(rc.trajectories)} trajectories' if rc.trajectories else ''}), {rc.duration_s:g} s flights, tuning seeds {list(seeds)}, "
+              f"{f'; {1 + len(rc.trajectories)} trajectories' if rc.trajectories else ''}"
+              f"{f'; {len(rc.corners)} corners' if rc.corners else ''}), {rc.duration_s:g} s flights, tuning seeds {list(seeds)}, "
               f"from {config_label(start_cfg.path) or start_cfg.name}; risk {start_cost:.4g} -> {best_cost:.4g}{chosen}")
     return dataclasses.replace(space.decode(best_x), origin=origin), result
 
@@ -432,8 +469,9 @@ def _validated(space, scenario, trace, result, seeds, pool):
     iterations = len(trace) - 1
     at = sorted({int(round(k)) for k in np.linspace(0, iterations, rc.checkpoints)})
     at = [k for i, k in enumerate(at) if i == 0 or not np.array_equal(trace[k], trace[at[i - 1]])]
-    validation, _ = robust_cost(space, robust_draws(scenario, VALIDATION_DRAWS), np.vstack([trace[k] for k in at]),
-                                seeds, rc, pool=pool)
+    held_out = robust_draws(scenario, VALIDATION_DRAWS)
+    validation, _ = robust_cost(space, held_out, np.vstack([trace[k] for k in at]), seeds, rc,
+                                draw_groups(scenario, held_out), pool=pool)
     tuning = np.array([result.curve[k] for k in at])
     score = 0.5 * (tuning + validation)
     i = int(np.argmin(score))

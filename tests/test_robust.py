@@ -9,12 +9,13 @@ import pytest
 import yaml
 
 from offboard.config import ConfigError, load_controller, load_scenario
-from offboard.tuning import GainSpace, risk, robust_cost, robust_draws, tune_robust
+from offboard.tuning import VALIDATION_DRAWS, GainSpace, draw_groups, risk, robust_cost, robust_draws, tune_robust
 
 
 def _short(scenario, **robust):
-    """The scenario with a small robust section (few draws, short flights) for fast tests."""
-    rc = dataclasses.replace(scenario.tuning.robust, **robust)
+    """The scenario with a small robust section (few draws, short flights, no corners unless
+    given) for fast tests."""
+    rc = dataclasses.replace(scenario.tuning.robust, **{"corners": (), **robust})
     return dataclasses.replace(scenario, tuning=dataclasses.replace(scenario.tuning, robust=rc))
 
 
@@ -22,7 +23,8 @@ def test_draws_are_seeded_in_their_ranges_and_draw_zero_is_the_scenario():
     scenario = load_scenario("paper-lissajous")
     rc = scenario.tuning.robust
     draws = robust_draws(scenario)
-    assert len(draws) == rc.draws and draws[0] is scenario
+    assert len(draws) == rc.draws + 3 * len(rc.corners) and draws[0] is scenario
+    draws = draws[:rc.draws]  # the random ones (the corners: below)
     again = robust_draws(scenario)
     for a, b in zip(draws, again):  # the same draws every time: every candidate flies the same
         assert a.plant == b.plant and a.gps == b.gps and a.wind == b.wind and a.estimator == b.estimator
@@ -54,8 +56,48 @@ def test_the_draws_fly_the_listed_trajectories_in_turn():
     assert [t.type for t in listed] == ["figure8", "circle"]
     draws = robust_draws(scenario)
     turn = (scenario.trajectory,) + listed
-    assert [d.trajectory for d in draws] == [turn[j % 3] for j in range(len(draws))]
+    count = scenario.tuning.robust.draws
+    assert [d.trajectory for d in draws[:count]] == [turn[j % 3] for j in range(count)]
     assert all(d.duration_s == scenario.duration_s for d in draws)
+
+
+def test_each_corner_flies_every_trajectory_with_its_values_and_the_scenario_for_the_rest():
+    scenario = load_scenario("paper-lissajous")
+    corners = ({"mass_scale": 1.3, "arm_length_m": 0.225, "motor_time_constant_s": 0.06},
+               {"gps_delay_s": 0.3, "gps_rate_hz": 10.0, "delay_error_s": 0.02})
+    short = _short(scenario, draws=4, corners=corners)
+    draws = robust_draws(short)
+    assert len(draws) == 4 + 2 * 3
+    weak, late = draws[4:7], draws[7:]
+    turn = (scenario.trajectory,) + scenario.tuning.robust.trajectories
+    assert [d.trajectory for d in weak] == list(turn) and [d.trajectory for d in late] == list(turn)
+    assert draw_groups(short, draws) == [0, 1, 2, 0, 0, 1, 2, 0, 1, 2]
+    model = scenario.vehicle
+    for d in weak:
+        assert d.plant.mass_kg == pytest.approx(1.3 * model.mass_kg)
+        assert (d.plant.arm_length_m, d.plant.motor_time_constant_s) == (0.225, 0.06)
+        assert d.plant.inertia_kg_m2 == model.inertia_kg_m2 and d.gps == scenario.gps and d.wind == scenario.wind
+    for d in late:
+        assert (d.gps.delay_s, d.gps.rate_hz) == (0.3, 10.0) and d.plant.mass_kg == model.mass_kg
+        assert d.estimator.position_delay_s == pytest.approx(0.32)
+    assert not robust_draws(_short(scenario, validation_draws=3, corners=corners), VALIDATION_DRAWS)[3:]
+
+
+def test_the_shipped_corners_are_vertices_of_the_ranges():
+    rc = load_scenario("paper-lissajous").tuning.robust
+    assert rc.corners
+    for corner in rc.corners:
+        assert set(corner) <= set(rc.ranges)
+        assert all(value in rc.ranges[key] for key, value in corner.items())
+
+
+def test_risk_groups_each_draw_with_its_trajectory():
+    rc = load_scenario("paper-lissajous").tuning.robust  # three trajectories
+    costs = np.array([[1.0, 2.0, 3.0, 9.0, 1.0]])
+    # the last two (a corner on the first two trajectories) join those trajectories' draws
+    assert risk(costs, dataclasses.replace(rc, risk="worst"), [0, 1, 2, 0, 1]).tolist() == [(9.0 + 2.0 + 3.0) / 3]
+    assert risk(costs, dataclasses.replace(rc, risk="worst")).tolist() == [(9.0 + 2.0 + 3.0) / 3]  # j mod 3 alike
+    assert risk(costs, dataclasses.replace(rc, risk="worst"), [0, 0, 0, 0, 2]).tolist() == [(9.0 + 1.0) / 2]
 
 
 def test_risk_is_cvar_of_the_worst_share_or_the_worst():
@@ -120,6 +162,19 @@ def test_robust_section_errors_name_the_key(tmp_path):
     path.write_text(yaml.safe_dump(base))
     with pytest.raises(ConfigError, match="tuning.robust.trajectories' must be a list"):
         load_scenario(str(path))
+    base["tuning"]["robust"]["trajectories"] = []
+    base["tuning"]["robust"]["corners"] = [{"mass_scale": 1.3, "wingspan_m": 2.0}]
+    path.write_text(yaml.safe_dump(base))
+    with pytest.raises(ConfigError, match="tuning.robust.corners.0.wingspan_m"):
+        load_scenario(str(path))
+    base["tuning"]["robust"]["corners"] = [{"mass_scale": 1.3}, {"gps_rate_hz": 30}]
+    path.write_text(yaml.safe_dump(base))
+    with pytest.raises(ConfigError, match="tuning.robust.corners.1.gps_rate_hz' 30 must divide"):
+        load_scenario(str(path))
+    base["tuning"]["robust"]["corners"] = {"mass_scale": 1.3}
+    path.write_text(yaml.safe_dump(base))
+    with pytest.raises(ConfigError, match="tuning.robust.corners' must be a list"):
+        load_scenario(str(path))
 
 
 def test_tune_robust_cli_refuses_a_scenario_without_draws(run_offboard):
@@ -140,7 +195,6 @@ def test_sweep_has_a_gps_rate_axis(run_offboard, tmp_path):
 
 
 def test_validation_draws_are_a_stream_of_their_own():
-    from offboard.tuning import VALIDATION_DRAWS
     scenario = _short(load_scenario("paper-lissajous"), validation_draws=6)
     tuning, validation = robust_draws(scenario), robust_draws(scenario, VALIDATION_DRAWS)
     assert len(validation) == 6 and all(v is not scenario for v in validation)
@@ -177,3 +231,30 @@ def test_tune_robust_with_validation_draws_says_which_checkpoint_it_chose():
     # the checkpoints are iterations 0, 1 and 2, a repeated best listed once
     assert "judged on 2 validation draws" in cfg.origin and "of the best at iterations [0" in cfg.origin
     assert result.best_cost in result.curve
+
+
+def test_the_tracking_cost_counts_an_attitude_limit_cycle_that_the_position_hides():
+    """Two flights with the same position errors, one with a 0.2 rad roll oscillation about its
+    reference: position alone scores them alike; the cost tells them apart by the attitude's
+    e_mse, weighed attitude_m_per_rad."""
+    from types import SimpleNamespace
+    from offboard.tuning import CostWeights, flight_costs
+    t = np.linspace(0.0, 10.0, 501)
+    steady = np.zeros_like(t)
+    shaking = 0.2 * np.sin(2.0 * np.pi * 4.3 * t)
+    columns = {"x_ref": np.column_stack([0.05 * np.sin(t)] * 2), "x_true": np.zeros((t.size, 2))}
+    for axis in ("y", "z"):
+        columns[f"{axis}_ref"] = columns[f"{axis}_true"] = np.zeros((t.size, 2))
+    for axis in ("pitch", "yaw"):
+        columns[f"{axis}_ref"] = columns[f"{axis}_true"] = np.zeros((t.size, 2))
+    columns["roll_ref"] = np.full((t.size, 2), 0.1)
+    columns["roll_true"] = 0.1 + np.column_stack([steady, shaking])
+    flights = SimpleNamespace(columns=columns)
+    position_only = flight_costs(flights, CostWeights(attitude_m_per_rad=0.0))
+    assert position_only[0] == position_only[1]
+    cost = flight_costs(flights)
+    roll_e_mse = np.sqrt(np.mean(shaking ** 2))
+    assert cost[0] == pytest.approx(position_only[0])
+    assert cost[1] - cost[0] == pytest.approx(CostWeights().attitude_m_per_rad * roll_e_mse)
+    columns["yaw_true"] = np.column_stack([steady, np.full_like(t, np.nan)])
+    assert flight_costs(flights)[1] == CostWeights().diverged  # a NaN attitude is a diverged flight

@@ -34,6 +34,9 @@ tuning:            # `offboard tune --robust`: the tracking cost's risk over dra
       gust_max_m_s: [0.0, 7.0]
       arm_length_m: [0.225, 0.63]         # a real 450 frame's arms to the paper's L (its erratum)
       link_latency_s: [0.0, 0.03]         # each way, companion to autopilot
+    corners:                 # fixed draws, each flown on every trajectory: where random draws seldom go
+      - {mass_scale: 1.3, inertia_scale: 1.3, arm_length_m: 0.225, motor_time_constant_s: 0.06}  # weakest, slowest
+      - {mass_scale: 0.7, inertia_scale: 0.8, arm_length_m: 0.63, motor_time_constant_s: 0.06}   # strongest, slowest
     trajectories:            # flown in turn with the Lissajous, which alone asks for no manoeuvre:
       # a figure eight beyond the tilt limit (y up to 7.9 m/s^2 of 6.6) and a circle at 4.9 m/s^2
       - {type: figure8, center_m: [0.0, 0.0, 9.5], amplitude_m: [3.0, 1.5, 0.5], omega_rad_s: [1.15, 0.0, 0.6]}
