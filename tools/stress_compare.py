@@ -1,0 +1,103 @@
+#!/usr/bin/env python3
+"""The shipped gains on plants, sensors and trajectories at the edges of the tuning ranges
+and beyond them: where does each controller still fly, and does its attitude loop shake?
+
+    python tools/stress_compare.py [--controllers ladrc-cism pid ladrc] [--seeds 1-3] [--workers N]
+
+Each case is paper-lissajous (or the scenario it names) with some of the quantities of
+`tuning.robust.ranges` set (offboard.tuning.drawn_scenario, as a draw of `tune --robust` is
+made; the rest the scenario's own), flown 20 s in one process by each controller on each
+flight seed. Per controller and case it prints the 3D true e_mse [m] (mean over seeds), the
+worst true e_max [m] of any axis and seed, the worst attitude e_mse [rad] (the largest of
+roll, pitch and yaw against the attitude loop's reference, of any seed: above ~0.1 rad the
+attitude loop is in a limit cycle, which position errors hide), and B where a flight broke
+(diverged, or a 2 m error). The cases are chosen to probe, not drawn: none of them is a
+tuning draw.
+"""
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from offboard import metrics  # noqa: E402
+from offboard.config import CONTROLLER_NAMES, load_controller, load_scenario  # noqa: E402
+from offboard.parallel import open_pool  # noqa: E402
+from offboard.sim import simulate  # noqa: E402
+from offboard.sweep import score_cell  # noqa: E402
+from offboard.tuning import drawn_scenario  # noqa: E402
+
+sys.path.insert(0, str(ROOT / "tools"))
+from fair_compare import seed_range  # noqa: E402
+
+# (label, scenario, values as in tuning.robust.ranges, GPS rate [Hz] or None, trajectory changes or None)
+FIGURE8 = {"type": "figure8", "amplitude_m": (2.0, 1.0, 0.0), "omega_rad_s": (0.8, 0.0, 0.0)}
+CIRCLE = {"type": "circle", "amplitude_m": (2.5, 0.0, 0.0), "omega_rad_s": (1.4, 0.0, 0.0)}
+CASES = (
+    ("nominal", "paper-lissajous", {}, None, None),
+    ("GPS 10 Hz, 0.25 s late", "paper-lissajous", {"gps_delay_s": 0.25}, 10.0, None),
+    ("GPS 5 Hz, 0.3 s late", "paper-lissajous", {"gps_delay_s": 0.3}, 5.0, None),
+    ("GPS 0.2 s late, told 0.1 s", "paper-lissajous", {"gps_delay_s": 0.2, "delay_error_s": -0.1}, None, None),
+    ("link 50 ms each way", "paper-lissajous", {"link_latency_s": 0.05}, None, None),
+    ("mass 0.6", "paper-lissajous", {"mass_scale": 0.6}, None, None),
+    ("mass 1.5", "paper-lissajous", {"mass_scale": 1.5}, None, None),
+    ("mass 1.25, gusts 5 m/s", "paper-lissajous", {"mass_scale": 1.25, "gust_max_m_s": 5.0}, None, None),
+    ("gusts 9 m/s", "paper-lissajous", {"gust_max_m_s": 9.0}, None, None),
+    ("motors 0.08 s", "paper-lissajous", {"motor_time_constant_s": 0.08}, None, None),
+    ("motors 0.08 s, inertia 1.3", "paper-lissajous", {"motor_time_constant_s": 0.08, "inertia_scale": 1.3},
+     None, None),
+    ("arms 0.225 m, inertia 1.3, motors 0.06 s", "paper-lissajous",
+     {"arm_length_m": 0.225, "inertia_scale": 1.3, "motor_time_constant_s": 0.06}, None, None),
+    ("mass 0.8, inertia 1.3, figure eight", "paper-lissajous", {"mass_scale": 0.8, "inertia_scale": 1.3}, None,
+     FIGURE8),
+    ("circle, arms 0.3 m, mass 1.3, inertia 1.25, motors 0.057 s", "paper-lissajous",
+     {"arm_length_m": 0.3, "mass_scale": 1.3, "inertia_scale": 1.25, "motor_time_constant_s": 0.057}, None, CIRCLE),
+    ("hover in wind, mass 1.3", "hover-gust", {"mass_scale": 1.3}, None, None),
+    ("figure8-fast, arms 0.225 m", "figure8-fast", {"arm_length_m": 0.225}, None, None),
+)
+
+
+def case_scenario(case):
+    _, name, values, rate, trajectory = case
+    base = load_scenario(name)
+    trajectory = dataclasses.replace(base.trajectory, **trajectory) if trajectory else base.trajectory
+    return drawn_scenario(base, values, rate, trajectory)
+
+
+def fly_case(case, controller, seeds):
+    """(3D true e_mse mean, worst e_max, broken, worst attitude e_mse) of one controller on
+    one case over the seeds, flown as one batch (a pool's task)."""
+    with np.errstate(all="ignore"):
+        result = simulate(case_scenario(case), load_controller(controller), seeds=list(seeds), log_internals=False)
+    mean, _, worst, broken = score_cell(result, 2.0)
+    attitude = max(float(np.max(e)) for e in metrics.true_attitude_errors(result.columns).values())
+    return mean, worst, broken, attitude
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--controllers", nargs="+", default=list(CONTROLLER_NAMES), help="names or YAML paths")
+    ap.add_argument("--seeds", default="1-3")
+    ap.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
+    args = ap.parse_args()
+    seeds = seed_range(args.seeds)
+    jobs = [(case, c, seeds) for case in CASES for c in args.controllers]
+    print(f"flight seeds {args.seeds}; per controller: 3D true e_mse [m] / worst e_max [m] / worst attitude e_mse "
+          f"[rad], B: broken")
+    print("| case | " + " | ".join(args.controllers) + " |")
+    print("|---|" + "---|" * len(args.controllers))
+    with open_pool(args.workers) as pool:
+        scores = pool.map(fly_case, jobs)
+    for i, case in enumerate(CASES):
+        cells = []
+        for mean, worst, broken, attitude in scores[i * len(args.controllers):(i + 1) * len(args.controllers)]:
+            cells.append(f"{'**B** ' if broken else ''}{mean:.3f} / {worst:.2f} / {attitude:.3f}")
+        print(f"| {case[0]} | " + " | ".join(cells) + " |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
