@@ -7,7 +7,7 @@ import dataclasses
 import math
 import os
 from pathlib import Path
-from typing import Tuple
+from typing import Optional, Tuple
 
 import yaml
 
@@ -409,7 +409,10 @@ class RobustConfig:
     spaced iterations is judged at the end (early stopping: a run that fits its draws late
     gives back an earlier candidate). corners: fixed draws, each flown on every trajectory
     besides the random ones: the vertices of the ranges where random draws seldom go and a
-    law tuned without them breaks (the weakest plant with the slowest motors)."""
+    law tuned without them breaks (the weakest plant with the slowest motors).
+    phase_margin_deg: a candidate whose attitude loop has less phase margin than this
+    anywhere in the box of plants the ranges span (offboard.margins) pays for each degree
+    short (offboard.tuning.MARGIN_COST_PER_DEG)."""
     draws: int
     seed: int
     risk: str
@@ -420,6 +423,7 @@ class RobustConfig:
     trajectories: Tuple[TrajectoryConfig, ...] = ()
     validation_draws: int = 0  # > 0: the run's checkpoints are judged on these many more draws
     checkpoints: int = 5       # the best so far at this many evenly spaced iterations
+    phase_margin_deg: Optional[float] = None  # the attitude loop's least small-signal phase margin over the ranges' plants
     corners: Tuple[dict, ...] = ()  # fixed draws ({name of ROBUST_RANGES or gps_rate_hz: value}), each flying every trajectory
 
 
@@ -463,7 +467,8 @@ def _robust(t, path):
                        cvar_share=r.number("cvar_share", default=0.25, lo=0.0, lo_open=True, hi=1.0),
                        duration_s=r.positive("duration_s", default=10.0),
                        gps_rate_hz=tuple(float(v) for v in rates), ranges=ranges, trajectories=trajectories,
-                       validation_draws=validation_draws, checkpoints=checkpoints, corners=corners)
+                       validation_draws=validation_draws, checkpoints=checkpoints, corners=corners,
+                       phase_margin_deg=r.number("phase_margin_deg", lo=0.0, hi=90.0) if r.has("phase_margin_deg") else None)
     r.done()
     return cfg
 

@@ -283,11 +283,14 @@ class LadrcAttitude:
         return out
 
 
+PID_ATTITUDE_D_CUTOFF_HZ = 30.0  # the low-pass on the measured rate's derivative
+
+
 class PidAttitude:
     """PX4's attitude P (to a rate setpoint) and rate PID (to angular acceleration)."""
     m = ops
 
-    def __init__(self, gains, dt_s, rate_max_rad_s, d_cutoff_hz=30.0):
+    def __init__(self, gains, dt_s, rate_max_rad_s, d_cutoff_hz=PID_ATTITUDE_D_CUTOFF_HZ):
         self.gains = [gains[a] for a in ATTITUDE_AXES]
         self.dt_s = dt_s
         self.rate_max = rate_max_rad_s

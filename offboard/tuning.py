@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from offboard import laws, metrics, parallel
+from offboard import laws, margins, metrics, parallel
 from offboard.config import apply_overrides, config_label, controller_from_gains
 from offboard.sim import simulate
 from offboard.sweep import cell_scenario
@@ -392,6 +392,21 @@ def risk(costs, robust_cfg, groups=None):
     return np.mean(per_trajectory, axis=0)
 
 
+MARGIN_COST_PER_DEG = 0.05  # tuning.robust.phase_margin_deg: 10 degrees short cost half the risk of a good set
+
+
+def margin_cost(space, scenario, vectors):
+    """What each candidate (vectors (P, D)) pays for the degrees its attitude loop's least
+    phase margin over the ranges' plants (offboard.margins) falls short of
+    tuning.robust.phase_margin_deg; zeros without one."""
+    vectors = np.atleast_2d(vectors)
+    required = scenario.tuning.robust.phase_margin_deg if scenario.tuning.robust else None
+    if required is None or space.base.attitude is None:
+        return np.zeros(len(vectors))
+    least = margins.least_phase_margin_deg(space.decode(vectors), scenario)
+    return MARGIN_COST_PER_DEG * np.maximum(required - np.asarray(least), 0.0)
+
+
 def robust_cost(space, draws, vectors, seeds, robust_cfg, groups=None, weights=CostWeights(), pool=None, done=None):
     """Risk over the draws of each candidate's tracking cost (mean over seeds), each flight
     `duration_s` long; each draw flown as one batch of the whole population in this process
@@ -431,7 +446,7 @@ def robust_batch(space, scenario, vectors, seeds, duration_s, weights=CostWeight
 def tune_robust(start_cfg, scenario, optimizer="cma", population=16, iterations=30, seed=1, progress=None,
                 pool=None):
     """All gains of both loops at once on the risk of the tracking cost over the scenario's
-    draws (`tuning.robust`), each candidate flying every draw on the tuning seeds, across
+    draws (`tuning.robust`), plus margin_cost, each candidate flying every draw on the tuning seeds, across
     `pool` (offboard.parallel; None: in this process; the same result). The best candidate,
     never worse than the start (iteration 0). progress("robust", candidates flown,
     candidates of the run, best risk so far). Returns (config, StageResult)."""
@@ -441,10 +456,12 @@ def tune_robust(start_cfg, scenario, optimizer="cma", population=16, iterations=
     space = GainSpace(start_cfg)
     trace = []
     groups = draw_groups(scenario, draws)
+
+    def cost_of(x, done):
+        return robust_cost(space, draws, x, seeds, rc, groups, pool=pool, done=done)[0] + margin_cost(space, scenario, x)
+
     best_x, result = _minimise(space, space.encode(start_cfg), "robust", optimizer, population, iterations, seed,
-                               progress, lambda x, done: robust_cost(space, draws, x, seeds, rc, groups, pool=pool,
-                                                                     done=done)[0],
-                               trace)
+                               progress, cost_of, trace)
     chosen = ""
     if rc.validation_draws:
         best_x, result, chosen = _validated(space, scenario, trace, result, seeds, pool)
@@ -455,8 +472,12 @@ def tune_robust(start_cfg, scenario, optimizer="cma", population=16, iterations=
               f"{', gps_rate_hz' if rc.gps_rate_hz else ''}"
               f"{f'; {1 + len(rc.trajectories)} trajectories' if rc.trajectories else ''}"
               f"{f'; {len(rc.corners)} corners' if rc.corners else ''}), {rc.duration_s:g} s flights, tuning seeds {list(seeds)}, "
+              f"{f'{MARGIN_COST_PER_DEG:g} per degree of attitude phase margin short of {rc.phase_margin_deg:g}, ' if rc.phase_margin_deg is not None else ''}"
               f"from {config_label(start_cfg.path) or start_cfg.name}; risk {start_cost:.4g} -> {best_cost:.4g}{chosen}")
-    return dataclasses.replace(space.decode(best_x), origin=origin), result
+    cfg = space.decode(best_x)
+    if rc.phase_margin_deg is not None and cfg.attitude is not None:
+        origin += f"; attitude phase margin {margins.least_phase_margin_deg(cfg, scenario):.1f} deg over the ranges' plants"
+    return dataclasses.replace(cfg, origin=origin), result
 
 
 def _validated(space, scenario, trace, result, seeds, pool):
@@ -470,8 +491,9 @@ def _validated(space, scenario, trace, result, seeds, pool):
     at = sorted({int(round(k)) for k in np.linspace(0, iterations, rc.checkpoints)})
     at = [k for i, k in enumerate(at) if i == 0 or not np.array_equal(trace[k], trace[at[i - 1]])]
     held_out = robust_draws(scenario, VALIDATION_DRAWS)
-    validation, _ = robust_cost(space, held_out, np.vstack([trace[k] for k in at]), seeds, rc,
-                                draw_groups(scenario, held_out), pool=pool)
+    candidates = np.vstack([trace[k] for k in at])
+    validation = robust_cost(space, held_out, candidates, seeds, rc, draw_groups(scenario, held_out),
+                             pool=pool)[0] + margin_cost(space, scenario, candidates)
     tuning = np.array([result.curve[k] for k in at])
     score = 0.5 * (tuning + validation)
     i = int(np.argmin(score))

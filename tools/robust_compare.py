@@ -76,8 +76,9 @@ def evaluate(cfg, draws, rc):
 
 def compare(args):
     base = load_scenario("paper-lissajous")
+    # draws of another seed, without the corners (tuning flew them)
     rc = dataclasses.replace(base.tuning.robust, seed=HELD_OUT_DRAW_SEED, draws=HELD_OUT_DRAWS,
-                             duration_s=base.duration_s)
+                             duration_s=base.duration_s, corners=())
     held_out = robust_draws(dataclasses.replace(base, tuning=dataclasses.replace(base.tuning, robust=rc)))[1:]
     print(f"held-out draws: {len(held_out)} (draw seed {HELD_OUT_DRAW_SEED}), {base.duration_s:g} s, flight seeds "
           f"{list(FLIGHT_SEEDS)}; nominal: paper-lissajous seeds {NOMINAL_SEEDS[0]}-{NOMINAL_SEEDS[-1]}")

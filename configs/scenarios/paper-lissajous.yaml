@@ -34,6 +34,7 @@ tuning:            # `offboard tune --robust`: the tracking cost's risk over dra
       gust_max_m_s: [0.0, 7.0]
       arm_length_m: [0.225, 0.63]         # a real 450 frame's arms to the paper's L (its erratum)
       link_latency_s: [0.0, 0.03]         # each way, companion to autopilot
+    phase_margin_deg: 30     # the attitude loop's, in every plant of the ranges (arms, inertia, motors); 0.05 per degree short
     corners:                 # fixed draws, each flown on every trajectory: where random draws seldom go
       - {mass_scale: 1.3, inertia_scale: 1.3, arm_length_m: 0.225, motor_time_constant_s: 0.06}  # weakest, slowest
       - {mass_scale: 0.7, inertia_scale: 0.8, arm_length_m: 0.63, motor_time_constant_s: 0.06}   # strongest, slowest
