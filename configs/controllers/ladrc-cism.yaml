@@ -1,8 +1,11 @@
 controller: ladrc-cism
 origin: 'offboard tune --robust: cma (seed 1), population 16 x 40 iterations, cvar 0.25 of the tracking
-  cost over 24 draws of paper-lissajous (draw seed 1; arm_length_m, delay_error_s, gps_delay_s, gust_max_m_s,
-  inertia_scale, link_latency_s, mass_scale, motor_time_constant_s, gps_rate_hz; 3 trajectories), 10 s
-  flights, tuning seeds [101], from configs/controllers/nominal/ladrc-cism.yaml; risk 1.626 -> 1.038'
+  cost over 30 draws of paper-lissajous (draw seed 1; arm_length_m, delay_error_s, gps_delay_s, gust_max_m_s,
+  inertia_scale, link_latency_s, mass_scale, motor_time_constant_s, gps_rate_hz; 3 trajectories; 2 corners),
+  10 s flights, tuning seeds [101], 0.05 per degree of attitude phase margin short of 30, from configs/controllers/nominal/ladrc-cism.yaml;
+  risk 26.28 -> 2.312; of the best at iterations [0, 10, 20, 30, 40] (tuning draws'' risk 26.28, 2.667,
+  2.439, 2.384, 2.312), judged on 24 validation draws (4.52, 2.775, 2.57, 2.495, 2.433), iteration 40''s:
+  mean risk 2.373; attitude phase margin 17.6 deg over the ranges'' plants'
 description: >
   disturbance_bound_rad_s2 is the stated bound on CISM's lumped disturbance Delta (eq. 34,
   the angular acceleration the model leaves undone), checked against eq. (39), k >= 1.5 +
@@ -13,35 +16,35 @@ description: >
 reference_feedforward: true
 position:
   x:
-    omega_o_rad_s: 4.3257
-    omega_c_rad_s: 1.8163
+    omega_o_rad_s: 3.4083
+    omega_c_rad_s: 1.5686
     b0: 1.0
   y:
-    omega_o_rad_s: 4.3257
-    omega_c_rad_s: 1.8163
+    omega_o_rad_s: 3.4083
+    omega_c_rad_s: 1.5686
     b0: 1.0
   z:
-    omega_o_rad_s: 13.574
-    omega_c_rad_s: 2.0873
+    omega_o_rad_s: 13.843
+    omega_c_rad_s: 1.6315
     b0: 1.0
 attitude:
   roll:
-    k0: 12.212
-    k1: 32.424
-    k: 116.96
-    mu: 37.534
+    k0: 5.4819
+    k1: 27.953
+    k: 76.834
+    mu: 48.35
     disturbance_bound_rad_s2: 75.0
   pitch:
-    k0: 12.212
-    k1: 32.424
-    k: 116.96
-    mu: 37.534
+    k0: 5.4819
+    k1: 27.953
+    k: 76.834
+    mu: 48.35
     disturbance_bound_rad_s2: 75.0
   yaw:
-    k0: 0.3318
-    k1: 1.6579
-    k: 7.7541
-    mu: 10.099
+    k0: 36.137
+    k1: 0.47743
+    k: 24.435
+    mu: 18.017
     disturbance_bound_rad_s2: 6.0
 limits:
   tilt_max_rad: 0.6
