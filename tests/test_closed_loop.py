@@ -27,25 +27,25 @@ TRACKING_E_MAX_XY_M = 0.5
 
 # Bounds on the true e_mse / e_max, 2x the larger of what calm and gusty measured, rounded
 # up (seed 1; measured values e_max / e_mse in the comments, with the GPS delay compensated
-# and the hover thrust refined in flight), and all below the tracking limits.
+# and the hover thrust refined in flight; the gains of 2026-12-21), and all below the tracking limits.
 BOUNDS = {
     "ladrc-cism": {
-        # calm   x .094/.0189  y .052/.0120  z .032/.0111  roll .103/.0239  pitch .214/.0274  yaw .009/.0009
-        # gusty  x .117/.0345  y .083/.0248  z .039/.0125  roll .103/.0241  pitch .214/.0278  yaw .009/.0009
-        "e_mse": {"x": 0.07, "y": 0.05, "z": 0.026, "roll": 0.049, "pitch": 0.056, "yaw": 0.0019},
-        "e_max": {"x": 0.24, "y": 0.17, "z": 0.079, "roll": 0.21, "pitch": 0.43, "yaw": 0.018},
+        # calm   x .147/.0313  y .075/.0179  z .022/.0092  roll .080/.0116  pitch .169/.0183  yaw .001/.0003
+        # gusty  x .147/.0416  y .074/.0242  z .023/.0099  roll .080/.0133  pitch .169/.0203  yaw .001/.0003
+        "e_mse": {"x": 0.084, "y": 0.049, "z": 0.02, "roll": 0.027, "pitch": 0.041, "yaw": 0.00063},
+        "e_max": {"x": 0.3, "y": 0.15, "z": 0.046, "roll": 0.16, "pitch": 0.34, "yaw": 0.0028},
     },
     "ladrc": {
-        # calm   x .143/.0356  y .082/.0206  z .036/.0126  roll .069/.0094  pitch .140/.0117  yaw .198/.0973
-        # gusty  x .189/.0717  y .134/.0442  z .035/.0137  roll .069/.0095  pitch .140/.0118  yaw .218/.1158
-        "e_mse": {"x": 0.15, "y": 0.089, "z": 0.028, "roll": 0.02, "pitch": 0.024, "yaw": 0.24},
-        "e_max": {"x": 0.38, "y": 0.27, "z": 0.072, "roll": 0.14, "pitch": 0.29, "yaw": 0.44},
+        # calm   x .199/.0622  y .125/.0361  z .024/.0113  roll .056/.0143  pitch .122/.0155  yaw .028/.0148
+        # gusty  x .201/.0662  y .123/.0363  z .036/.0131  roll .056/.0148  pitch .122/.0170  yaw .026/.0144
+        "e_mse": {"x": 0.14, "y": 0.073, "z": 0.027, "roll": 0.03, "pitch": 0.034, "yaw": 0.03},
+        "e_max": {"x": 0.41, "y": 0.25, "z": 0.073, "roll": 0.12, "pitch": 0.25, "yaw": 0.056},
     },
     "pid": {
-        # calm   x .099/.0156  y .053/.0104  z .016/.0074  roll .204/.0600  pitch .287/.0644  yaw .010/.0040
-        # gusty  x .099/.0208  y .053/.0141  z .020/.0078  roll .203/.0602  pitch .287/.0646  yaw .011/.0041
-        "e_mse": {"x": 0.042, "y": 0.029, "z": 0.016, "roll": 0.13, "pitch": 0.13, "yaw": 0.0082},
-        "e_max": {"x": 0.2, "y": 0.11, "z": 0.04, "roll": 0.41, "pitch": 0.58, "yaw": 0.023},
+        # calm   x .130/.0339  y .068/.0189  z .032/.0143  roll .087/.0251  pitch .166/.0272  yaw .005/.0022
+        # gusty  x .131/.0448  y .072/.0291  z .033/.0155  roll .087/.0252  pitch .166/.0273  yaw .006/.0022
+        "e_mse": {"x": 0.09, "y": 0.059, "z": 0.031, "roll": 0.051, "pitch": 0.055, "yaw": 0.0045},
+        "e_max": {"x": 0.27, "y": 0.15, "z": 0.066, "roll": 0.18, "pitch": 0.34, "yaw": 0.012},
     },
 }
 
@@ -106,7 +106,7 @@ def test_gusts_make_holding_a_hover_worse(controller):
     for scenario in (calm, gusty):
         cols = simulate(scenario, cfg, seeds=[1, 2, 3], log_internals=False).columns
         xy.append(sum(np.sqrt(np.mean((cols[f"{a}_true"] - cols[f"{a}_ref"]) ** 2, axis=0)) for a in "xy"))
-    assert np.all(xy[1] > 1.2 * xy[0]), xy  # measured ratios 1.4-2.6 (ladrc 1.44 on seed 2)
+    assert np.all(xy[1] > 1.1 * xy[0]), xy  # measured ratios 1.19-2.6 (ladrc 1.19 on seed 1, gains of 2026-12-21)
 
 
 def test_the_two_scenarios_differ_only_in_wind():

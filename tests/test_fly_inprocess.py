@@ -250,7 +250,9 @@ def test_30_ms_latency_each_way_is_measured_and_predicted_over(tmp_path):
 # angular damping) e_mse / e_max: x 0.078 / 0.201, y 0.057 / 0.147, z 0.019 / 0.049 m (with the
 # former quadratic stand-in drag: 0.077 / 0.181, 0.054 / 0.151, 0.021 / 0.058); real PX4 SIH
 # with the same gains: x / y / z e_mse 0.075-0.086 / 0.049-0.096 / 0.011-0.017 (docs/px4-sitl.md).
-SIH_MEASURED = {"x": (0.078, 0.201), "y": (0.057, 0.147), "z": (0.019, 0.049)}
+# With the gains of 2026-12-21 (tuned with a phase margin; a slower position loop, omega_c 1.57
+# against 1.82 rad/s): x 0.127 / 0.259, y 0.069 / 0.176, z 0.018 / 0.046.
+SIH_MEASURED = {"x": (0.127, 0.259), "y": (0.069, 0.176), "z": (0.018, 0.046)}
 SIH_BOUNDS = {a: (1.25 * mse + 0.005, 1.5 * emax + 0.05) for a, (mse, emax) in SIH_MEASURED.items()}
 
 

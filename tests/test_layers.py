@@ -6,7 +6,7 @@ read with `ast`, against what its layer may import.
               (PX4's codes on the wire), transport (the MAVLink transport: connection strings,
               non-blocking reads): imports nothing else of ours
     emulator  sitl_plant/*: the core and itself
-    bench     offboard/ sim, tuning, sweep, afoa, figures, parallel (where the batches are flown:
+    bench     offboard/ sim, tuning, margins, sweep, afoa, figures, parallel (where the batches are flown:
               this process, local processes, a Dask cluster): the core, itself, and the
               emulator's physics and environment (never its autopilot or its endpoint)
     runtime   offboard/ link, fly, check, display, logs, logfile, mission: the core and itself,
@@ -27,7 +27,7 @@ PACKAGES = ("offboard", "sitl_plant")
 
 CORE = {"offboard", "offboard.ops", "offboard.frames", "offboard.laws", "offboard.controllers",
         "offboard.prediction", "offboard.config", "offboard.trajectory", "offboard.metrics", "offboard.arguments", "offboard.px4", "offboard.transport"}
-BENCH = {"offboard.sim", "offboard.tuning", "offboard.sweep", "offboard.afoa", "offboard.figures",
+BENCH = {"offboard.sim", "offboard.tuning", "offboard.margins", "offboard.sweep", "offboard.afoa", "offboard.figures",
          "offboard.parallel"}
 RUNTIME = {"offboard.link", "offboard.fly", "offboard.check", "offboard.display", "offboard.logs",
            "offboard.logfile", "offboard.mission"}

@@ -128,9 +128,10 @@ def test_sim_flies_a_link_latency_as_fly_does_and_predicts_over_its_round_trip(m
     """environment.link.latency_s: each command acts twice the latency after its sample; the
     controller predicts over that round trip, as `fly` does with the delay it measures, to
     the reference of when its command acts. Measured true x e_mse, seeds 1-3 (gusty paper
-    Lissajous, the gains tuned with manoeuvres of 2026-12-15): 0.029 m without a link, 0.042
-    at 60 ms each way, 0.052 when the round trip is not predicted over (with the gains before
-    them: 0.022, 0.034, 0.050)."""
+    Lissajous, the gains of 2026-12-21): 0.038 m without a link, 0.053 at 60 ms each way,
+    0.060 when the round trip is not predicted over (the gains tuned with manoeuvres of
+    2026-12-15: 0.029, 0.042, 0.052; before them: 0.022, 0.034, 0.050). The slower loops of
+    today lose less to an unpredicted round trip."""
     scenario, cfg = load_scenario("paper-lissajous"), load_controller("ladrc-cism")
     assert scenario.link_latency_s == 0.0
     late = dataclasses.replace(scenario, link_latency_s=0.06)
@@ -147,7 +148,7 @@ def test_sim_flies_a_link_latency_as_fly_does_and_predicts_over_its_round_trip(m
     monkeypatch.setattr("offboard.sim.make_controller", Unpredicted)
     blind = true_x(late)
     assert none < predicted < 1.8 * none, (none, predicted)
-    assert blind > 1.15 * predicted, (blind, predicted)
+    assert blind > 1.1 * predicted, (blind, predicted)
 
 
 @pytest.mark.parametrize("rate_hz", [5, 10, 20, 100])
