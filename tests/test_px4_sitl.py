@@ -19,8 +19,10 @@ an offboard loss (check: NO-GO, set 4, Land). The companion is not told anything
 
 Bounds, from the flights of 2026-12-15 (ladrc-cism on px4-sih-lissajous at speed 3, track
 e_mse / e_max [m]): attitude x 0.088 / 0.218, y 0.054 / 0.142, z 0.019 / 0.046; rates x
-0.077 / 0.140, y 0.053 / 0.115, z 0.018 / 0.051. The test allows 1.5 x the worse of the two
-plus 0.02 m (e_mse) and 0.1 m (e_max). The ULog's score of the attitude flight (PX4's
+0.077 / 0.140, y 0.053 / 0.115, z 0.018 / 0.051; with the gains of 2026-12-21 (a slower
+position loop), two attitude flights: x 0.130-0.147 / 0.194-0.244, y 0.073-0.083 /
+0.192-0.245, z 0.012-0.014 / 0.030-0.041. The test allows 1.5 x the worst plus 0.02 m (e_mse)
+and 0.1 m (e_max). The ULog's score of the attitude flight (PX4's
 vehicle_local_position at 125 Hz against the mission, offboard.logs) is the CSV's within
 5% per position axis (measured: the same to 0.5%).
 
@@ -57,7 +59,7 @@ SCENARIO = "px4-sih-lissajous"
 READY_TIMEOUT_S = 90      # PX4's boot, its heartbeat and EKF2's 3D fix, wall time
 FLIGHT_TIMEOUT_S = 240    # the mission is about 50 s of PX4's clock
 STOP_TIMEOUT_S = 15
-MEASURED = {"x": (0.088, 0.218), "y": (0.054, 0.142), "z": (0.019, 0.051)}  # worse of the two interfaces
+MEASURED = {"x": (0.147, 0.244), "y": (0.083, 0.245), "z": (0.019, 0.051)}  # the worst of the flights above
 BOUNDS = {a: (1.5 * mse + 0.02, 1.5 * emax + 0.1) for a, (mse, emax) in MEASURED.items()}
 ULOG_MATCH = 0.05
 # worst of 4 flights: PX4's own cascade on SIH varies from flight to flight (its z e_mse
