@@ -12,7 +12,7 @@ import numpy as np
 
 from offboard import metrics
 from offboard.arguments import EXIT_BAD_INPUT, OneLineParser, non_negative, positive, positive_int, seed, signing_key
-from offboard.config import PLANT_RATE_HZ, ConfigError, load_controller, load_scenario
+from offboard.config import PLANT_RATE_HZ, ConfigError, divides_plant_rate, load_controller, load_scenario
 from offboard.logfile import LogError, write_sim_log
 from offboard.mission import SETPOINTS
 from offboard.parallel import ClusterError
@@ -346,8 +346,7 @@ def cmd_sweep(args):
         if delay > 2.0:
             raise ConfigError(f"--gps-delay-s {delay:g}: at most 2 s")
     for rate in args.gps_rate_hz or ():
-        steps = PLANT_RATE_HZ / rate
-        if rate > PLANT_RATE_HZ or abs(steps - round(steps)) > 1e-9:
+        if not divides_plant_rate(rate):
             raise ConfigError(f"--gps-rate-hz {rate:g}: must divide {PLANT_RATE_HZ:g} Hz (the plant rate)")
     with open_pool(args) as pool:
         cells = len(controllers) * len(args.gust_m_s) * len(args.mass_scale) * len(args.gps_delay_s) * len(

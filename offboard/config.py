@@ -473,9 +473,14 @@ def _robust(t, path):
     return cfg
 
 
+def divides_plant_rate(rate_hz):
+    """True if a sensor at rate_hz samples on whole plant steps (1000 Hz / rate an integer)."""
+    steps = PLANT_RATE_HZ / rate_hz if rate_hz > 0 else 0.5
+    return rate_hz <= PLANT_RATE_HZ and abs(steps - round(steps)) <= 1e-9
+
+
 def _check_divides_plant_rate(rate, path, key):
-    steps = PLANT_RATE_HZ / rate if rate > 0 else 0.5
-    if rate > PLANT_RATE_HZ or abs(steps - round(steps)) > 1e-9:
+    if not divides_plant_rate(rate):
         raise ConfigError(f"{path}: '{key}' {rate:g} must divide {PLANT_RATE_HZ:g} Hz")
     return rate
 
@@ -656,8 +661,7 @@ def load_scenario(name_or_path):
     e.done()
     r.done()
     for key, rate in (("gps", gps.rate_hz), ("imu", imu.rate_hz)):
-        steps = PLANT_RATE_HZ / rate
-        if rate > PLANT_RATE_HZ or abs(steps - round(steps)) > 1e-9:
+        if not divides_plant_rate(rate):
             raise ConfigError(f"{path}: 'environment.{key}.rate_hz' must divide {PLANT_RATE_HZ:g} Hz (the plant rate)")
     per_imu = imu.rate_hz / position_estimate.rate_hz  # the estimate moves on at the IMU's steps
     if position_estimate.type == "ekf" and (per_imu < 1.0 - 1e-9 or abs(per_imu - round(per_imu)) > 1e-9):

@@ -12,12 +12,13 @@ model's: the mixer and the law know only the model); tau: the motor time constan
 the attitude sample interval (a demand is held over it). The phase margin of the loop C P
 is the least 180 deg + arg(C P) at the frequencies where |C P| = 1. Negative, the loop is
 unstable there: CISM's saturation then bounds the oscillation to a limit cycle, which the
-position hides (an attitude limit cycle of 0.06 rad rms moved the position 0.004 m).
+position hides (an attitude limit cycle of 0.06 rad rms moved the position 0.003 m).
 `offboard tune --robust` asks each candidate for a phase margin over the box of plants its
 scenario's ranges span (tuning.robust.phase_margin_deg).
-The saturations, the Euler-rate kinematics and the discrete updates are left out; at
-250 Hz and below 60 rad/s of crossover they move the margin by a few degrees
-(tests/test_margins.py measures the laws' own frequency response against these).
+The saturations and the Euler-rate kinematics are left out, and CISM's and PID's discrete
+updates (LADRC's observer is written in z, exactly); at 250 Hz and below 60 rad/s of
+crossover that moves the margin by a few degrees (tests/test_margins.py measures the laws'
+own frequency response against these).
 """
 import numpy as np
 

@@ -337,9 +337,8 @@ def robust_draws(scenario, stream=TUNING_DRAWS):
         rate = float(rc.gps_rate_hz[rng.integers(len(rc.gps_rate_hz))]) if rc.gps_rate_hz else None
         draws.append(drawn_scenario(scenario, value, rate, trajectories[j % len(trajectories)]))
     if stream == TUNING_DRAWS:
-        for corner in rc.corners:
-            value = {k: v for k, v in corner.items() if k != "gps_rate_hz"}
-            draws += [drawn_scenario(scenario, value, corner.get("gps_rate_hz"), t) for t in trajectories]
+        for corner in rc.corners:  # drawn_scenario reads the range names; the rate goes on its own
+            draws += [drawn_scenario(scenario, corner, corner.get("gps_rate_hz"), t) for t in trajectories]
     return draws
 
 
@@ -446,8 +445,8 @@ def robust_batch(space, scenario, vectors, seeds, duration_s, weights=CostWeight
 def tune_robust(start_cfg, scenario, optimizer="cma", population=16, iterations=30, seed=1, progress=None,
                 pool=None):
     """All gains of both loops at once on the risk of the tracking cost over the scenario's
-    draws (`tuning.robust`), plus margin_cost, each candidate flying every draw on the tuning seeds, across
-    `pool` (offboard.parallel; None: in this process; the same result). The best candidate,
+    draws (`tuning.robust`) plus margin_cost, each candidate flying every draw on the tuning
+    seeds, across `pool` (offboard.parallel; None: in this process; the same result). The best candidate,
     never worse than the start (iteration 0). progress("robust", candidates flown,
     candidates of the run, best risk so far). Returns (config, StageResult)."""
     rc = scenario.tuning.robust
