@@ -21,15 +21,18 @@ def cell_scenario(scenario, gust_max_m_s, mass_scale, gps_delay_s, gps_rate_hz=N
     """The scenario with its gusts, plant mass (a share of the model's), GPS delay and rate
     (None: the scenario's) replaced; the turbulence intensity keeps its share of the gust
     bound. The companion is told the cell's delay, as a user sets the delay of the GPS they
-    fly (the estimator's position_delay_s)."""
+    fly (the estimator's position_delay_s), where it flies on the raw GPS; an estimate
+    (position_estimate ekf) fuses the late GPS at its time and is already predicted to now,
+    so the delay the companion is told stays the scenario's."""
     wind = scenario.wind
     intensity = wind.turbulence_intensity_m_s * gust_max_m_s / wind.gust_max_m_s if wind.gust_max_m_s \
         else gust_max_m_s / 4.0
     wind = dataclasses.replace(wind, gust_max_m_s=gust_max_m_s, turbulence_intensity_m_s=intensity)
     plant = apply_overrides(scenario.plant, {"mass_kg": scenario.vehicle.mass_kg * mass_scale}, scenario.path)
     gps = dataclasses.replace(scenario.gps, delay_s=gps_delay_s, rate_hz=gps_rate_hz or scenario.gps.rate_hz)
+    known_s = gps_delay_s if scenario.position_estimate.type == "gps" else scenario.estimator.position_delay_s
     return dataclasses.replace(scenario, wind=wind, plant=plant, gps=gps,
-                               estimator=dataclasses.replace(scenario.estimator, position_delay_s=gps_delay_s))
+                               estimator=dataclasses.replace(scenario.estimator, position_delay_s=known_s))
 
 
 def score_cell(result, broken_m):

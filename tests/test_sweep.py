@@ -33,3 +33,12 @@ def test_sweep_finds_where_a_controller_breaks(run_offboard, tmp_path):
 def test_sweep_refuses_bad_input(run_offboard, tmp_path):
     r = run_offboard("sweep", "--mass-scale", "-1", "--out", tmp_path)
     assert r.returncode == 2 and "--mass-scale" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_a_cell_tells_the_companion_its_gps_delay_only_where_it_flies_on_the_raw_gps():
+    """An estimate (EKF2's output) fuses the late GPS at its time and is predicted to now:
+    the companion has nothing to predict, whatever the GPS's delay."""
+    raw = cell_scenario(load_scenario("paper-lissajous"), 3.5, 1.0, 0.25)
+    assert raw.estimator.position_delay_s == 0.25
+    fused = cell_scenario(load_scenario("px4-sih-lissajous"), 3.5, 1.0, 0.25)
+    assert fused.gps.delay_s == 0.25 and fused.estimator.position_delay_s == 0.0
