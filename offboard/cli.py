@@ -3,6 +3,7 @@
 Bad input (unknown controller, malformed or incomplete YAML, a bad log) gets one line on
 stderr naming what is wrong and exit code 2, never a traceback.
 """
+import dataclasses
 import json
 import sys
 import time
@@ -12,7 +13,8 @@ import numpy as np
 
 from offboard import metrics
 from offboard.arguments import EXIT_BAD_INPUT, OneLineParser, non_negative, positive, positive_int, seed, signing_key
-from offboard.config import PLANT_RATE_HZ, ConfigError, divides_plant_rate, load_controller, load_scenario
+from offboard.config import (ATTITUDE_LOOPS, PLANT_RATE_HZ, ConfigError, divides_plant_rate, load_controller,
+                             load_scenario)
 from offboard.logfile import LogError, write_sim_log
 from offboard.mission import SETPOINTS
 from offboard.parallel import ClusterError
@@ -39,6 +41,10 @@ def build_parser():
     s.add_argument("--log", help="write the CSV log here")
     s.add_argument("--json", action="store_true", help="print the report as JSON")
     s.add_argument("--seed", type=seed, help="reseed every random process of the scenario")
+    s.add_argument("--attitude-loop", choices=ATTITUDE_LOOPS,
+                   help="who flies the position loop's attitude target: the controller's own attitude law (as fly "
+                        "--setpoint torque) or the autopilot's attitude and rate loops at the vehicle's PX4 "
+                        "parameters (as fly --setpoint attitude); default: the scenario's attitude_loop")
 
     f = sub.add_parser("fly", help="fly the scenario's mission offboard over MAVLink (PX4 or sitl-plant)")
     f.add_argument("--controller", help="ladrc-cism | ladrc | pid, or a controller YAML path (needed for attitude, "
@@ -102,6 +108,7 @@ def build_parser():
     w.add_argument("--gps-rate-hz", type=positive, nargs="+", metavar="R",
                    help="GPS rates (each must divide the 1000 Hz plant rate; default: the scenario's)")
     w.add_argument("--seeds", type=positive_int, default=3, help="flights per cell, seeds 1..N")
+    w.add_argument("--attitude-loop", choices=ATTITUDE_LOOPS, help="as for sim")
     w.add_argument("--broken-m", type=positive, default=2.0, help="a cell breaks when a flight's error exceeds this")
     w.add_argument("--out", default="runs/sweep", help="directory for sweep.csv and the heatmaps")
     add_pool_arguments(w)
@@ -115,8 +122,14 @@ def _entry(path, controller, scenario, columns):
             "axes": None}
 
 
-def cmd_sim(args):
+def scenario_with_attitude_loop(args):
+    """The scenario of --scenario, flown behind --attitude-loop where it is given."""
     scenario = load_scenario(args.scenario)
+    return dataclasses.replace(scenario, attitude_loop=args.attitude_loop) if args.attitude_loop else scenario
+
+
+def cmd_sim(args):
+    scenario = scenario_with_attitude_loop(args)
     if args.seed is not None:
         scenario = scenario.with_seed(args.seed)
     controller = load_controller(args.controller)
@@ -340,7 +353,7 @@ def cmd_sweep(args):
     import csv
 
     from offboard.sweep import COLUMNS, sweep
-    scenario = load_scenario(args.scenario)
+    scenario = scenario_with_attitude_loop(args)
     controllers = [(Path(c).stem if c.endswith((".yaml", ".yml")) else c, load_controller(c)) for c in args.controllers]
     for delay in args.gps_delay_s:
         if delay > 2.0:

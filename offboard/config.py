@@ -12,7 +12,7 @@ from typing import Optional, Tuple
 import yaml
 
 from offboard.laws import CISM_RHO, GRAVITY_M_S2, cism_switching_gain
-from offboard.px4 import CASCADE_PARAMS
+from offboard.px4 import CASCADE_PARAMS, PARAM_AXES
 
 
 def _shipped_configs():
@@ -235,6 +235,28 @@ class VehicleConfig:
         """(roll, pitch, yaw) torque of one normalized unit [N m] (torque_max_nm())."""
         return torque_max_nm(self.thrust_coeff, self.arm_length_m, self.moment_coeff, self.motor_max_rad_s)
 
+    def autopilot_param(self, name):
+        """One parameter of its autopilot's cascade: autopilot_params', else PX4's default."""
+        return dict(self.autopilot_params).get(name, CASCADE_PARAMS[name][0])
+
+    def autopilot_attitude_gains(self):
+        """Its autopilot's attitude P and rate PID (MC_*_P, MC_*RATE_P/I/D/K) as the `pid`
+        attitude law's gains, {axis: {kp_att, kp_rate, ki_rate, kd_rate}} in angular
+        acceleration (PX4's gains act on normalized torque: K x gain x torque unit / I), and
+        its rate limits (MC_*RATE_MAX) [rad/s]. What flies an attitude setpoint in `sim`
+        (scenario attitude_loop: autopilot); PX4's gyro filters, MC_*RATE_FF and its
+        reduced-attitude yaw weighting are left out: at the position loop's frequencies the
+        attitude P's lag is what matters."""
+        gains = {}
+        for axis, px4_axis, unit_nm, inertia in zip(ATTITUDE_AXES, PARAM_AXES, self.torque_max_nm,
+                                                     self.inertia_kg_m2):
+            per_unit = self.autopilot_param(f"MC_{px4_axis}RATE_K") * unit_nm / inertia
+            gains[axis] = {"kp_att": self.autopilot_param(f"MC_{px4_axis}_P"),
+                           **{f"k{term.lower()}_rate": per_unit * self.autopilot_param(f"MC_{px4_axis}RATE_{term}")
+                              for term in ("P", "I", "D")}}
+        rate_max = tuple(math.radians(self.autopilot_param(f"MC_{a}RATE_MAX")) for a in PARAM_AXES)
+        return gains, rate_max
+
     def rate_loop_time_constants_s(self, rate_p, rate_k):
         """(roll, pitch, yaw) time constant [s] of an autopilot's P rate loop with PX4's gains
         MC_*RATE_P and MC_*RATE_K (normalized torque per rad/s): its torque K P (w_sp - w)
@@ -393,8 +415,14 @@ class IndexWeights:
     overshoot: float
 
 
+ATTITUDE_LOOPS = ("controller", "autopilot")  # ScenarioConfig.attitude_loop
+
+# autopilot_attitude_p: the autopilot's MC_ROLL_P = MC_PITCH_P (its attitude loop's speed) where
+# a draw flies behind it (attitude_loop autopilot); start_yaw_error_rad: the heading the vehicle
+# starts at less the reference's (a vehicle is armed facing anywhere)
 ROBUST_RANGES = ("gps_delay_s", "mass_scale", "inertia_scale", "motor_time_constant_s", "gust_max_m_s",
-                 "arm_length_m", "delay_error_s", "link_latency_s")
+                 "arm_length_m", "delay_error_s", "link_latency_s", "autopilot_attitude_p", "start_yaw_error_rad")
+SIGNED_RANGES = ("delay_error_s", "start_yaw_error_rad")  # may be negative
 
 
 @dataclasses.dataclass(frozen=True)
@@ -412,7 +440,9 @@ class RobustConfig:
     law tuned without them breaks (the weakest plant with the slowest motors).
     phase_margin_deg: a candidate whose attitude loop has less phase margin than this
     anywhere in the box of plants the ranges span (offboard.margins) pays for each degree
-    short (offboard.tuning.MARGIN_COST_PER_DEG)."""
+    short (offboard.tuning.MARGIN_COST_PER_DEG). attitude_loops: each draw flies the
+    position loop's attitude target with one of them, drawn (ScenarioConfig.attitude_loop:
+    the controller's own attitude law, or the autopilot's, as `fly --setpoint attitude`)."""
     draws: int
     seed: int
     risk: str
@@ -424,7 +454,8 @@ class RobustConfig:
     validation_draws: int = 0  # > 0: the run's checkpoints are judged on these many more draws
     checkpoints: int = 5       # the best so far at this many evenly spaced iterations
     phase_margin_deg: Optional[float] = None  # the attitude loop's least small-signal phase margin over the ranges' plants
-    corners: Tuple[dict, ...] = ()  # fixed draws ({name of ROBUST_RANGES or gps_rate_hz: value}), each flying every trajectory
+    corners: Tuple[dict, ...] = ()  # fixed draws ({name of ROBUST_RANGES, gps_rate_hz or attitude_loop: value}), each flying every trajectory
+    attitude_loops: Tuple[str, ...] = ()  # each draw flies behind one of these (ATTITUDE_LOOPS); none: the scenario's
 
 
 def _robust(t, path):
@@ -449,7 +480,7 @@ def _robust(t, path):
     ranges = {}
     for key in ROBUST_RANGES:
         if g.has(key):
-            lo, hi = g.vector(key, length=2, lo=None if key == "delay_error_s" else 0.0)
+            lo, hi = g.vector(key, length=2, lo=None if key in SIGNED_RANGES else 0.0)
             if hi < lo:
                 raise ConfigError(f"{path}: 'tuning.robust.ranges.{key}' must be [lo, hi] with lo <= hi")
             ranges[key] = (lo, hi)
@@ -463,11 +494,15 @@ def _robust(t, path):
     if not isinstance(listed, list):
         raise ConfigError(f"{path}: 'tuning.robust.corners' must be a list of mappings")
     corners = tuple(_corner(_Reader(item, path, f"tuning.robust.corners.{i}")) for i, item in enumerate(listed))
+    loops = r.raw("attitude_loops", [])
+    if not isinstance(loops, list) or any(loop not in ATTITUDE_LOOPS for loop in loops):
+        raise ConfigError(f"{path}: 'tuning.robust.attitude_loops' must be a list of {' | '.join(ATTITUDE_LOOPS)}")
     cfg = RobustConfig(draws=draws, seed=seed, risk=r.text("risk", default="cvar", choices=("cvar", "worst")),
                        cvar_share=r.number("cvar_share", default=0.25, lo=0.0, lo_open=True, hi=1.0),
                        duration_s=r.positive("duration_s", default=10.0),
                        gps_rate_hz=tuple(float(v) for v in rates), ranges=ranges, trajectories=trajectories,
                        validation_draws=validation_draws, checkpoints=checkpoints, corners=corners,
+                       attitude_loops=tuple(loops),
                        phase_margin_deg=r.number("phase_margin_deg", lo=0.0, hi=90.0) if r.has("phase_margin_deg") else None)
     r.done()
     return cfg
@@ -487,13 +522,15 @@ def _check_divides_plant_rate(rate, path, key):
 
 def _corner(r):
     """One fixed draw of tuning.robust.corners: values of ROBUST_RANGES' quantities (and a
-    gps_rate_hz), each a number; a quantity left out keeps the scenario's own value."""
+    gps_rate_hz), each a number, and an attitude_loop; one left out keeps the scenario's."""
     corner = {}
     for key in ROBUST_RANGES:
         if r.has(key):
-            corner[key] = r.number(key, lo=None if key == "delay_error_s" else 0.0)
+            corner[key] = r.number(key, lo=None if key in SIGNED_RANGES else 0.0)
     if r.has("gps_rate_hz"):
         corner["gps_rate_hz"] = _check_divides_plant_rate(r.positive("gps_rate_hz"), r.path, r._key("gps_rate_hz"))
+    if r.has("attitude_loop"):
+        corner["attitude_loop"] = r.text("attitude_loop", choices=ATTITUDE_LOOPS)
     r.done()
     return corner
 
@@ -576,6 +613,11 @@ class ScenarioConfig:
     estimator: EstimatorConfig
     position_estimate: PositionEstimateConfig = PositionEstimateConfig()
     link_latency_s: float = 0.0     # one way, each way (sim: a command acts 2 x this after its sample)
+    # who flies the position loop's attitude target in `sim`, `tune --robust` and `sweep`:
+    # "controller" (its own attitude law, as `fly --setpoint torque`) or "autopilot" (the
+    # vehicle's autopilot attitude and rate loops, as `fly --setpoint attitude` on PX4)
+    attitude_loop: str = "controller"
+    start_yaw_error_rad: float = 0.0  # sim: the vehicle starts turned by this from the trajectory's heading (a tuning draw's)
 
     def with_seed(self, seed):
         return dataclasses.replace(self, wind=dataclasses.replace(self.wind, seed=int(seed)))
@@ -659,6 +701,7 @@ def load_scenario(name_or_path):
     estimator = EstimatorConfig(position_delay_s=e.number("position_delay_s", default=known_delay_s, lo=0.0, hi=2.0),
                                 velocity_aided=e.flag("velocity_aided", default=position_estimate.type == "gps"))
     e.done()
+    attitude_loop = r.text("attitude_loop", default="controller", choices=ATTITUDE_LOOPS)
     r.done()
     for key, rate in (("gps", gps.rate_hz), ("imu", imu.rate_hz)):
         if not divides_plant_rate(rate):
@@ -670,7 +713,7 @@ def load_scenario(name_or_path):
     return ScenarioConfig(name=path.stem, path=str(path), duration_s=duration, trajectory=traj,
                           wind=wind, gps=gps, imu=imu, lumped=lumped, vehicle=vehicle, plant=plant,
                           tuning=tuning, estimator=estimator, position_estimate=position_estimate,
-                          link_latency_s=link_latency_s)
+                          link_latency_s=link_latency_s, attitude_loop=attitude_loop)
 
 
 def _is_path(value):

@@ -291,9 +291,10 @@ class PidAttitude:
     m = ops
 
     def __init__(self, gains, dt_s, rate_max_rad_s, d_cutoff_hz=PID_ATTITUDE_D_CUTOFF_HZ):
+        """rate_max_rad_s: one limit for every axis, or (roll, pitch, yaw)."""
         self.gains = [gains[a] for a in ATTITUDE_AXES]
         self.dt_s = dt_s
-        self.rate_max = rate_max_rad_s
+        self.rate_max = tuple(rate_max_rad_s) if isinstance(rate_max_rad_s, (tuple, list)) else (rate_max_rad_s,) * 3
         self.d_alpha = 1.0 - ops.exp(-2.0 * 3.141592653589793 * d_cutoff_hz * dt_s)
         self.integral = self.rate_prev = self.rate_accel = self.excess = None
 
@@ -317,7 +318,7 @@ class PidAttitude:
         sr, cr = m.sin(att[0]), m.cos(att[0])
         sp, cp = m.sin(att[1]), m.cos(att[1])
         rate_sp = (d_roll - sp * d_yaw, cr * d_pitch + sr * cp * d_yaw, -sr * d_pitch + cr * cp * d_yaw)
-        return tuple(m.clip(r, -self.rate_max, self.rate_max) for r in rate_sp)
+        return tuple(m.clip(r, -limit, limit) for r, limit in zip(rate_sp, self.rate_max))
 
     def rate_command(self, rate_sp, rate):
         """Rate PID: body rate setpoints [rad/s] -> angular acceleration demand [rad/s^2]."""
@@ -368,7 +369,11 @@ class CascadeController:
     """
 
     def __init__(self, cfg, vehicle, position_dt_s, attitude_dt_s, measurement_delay_s=0.0, attitude_aided=True,
-                 velocity_aided=False):
+                 velocity_aided=False, attitude_loop="controller"):
+        """attitude_loop: who flies the position loop's attitude target: "controller", the
+        controller's own attitude law (as `fly --setpoint torque` does), or "autopilot", its
+        autopilot's attitude P and rate PID at the vehicle's parameters
+        (VehicleConfig.autopilot_attitude_gains, as `fly --setpoint attitude` has PX4 do)."""
         self.name = cfg.name
         self.cfg = cfg
         self.model = ModelKnowledge(vehicle)
@@ -398,6 +403,13 @@ class CascadeController:
                 self.attitude = CismAttitude(cfg.attitude, attitude_dt_s)
             else:
                 self.attitude = LadrcAttitude(cfg.attitude, attitude_dt_s)
+        if attitude_loop == "autopilot":
+            gains, rate_max = vehicle.autopilot_attitude_gains()
+            self.attitude = PidAttitude(gains, attitude_dt_s, rate_max)
+            # PX4's rate loop saturates at one normalized unit of torque per axis
+            self.ang_accel_max = tuple(unit / i for unit, i in zip(vehicle.torque_max_nm, vehicle.inertia_kg_m2))
+        elif attitude_loop != "controller":
+            raise ValueError(f"attitude_loop {attitude_loop!r}: controller or autopilot")
         self.target = None
         self.m = ops  # until reset picks for the values it is given
 
@@ -510,6 +522,6 @@ class CascadeController:
 
 
 def make_controller(cfg, vehicle, position_dt_s, attitude_dt_s, measurement_delay_s=0.0, attitude_aided=True,
-                    velocity_aided=False):
+                    velocity_aided=False, attitude_loop="controller"):
     return CascadeController(cfg, vehicle, position_dt_s, attitude_dt_s, measurement_delay_s, attitude_aided,
-                             velocity_aided)
+                             velocity_aided, attitude_loop)

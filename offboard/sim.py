@@ -68,7 +68,7 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
     traj = Trajectory(scenario.trajectory)
     pos0, _, _ = traj.at(0.0)
     yaw0 = traj.yaw_rad
-    x = physics.hover_state(pos0[0], pos0[1], pos0[2], yaw0, plant_model, n=n)
+    x = physics.hover_state(pos0[0], pos0[1], pos0[2], yaw0 + scenario.start_yaw_error_rad, plant_model, n=n)
     # a heavier or lighter plant than the model starts at the model's hover motor speed:
     # the mismatch is the controller's to find, as on a real take-off into hover
     w_model = autopilot_mixer_model.hover_motor_rad_s
@@ -81,7 +81,9 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
     position_period = plant.position_period_steps  # the GPS's, or the estimate's
     ctrl = make_controller(controller_cfg, scenario.vehicle, position_period * PLANT_DT_S,
                            imu.period_steps * PLANT_DT_S, scenario.estimator.position_delay_s,
-                           velocity_aided=scenario.estimator.velocity_aided)
+                           velocity_aided=scenario.estimator.velocity_aided,
+                           # the attitude steps are the controller's own attitude law's (its tuning, Fig. 5)
+                           attitude_loop="controller" if attitude_step_rad is not None else scenario.attitude_loop)
     att0 = physics.euler_from_state(x)
     ctrl.reset((x[physics.PX], x[physics.PY], x[physics.PZ]), (like, like, like), att0)
     # a link: the sample reaches the companion, and its command the autopilot, each

@@ -335,6 +335,8 @@ def robust_draws(scenario, stream=TUNING_DRAWS):
     for j in range(len(draws), count):
         value = {k: float(rng.uniform(lo, hi)) for k, (lo, hi) in rc.ranges.items()}
         rate = float(rc.gps_rate_hz[rng.integers(len(rc.gps_rate_hz))]) if rc.gps_rate_hz else None
+        if rc.attitude_loops:
+            value["attitude_loop"] = rc.attitude_loops[rng.integers(len(rc.attitude_loops))]
         draws.append(drawn_scenario(scenario, value, rate, trajectories[j % len(trajectories)]))
     if stream == TUNING_DRAWS:
         for corner in rc.corners:  # drawn_scenario reads the range names; the rate goes on its own
@@ -365,10 +367,18 @@ def drawn_scenario(scenario, value, gps_rate_hz, trajectory):
         if key in value:
             overrides[key] = value[key]
     plant = apply_overrides(s.plant, overrides, scenario.path)
-    known = max(s.gps.delay_s + value.get("delay_error_s", 0.0), 0.0)
-    return dataclasses.replace(s, plant=plant, trajectory=trajectory,
+    vehicle = s.vehicle
+    if "autopilot_attitude_p" in value:  # the autopilot's own tuning: the same on the aircraft and in its model
+        p = value["autopilot_attitude_p"]
+        params = tuple(dict(vehicle.autopilot_params, MC_ROLL_P=p, MC_PITCH_P=p).items())
+        vehicle = dataclasses.replace(vehicle, autopilot_params=params)
+        plant = dataclasses.replace(plant, autopilot_params=params)
+    known = max(s.estimator.position_delay_s + value.get("delay_error_s", 0.0), 0.0)
+    return dataclasses.replace(s, vehicle=vehicle, plant=plant, trajectory=trajectory,
                                estimator=dataclasses.replace(s.estimator, position_delay_s=known),
-                               link_latency_s=value.get("link_latency_s", s.link_latency_s))
+                               link_latency_s=value.get("link_latency_s", s.link_latency_s),
+                               attitude_loop=value.get("attitude_loop", s.attitude_loop),
+                               start_yaw_error_rad=value.get("start_yaw_error_rad", s.start_yaw_error_rad))
 
 
 def risk(costs, robust_cfg, groups=None):
@@ -469,6 +479,7 @@ def tune_robust(start_cfg, scenario, optimizer="cma", population=16, iterations=
               f"{rc.risk}{f' {rc.cvar_share:g}' if rc.risk == 'cvar' else ''} of the tracking cost over {len(draws)} "
               f"draws of {scenario.name} (draw seed {rc.seed}; {', '.join(sorted(rc.ranges))}"
               f"{', gps_rate_hz' if rc.gps_rate_hz else ''}"
+              f"{f', attitude loop ({chr(47).join(rc.attitude_loops)})' if rc.attitude_loops else ''}"
               f"{f'; {1 + len(rc.trajectories)} trajectories' if rc.trajectories else ''}"
               f"{f'; {len(rc.corners)} corners' if rc.corners else ''}), {rc.duration_s:g} s flights, tuning seeds {list(seeds)}, "
               f"{f'{MARGIN_COST_PER_DEG:g} per degree of attitude phase margin short of {rc.phase_margin_deg:g}, ' if rc.phase_margin_deg is not None else ''}"

@@ -444,3 +444,16 @@ def test_fly_controller_is_refused_with_position_and_needed_otherwise(capsys, ar
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and all(w in err[0] for w in words), err
+
+
+def test_sim_flies_behind_the_autopilots_attitude_loop_when_asked(run_offboard):
+    """--attitude-loop autopilot: the vehicle's PX4 attitude and rate loops fly the position
+    loop's attitude target (as `fly --setpoint attitude`), not CISM; a flight of its own."""
+    own = run_offboard("sim", "--controller", "ladrc-cism", "--scenario", "paper-lissajous", "--json")
+    behind = run_offboard("sim", "--controller", "ladrc-cism", "--scenario", "paper-lissajous", "--json",
+                          "--attitude-loop", "autopilot")
+    assert own.returncode == 0 and behind.returncode == 0, behind.stderr
+    own_axes, behind_axes = (json.loads(p.stdout)["logs"][0]["axes"] for p in (own, behind))
+    assert behind_axes["x"]["e_mse"] < 0.1 and behind_axes["roll"]["e_mse"] != own_axes["roll"]["e_mse"]
+    bad = run_offboard("sim", "--controller", "ladrc-cism", "--scenario", "paper-lissajous", "--attitude-loop", "px4")
+    assert bad.returncode == 2 and "--attitude-loop" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1

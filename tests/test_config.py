@@ -1,6 +1,7 @@
 """Tests for offboard.config: the shipped YAML loads; bad YAML is a ConfigError naming the file
 and the key (DESIGN.md: "an unknown or missing key is an error that names the key and the file")."""
 import dataclasses
+import math
 from pathlib import Path
 
 import pytest
@@ -435,3 +436,20 @@ def test_a_controller_never_asks_more_than_the_model_can_give_at_hover():
     errors, finite = metrics.true_position_errors(result.columns)
     assert finite
     assert max(e_mse for _, e_mse in errors.values()) < 0.3
+
+
+def test_the_autopilots_attitude_gains_are_px4s_in_angular_acceleration():
+    """MC_*RATE_P/I/D act on normalized torque: x K x torque unit / I gives the `pid` law's
+    angular acceleration gains. x450's autopilot_params are nominal/pid.yaml's gains converted
+    the other way (their comments); SIH's quadrotor flies PX4's defaults, whose P rate loop's
+    time constant is 1 / kp_rate (VehicleConfig.rate_loop_time_constants_s)."""
+    x450 = load_vehicle("x450")
+    gains, rate_max = x450.autopilot_attitude_gains()
+    assert gains["roll"]["kp_att"] == 16.175 and gains["roll"]["kp_rate"] == pytest.approx(34.41, rel=1e-3)
+    assert gains["yaw"]["ki_rate"] == pytest.approx(0.24622, rel=1e-3)
+    assert rate_max == pytest.approx((3.8, 3.8, 3.8), rel=1e-3)
+    sih = load_vehicle("px4-sih-quadx")
+    gains, rate_max = sih.autopilot_attitude_gains()
+    taus = sih.rate_loop_time_constants_s((0.15, 0.15, 0.2), (1.0, 1.0, 1.0))
+    assert [1.0 / gains[a]["kp_rate"] for a in ("roll", "pitch", "yaw")] == pytest.approx(taus)
+    assert gains["roll"]["kp_att"] == 4.0 and rate_max[2] == pytest.approx(math.radians(200.0))

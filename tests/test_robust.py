@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import yaml
 
-from offboard.config import ConfigError, load_controller, load_scenario
+from offboard.config import CONFIG_ROOT, ConfigError, load_controller, load_scenario
 from offboard.tuning import VALIDATION_DRAWS, GainSpace, draw_groups, risk, robust_cost, robust_draws, tune_robust
 
 
@@ -35,8 +35,14 @@ def test_draws_are_seeded_in_their_ranges_and_draw_zero_is_the_scenario():
         assert rc.ranges["gps_delay_s"][0] <= d.gps.delay_s <= rc.ranges["gps_delay_s"][1]
         assert d.gps.rate_hz in rc.gps_rate_hz
         assert rc.ranges["arm_length_m"][0] <= d.plant.arm_length_m <= rc.ranges["arm_length_m"][1]
-        assert abs(d.estimator.position_delay_s - d.gps.delay_s) <= 0.02 + 1e-12
-        assert d.vehicle == model  # the controller still knows only the model
+        told_lo, told_hi = rc.ranges["delay_error_s"]
+        assert told_lo - 1e-12 <= d.estimator.position_delay_s - d.gps.delay_s <= told_hi + 1e-12
+        # the controller still knows only the model; the autopilot's attitude P is drawn
+        assert dataclasses.replace(d.vehicle, autopilot_params=model.autopilot_params) == model
+        p_lo, p_hi = rc.ranges["autopilot_attitude_p"]
+        params = dict(d.vehicle.autopilot_params)
+        assert p_lo <= params["MC_ROLL_P"] == params["MC_PITCH_P"] <= p_hi
+        assert dict(d.plant.autopilot_params)["MC_ROLL_P"] == params["MC_ROLL_P"]
     other = robust_draws(_short(scenario, seed=2))
     assert other[1].plant.mass_kg != draws[1].plant.mass_kg
 
@@ -258,3 +264,55 @@ def test_the_tracking_cost_counts_an_attitude_limit_cycle_that_the_position_hide
     assert cost[1] - cost[0] == pytest.approx(CostWeights().attitude_m_per_rad * roll_e_mse)
     columns["yaw_true"] = np.column_stack([steady, np.full_like(t, np.nan)])
     assert flight_costs(flights)[1] == CostWeights().diverged  # a NaN attitude is a diverged flight
+
+
+def test_each_draw_flies_behind_one_of_the_listed_attitude_loops():
+    """px4-sih-lissajous's draws fly the attitude target with PX4's attitude loop (`fly
+    --setpoint attitude`) or the controller's own (`torque`), drawn; the EKF-fused position
+    leaves the companion no delay to predict, whatever the GPS's delay."""
+    scenario = load_scenario("px4-sih-lissajous")
+    assert scenario.attitude_loop == "autopilot"
+    rc = scenario.tuning.robust
+    assert set(rc.attitude_loops) == {"autopilot", "controller"}
+    draws = robust_draws(scenario)
+    loops = [d.attitude_loop for d in draws[1:]]
+    assert set(loops) == {"autopilot", "controller"}
+    assert all(d.estimator.position_delay_s == 0.0 for d in draws)
+    assert any(d.gps.delay_s > 0.05 for d in draws)
+    unlisted = robust_draws(_short(load_scenario("paper-lissajous"), attitude_loops=()))
+    assert {d.attitude_loop for d in unlisted} == {"controller"}  # none listed: the scenario's own
+
+
+def test_a_corner_may_name_its_attitude_loop_and_a_bad_one_is_refused(tmp_path):
+    text = (CONFIG_ROOT / "scenarios" / "px4-sih-lissajous.yaml").read_text()
+    corner = text.replace("    phase_margin_deg: 30\n",
+                          "    phase_margin_deg: 30\n    corners: [{mass_scale: 1.3, attitude_loop: autopilot}]\n")
+    path = tmp_path / "corner.yaml"
+    path.write_text(corner)
+    scenario = load_scenario(path)
+    assert scenario.tuning.robust.corners == ({"mass_scale": 1.3, "attitude_loop": "autopilot"},)
+    assert all(d.attitude_loop == "autopilot" for d in robust_draws(scenario)[-3:])
+    path.write_text(text.replace("attitude_loops: [autopilot, controller]", "attitude_loops: [autopilot, px4]"))
+    with pytest.raises(ConfigError, match="tuning.robust.attitude_loops"):
+        load_scenario(path)
+    path.write_text(text.replace("attitude_loop: autopilot\n", "attitude_loop: rates\n"))
+    with pytest.raises(ConfigError, match="attitude_loop"):
+        load_scenario(path)
+
+
+def test_a_draw_may_start_turned_from_the_references_heading():
+    """start_yaw_error_rad: the vehicle is armed facing anywhere, so the yaw loop must turn
+    it; the sim starts there and the reference keeps the trajectory's heading."""
+    from offboard.sim import simulate
+    from offboard.tuning import drawn_scenario
+
+    scenario = load_scenario("paper-lissajous")
+    lo, hi = scenario.tuning.robust.ranges["start_yaw_error_rad"]
+    assert lo < 0.0 < hi
+    drawn = drawn_scenario(scenario, {"start_yaw_error_rad": 0.4}, None, scenario.trajectory)
+    assert drawn.start_yaw_error_rad == 0.4 and drawn.trajectory.yaw_rad == scenario.trajectory.yaw_rad
+    result = simulate(drawn, load_controller("ladrc-cism"), duration_s=6.0)
+    yaw = result.columns["yaw_true"]
+    assert yaw[0] == pytest.approx(scenario.trajectory.yaw_rad + 0.4)
+    assert np.all(result.columns["yaw_ref"][1:] == scenario.trajectory.yaw_rad)
+    assert abs(yaw[-1] - scenario.trajectory.yaw_rad) < 0.2  # turned towards it

@@ -34,7 +34,7 @@ from offboard.tuning import drawn_scenario  # noqa: E402
 sys.path.insert(0, str(ROOT / "tools"))
 from fair_compare import seed_range  # noqa: E402
 
-# (label, scenario, values as in tuning.robust.ranges, GPS rate [Hz] or None, trajectory changes or None)
+# (label, scenario, values as in tuning.robust.ranges or an attitude_loop, GPS rate [Hz] or None, trajectory changes or None)
 FIGURE8 = {"type": "figure8", "amplitude_m": (2.0, 1.0, 0.0), "omega_rad_s": (0.8, 0.0, 0.0)}
 CIRCLE = {"type": "circle", "amplitude_m": (2.5, 0.0, 0.0), "omega_rad_s": (1.4, 0.0, 0.0)}
 CASES = (
@@ -42,6 +42,13 @@ CASES = (
     ("GPS 10 Hz, 0.25 s late", "paper-lissajous", {"gps_delay_s": 0.25}, 10.0, None),
     ("GPS 5 Hz, 0.3 s late", "paper-lissajous", {"gps_delay_s": 0.3}, 5.0, None),
     ("GPS 0.2 s late, told 0.1 s", "paper-lissajous", {"gps_delay_s": 0.2, "delay_error_s": -0.1}, None, None),
+    ("GPS 0.1 s late, told 0 (not told)", "paper-lissajous", {"gps_delay_s": 0.1, "delay_error_s": -0.1}, None, None),
+    ("GPS 0.25 s late, told 0.1 s", "paper-lissajous", {"gps_delay_s": 0.25, "delay_error_s": -0.15}, None, None),
+    ("GPS 0.1 s late, told 0.25 s", "paper-lissajous", {"gps_delay_s": 0.1, "delay_error_s": 0.15}, None, None),
+    ("behind PX4's attitude loop, MC_ROLL_P 4", "paper-lissajous",
+     {"attitude_loop": "autopilot", "autopilot_attitude_p": 4.0}, None, None),
+    ("behind MC_ROLL_P 3, GPS 0.2 s told 0.15 s", "paper-lissajous",
+     {"attitude_loop": "autopilot", "autopilot_attitude_p": 3.0, "gps_delay_s": 0.2, "delay_error_s": -0.05}, None, None),
     ("link 50 ms each way", "paper-lissajous", {"link_latency_s": 0.05}, None, None),
     ("mass 0.6", "paper-lissajous", {"mass_scale": 0.6}, None, None),
     ("mass 1.5", "paper-lissajous", {"mass_scale": 1.5}, None, None),

@@ -25,9 +25,14 @@ tuning:            # `offboard tune --robust`: the tracking cost's risk over dra
     cvar_share: 0.25
     duration_s: 10           # half the Lissajous per flight
     gps_rate_hz: [10, 20, 50]
+    # the attitude target flown by the controller's own attitude law (`fly --setpoint torque`)
+    # or by the autopilot's (`attitude`, the default; its MC_ROLL_P/MC_PITCH_P drawn below)
+    attitude_loops: [controller, autopilot]
     ranges:
       gps_delay_s: [0.05, 0.3]
       delay_error_s: [-0.02, 0.02]        # the delay the companion is told is off by this
+      autopilot_attitude_p: [4.0, 16.0]   # PX4's default MC_ROLL_P to the x450's tuned one
+      start_yaw_error_rad: [-0.5, 0.5]    # the heading it starts at less the reference's: the yaw loop must turn it
       mass_scale: [0.7, 1.3]
       inertia_scale: [0.8, 1.3]
       motor_time_constant_s: [0.02, 0.06]

@@ -45,3 +45,35 @@ plant_overrides: {}
 # it tracked it (real PX4 SIH, ladrc-cism in attitude, 2026-12-15: x / y e_mse 0.22-0.23 /
 # 0.21-0.37 m velocity-aided, 0.080 / 0.051 m on the position alone)
 estimator: {position_delay_s: 0.0, velocity_aided: false}
+# `sim` flies the position loop's attitude target with PX4's attitude and rate loops at this
+# vehicle's parameters (PX4's defaults), as `fly --setpoint attitude` has real PX4 do
+attitude_loop: autopilot
+# `offboard tune --robust` for a companion flying on PX4's EKF2 output (configs/controllers/ekf2/):
+# what a PX4 quadrotor may differ in from this model, with the position as PX4 publishes it
+tuning:
+  seeds: [101]
+  robust:
+    draws: 16                # draw 0 is this scenario
+    validation_draws: 16
+    checkpoints: 5
+    seed: 1
+    risk: cvar
+    cvar_share: 0.25
+    duration_s: 10
+    gps_rate_hz: [5, 8, 10]  # the GPS EKF2 fuses (its output stays at 50 Hz)
+    # PX4's attitude loop flies `fly --setpoint attitude` (the default); the controller's own
+    # flies `torque` and, through PX4's rate loop, `rates`
+    attitude_loops: [autopilot, controller]
+    ranges:
+      gps_delay_s: [0.0, 0.2]             # fused at its time by the estimate: nothing for the companion to predict
+      mass_scale: [0.7, 1.3]
+      inertia_scale: [0.8, 1.3]
+      motor_time_constant_s: [0.03, 0.08]
+      gust_max_m_s: [0.0, 5.0]            # SIH has none; a real aircraft flies in wind
+      arm_length_m: [0.2, 0.35]           # SIH's 0.28 m (its 0.2 m lever), a 450 frame's 0.225 m
+      link_latency_s: [0.0, 0.03]         # each way, companion to autopilot
+      start_yaw_error_rad: [-0.5, 0.5]    # the heading it starts at less the reference's: the yaw loop must turn it
+    phase_margin_deg: 30
+    trajectories:            # as paper-lissajous's: a figure eight past the tilt limit and a circle
+      - {type: figure8, center_m: [0.0, 0.0, 9.5], amplitude_m: [3.0, 1.5, 0.5], omega_rad_s: [1.15, 0.0, 0.6]}
+      - {type: circle, center_m: [0.0, 0.0, 9.5], amplitude_m: [2.5, 0.0, 0.0], omega_rad_s: [1.4, 0.0, 0.0]}
