@@ -27,25 +27,26 @@ TRACKING_E_MAX_XY_M = 0.5
 
 # Bounds on the true e_mse / e_max, 2x the larger of what calm and gusty measured, rounded
 # up (seed 1; measured values e_max / e_mse in the comments, with the GPS delay compensated
-# and the hover thrust refined in flight; the gains of 2026-12-21), and all below the tracking limits.
+# and the hover thrust refined in flight; the gains of 2026-12-21, later: the draws with the
+# autopilot's attitude loop and the heading), and all below the tracking limits.
 BOUNDS = {
     "ladrc-cism": {
-        # calm   x .147/.0313  y .075/.0179  z .022/.0092  roll .080/.0116  pitch .169/.0183  yaw .001/.0003
-        # gusty  x .147/.0416  y .074/.0242  z .023/.0099  roll .080/.0133  pitch .169/.0203  yaw .001/.0003
-        "e_mse": {"x": 0.084, "y": 0.049, "z": 0.02, "roll": 0.027, "pitch": 0.041, "yaw": 0.00063},
-        "e_max": {"x": 0.3, "y": 0.15, "z": 0.046, "roll": 0.16, "pitch": 0.34, "yaw": 0.0028},
+        # calm   x .163/.0359  y .083/.0201  z .023/.0098  roll .072/.0138  pitch .149/.0197  yaw .001/.0002
+        # gusty  x .163/.0440  y .083/.0248  z .028/.0108  roll .072/.0159  pitch .149/.0224  yaw .001/.0002
+        "e_mse": {"x": 0.088, "y": 0.05, "z": 0.022, "roll": 0.032, "pitch": 0.045, "yaw": 0.00041},
+        "e_max": {"x": 0.33, "y": 0.17, "z": 0.057, "roll": 0.15, "pitch": 0.3, "yaw": 0.0017},
     },
     "ladrc": {
-        # calm   x .199/.0622  y .125/.0361  z .024/.0113  roll .056/.0143  pitch .122/.0155  yaw .028/.0148
-        # gusty  x .201/.0662  y .123/.0363  z .036/.0131  roll .056/.0148  pitch .122/.0170  yaw .026/.0144
-        "e_mse": {"x": 0.14, "y": 0.073, "z": 0.027, "roll": 0.03, "pitch": 0.034, "yaw": 0.03},
-        "e_max": {"x": 0.41, "y": 0.25, "z": 0.073, "roll": 0.12, "pitch": 0.25, "yaw": 0.056},
+        # calm   x .151/.0474  y .103/.0289  z .024/.0103  roll .058/.0093  pitch .124/.0114  yaw .010/.0047
+        # gusty  x .153/.0539  y .101/.0301  z .033/.0130  roll .058/.0095  pitch .124/.0119  yaw .010/.0047
+        "e_mse": {"x": 0.11, "y": 0.061, "z": 0.026, "roll": 0.02, "pitch": 0.024, "yaw": 0.0095},
+        "e_max": {"x": 0.31, "y": 0.21, "z": 0.066, "roll": 0.12, "pitch": 0.25, "yaw": 0.021},
     },
     "pid": {
-        # calm   x .130/.0339  y .068/.0189  z .032/.0143  roll .087/.0251  pitch .166/.0272  yaw .005/.0022
-        # gusty  x .131/.0448  y .072/.0291  z .033/.0155  roll .087/.0252  pitch .166/.0273  yaw .006/.0022
-        "e_mse": {"x": 0.09, "y": 0.059, "z": 0.031, "roll": 0.051, "pitch": 0.055, "yaw": 0.0045},
-        "e_max": {"x": 0.27, "y": 0.15, "z": 0.066, "roll": 0.18, "pitch": 0.34, "yaw": 0.012},
+        # calm   x .146/.0385  y .077/.0212  z .018/.0072  roll .117/.0330  pitch .174/.0350  yaw .004/.0009
+        # gusty  x .146/.0586  y .102/.0405  z .022/.0080  roll .117/.0330  pitch .174/.0351  yaw .004/.0009
+        "e_mse": {"x": 0.12, "y": 0.082, "z": 0.017, "roll": 0.067, "pitch": 0.071, "yaw": 0.0019},
+        "e_max": {"x": 0.3, "y": 0.21, "z": 0.045, "roll": 0.24, "pitch": 0.35, "yaw": 0.0071},
     },
 }
 

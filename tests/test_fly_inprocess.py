@@ -251,14 +251,18 @@ def test_30_ms_latency_each_way_is_measured_and_predicted_over(tmp_path):
 # former quadratic stand-in drag: 0.077 / 0.181, 0.054 / 0.151, 0.021 / 0.058); real PX4 SIH
 # with the same gains: x / y / z e_mse 0.075-0.086 / 0.049-0.096 / 0.011-0.017 (docs/px4-sitl.md).
 # With the gains of 2026-12-21 (tuned with a phase margin; a slower position loop, omega_c 1.57
-# against 1.82 rad/s): x 0.127 / 0.259, y 0.069 / 0.176, z 0.018 / 0.046.
-SIH_MEASURED = {"x": (0.127, 0.259), "y": (0.069, 0.176), "z": (0.018, 0.046)}
+# against 1.82 rad/s): x 0.127 / 0.259, y 0.069 / 0.176, z 0.018 / 0.046. Since then the test
+# flies the gains for EKF2's output (configs/controllers/ekf2/, as PX4 users fly; real PX4 SIH:
+# x / y / z e_mse 0.064-0.077 / 0.052-0.056 / 0.008-0.011): x 0.082 / 0.246, y 0.059 / 0.157,
+# z 0.016 / 0.046.
+SIH_CONTROLLER = "ekf2/ladrc-cism"
+SIH_MEASURED = {"x": (0.082, 0.246), "y": (0.059, 0.157), "z": (0.016, 0.046)}
 SIH_BOUNDS = {a: (1.25 * mse + 0.005, 1.5 * emax + 0.05) for a, (mse, emax) in SIH_MEASURED.items()}
 
 
 def test_px4_sih_lissajous_completes_on_px4s_own_loops(tmp_path):
     log = tmp_path / "sih.csv"
-    code, wire = fly_in_process(scenario="px4-sih-lissajous", log=log)
+    code, wire = fly_in_process(scenario="px4-sih-lissajous", controller=SIH_CONTROLLER, log=log)
     assert code == 0
     assert not wire.emu.ap.armed and wire.emu.ap.landed
     assert wire.emu.params["MC_ROLLRATE_P"] == 0.15  # PX4's default: SIH's airframe sets none
@@ -278,3 +282,24 @@ def test_rates_reads_the_autopilots_rate_gains_and_refuses_a_zero_one(tmp_path, 
     assert code != 0
     assert "MC_YAWRATE_P = 0: the rates interface needs a positive rate gain" in capsys.readouterr().out
     assert not wire.emu.ap.armed and wire.emu.ap.landed
+
+
+def test_sims_autopilot_attitude_loop_predicts_the_emulators_px4_cascade(tmp_path):
+    """`sim` with attitude_loop: autopilot flies the attitude target with the `pid` attitude
+    law at the vehicle's PX4 gains (VehicleConfig.autopilot_attitude_gains), so that `sim`,
+    `tune` and `sweep` fly what `fly --setpoint attitude` flies. The emulator flies PX4's
+    exact cascade (quaternion attitude P, gyro filters, integrator limits); on px4-sih-lissajous
+    the two agree per axis within 20% + 0.005 m (measured 2026-12-21, shipped ladrc-cism:
+    sim x / y / z 0.119 / 0.054 / 0.026 m, the emulator 0.104 / 0.060 / 0.027; the gains
+    before them: 0.140 / 0.062 / 0.018 against 0.127 / 0.069 / 0.018)."""
+    from offboard.config import load_controller
+    from offboard.sim import simulate
+
+    scenario = load_scenario("px4-sih-lissajous")
+    sim = metrics.axis_metrics(simulate(scenario, load_controller("ladrc-cism")).columns)
+    log = tmp_path / "sih.csv"
+    code, _ = fly_in_process(scenario="px4-sih-lissajous", log=log)
+    assert code == 0
+    emulated, _ = track_metrics(log)
+    for axis in "xyz":
+        assert abs(sim[axis]["e_mse"] - emulated[axis]["e_mse"]) <= 0.2 * emulated[axis]["e_mse"] + 0.005, axis

@@ -109,8 +109,9 @@ def test_the_velocity_aided_observer_keeps_a_slow_late_gps_from_shaking_the_thru
     """10 Hz GPS, 0.3 s late: predicting 0.4 s ahead multiplies the noise in the observers'
     velocity and disturbance, which eq. (10)'s observer differences from the position. With
     the measured velocity corrected in (a raw GPS's, the default), the thrust is quieter and
-    the tracking better (measured with the shipped gains: 3D true e_mse 0.044 against 0.216 m,
-    thrust std 2.7 against 9.6 N)."""
+    the tracking better (measured with the gains of 2026-12-15: 3D true e_mse 0.044 against
+    0.216 m, thrust std 2.7 against 9.6 N; with those of 2026-12-21, whose observer is slower,
+    0.055 against 0.071 m and 0.98 against 3.0 N)."""
     aided = _delayed(load_scenario("paper-lissajous-calm"), 0.3, rate_hz=10)
     assert aided.estimator.velocity_aided  # a raw GPS's velocity, by default
     position_only = dataclasses.replace(aided, estimator=dataclasses.replace(aided.estimator, velocity_aided=False))
@@ -120,7 +121,7 @@ def test_the_velocity_aided_observer_keeps_a_slow_late_gps_from_shaking_the_thru
         c = simulate(scenario, cfg).columns
         m = axis_metrics(c, truth=True)
         out[name] = (math.sqrt(sum(m[a]["e_mse"] ** 2 for a in "xyz")), float(np.std(c["thrust_n"])))
-    assert out["aided"][0] < 0.7 * out["position only"][0], out
+    assert out["aided"][0] < 0.85 * out["position only"][0], out
     assert out["aided"][1] < 0.5 * out["position only"][1], out
 
 

@@ -1,0 +1,58 @@
+controller: ladrc-cism
+description: >
+  Gains for a companion flying on PX4's EKF2 output (LOCAL_POSITION_NED: GPS fused at its
+  time, predicted to now, no delay left to compensate; scenario estimator position_delay_s 0,
+  velocity_aided false), tuned with `offboard tune --robust` on px4-sih-lissajous's draws
+  (PX4's SIH quadrotor; the attitude target flown by PX4's attitude loop or by the controller's
+  own, drawn), as its origin says. For `fly` on a real PX4: --controller ekf2/NAME. The
+  shipped configs/controllers/NAME.yaml are tuned for the paper's raw, late GPS.
+  disturbance_bound_rad_s2: as configs/controllers/ladrc-cism.yaml states it (eq. 39).
+origin: 'offboard tune --robust: cma (seed 1), population 16 x 30 iterations, cvar 0.25 of the tracking
+  cost over 16 draws of px4-sih-lissajous (draw seed 1; arm_length_m, gps_delay_s, gust_max_m_s, inertia_scale,
+  link_latency_s, mass_scale, motor_time_constant_s, start_yaw_error_rad, gps_rate_hz, attitude loop (autopilot/controller);
+  3 trajectories), 10 s flights, tuning seeds [101], 0.05 per degree of attitude phase margin short of
+  30, from configs/controllers/nominal/ladrc-cism.yaml; risk 54.23 -> 2.825; of the best at iterations
+  [0, 8, 15, 22, 30] (tuning draws'' risk 54.23, 3.362, 2.961, 2.855, 2.825), judged on 16 validation
+  draws (86.42, 3.261, 2.886, 2.752, 2.732), iteration 30''s: mean risk 2.778; attitude phase margin 25.6
+  deg over the ranges'' plants'
+reference_feedforward: true
+position:
+  x:
+    omega_o_rad_s: 6.1246
+    omega_c_rad_s: 1.6353
+    b0: 1.0
+  y:
+    omega_o_rad_s: 6.1246
+    omega_c_rad_s: 1.6353
+    b0: 1.0
+  z:
+    omega_o_rad_s: 20.019
+    omega_c_rad_s: 2.1936
+    b0: 1.0
+attitude:
+  roll:
+    k0: 3.0105
+    k1: 7.8352
+    k: 89.167
+    mu: 40.64
+    disturbance_bound_rad_s2: 75.0
+  pitch:
+    k0: 3.0105
+    k1: 7.8352
+    k: 89.167
+    mu: 40.64
+    disturbance_bound_rad_s2: 75.0
+  yaw:
+    k0: 4.9351
+    k1: 2.7209
+    k: 14.387
+    mu: 6.4229
+    disturbance_bound_rad_s2: 6.0
+limits:
+  tilt_max_rad: 0.6
+  speed_max_m_s: 5.0
+  rate_max_rad_s: 3.8
+  ang_accel_max_rad_s2:
+  - 200.0
+  - 200.0
+  - 20.0
