@@ -356,8 +356,9 @@ def draw_groups(scenario, draws):
 
 
 def drawn_scenario(scenario, value, gps_rate_hz, trajectory):
-    """The scenario with one draw's values (names of ROBUST_RANGES; a name left out keeps the
-    scenario's own value), GPS rate (None: the scenario's) and trajectory."""
+    """The scenario with one draw's values (names of ROBUST_RANGES, and an attitude_loop; a
+    name left out keeps the scenario's own value), GPS rate (None: the scenario's) and
+    trajectory."""
     s = cell_scenario(scenario, value.get("gust_max_m_s", scenario.wind.gust_max_m_s), value.get("mass_scale", 1.0),
                       value.get("gps_delay_s", scenario.gps.delay_s), gps_rate_hz)
     overrides = {}
@@ -479,7 +480,7 @@ def tune_robust(start_cfg, scenario, optimizer="cma", population=16, iterations=
               f"{rc.risk}{f' {rc.cvar_share:g}' if rc.risk == 'cvar' else ''} of the tracking cost over {len(draws)} "
               f"draws of {scenario.name} (draw seed {rc.seed}; {', '.join(sorted(rc.ranges))}"
               f"{', gps_rate_hz' if rc.gps_rate_hz else ''}"
-              f"{f', attitude loop ({chr(47).join(rc.attitude_loops)})' if rc.attitude_loops else ''}"
+              f"{', attitude loop (' + '/'.join(rc.attitude_loops) + ')' if rc.attitude_loops else ''}"
               f"{f'; {1 + len(rc.trajectories)} trajectories' if rc.trajectories else ''}"
               f"{f'; {len(rc.corners)} corners' if rc.corners else ''}), {rc.duration_s:g} s flights, tuning seeds {list(seeds)}, "
               f"{f'{MARGIN_COST_PER_DEG:g} per degree of attitude phase margin short of {rc.phase_margin_deg:g}, ' if rc.phase_margin_deg is not None else ''}"
