@@ -42,3 +42,18 @@ def test_a_cell_tells_the_companion_its_gps_delay_only_where_it_flies_on_the_raw
     assert raw.estimator.position_delay_s == 0.25
     fused = cell_scenario(load_scenario("px4-sih-lissajous"), 3.5, 1.0, 0.25)
     assert fused.gps.delay_s == 0.25 and fused.estimator.position_delay_s == 0.0
+
+
+def test_sweep_flies_its_cells_behind_the_autopilots_attitude_loop_when_asked(run_offboard, tmp_path):
+    """--attitude-loop autopilot: every cell's attitude target is flown by the vehicle's PX4
+    attitude loop (as `fly --setpoint attitude`), another flight than the controller's own."""
+    cells = ("--controllers", "ladrc-cism", "--scenario", "paper-lissajous-calm", "--gust-m-s", "0",
+             "--mass-scale", "1", "--gps-delay-s", "0.1", "--seeds", "1", "--workers", "1")
+    rows = {}
+    for loop in ("controller", "autopilot"):
+        r = run_offboard("sweep", *cells, "--attitude-loop", loop, "--out", tmp_path / loop)
+        assert r.returncode == 0, r.stderr
+        with open(tmp_path / loop / "sweep.csv") as f:
+            rows[loop] = list(csv.DictReader(f))[0]
+    assert rows["autopilot"]["broken"] == "False" and float(rows["autopilot"]["e_mse_xyz_m"]) < 0.2
+    assert rows["autopilot"]["e_mse_xyz_m"] != rows["controller"]["e_mse_xyz_m"]
