@@ -12,7 +12,7 @@ from typing import Optional, Tuple
 import yaml
 
 from offboard.laws import CISM_RHO, GRAVITY_M_S2, cism_switching_gain
-from offboard.px4 import CASCADE_PARAMS, PARAM_AXES
+from offboard.px4 import CASCADE_PARAMS, PARAM_AXES, cascade_param_values
 
 
 def _shipped_configs():
@@ -235,9 +235,10 @@ class VehicleConfig:
         """(roll, pitch, yaw) torque of one normalized unit [N m] (torque_max_nm())."""
         return torque_max_nm(self.thrust_coeff, self.arm_length_m, self.moment_coeff, self.motor_max_rad_s)
 
-    def autopilot_param(self, name):
-        """One parameter of its autopilot's cascade: autopilot_params', else PX4's default."""
-        return dict(self.autopilot_params).get(name, CASCADE_PARAMS[name][0])
+    @property
+    def ang_accel_per_torque_unit_rad_s2(self):
+        """(roll, pitch, yaw) angular acceleration of one normalized unit of torque [rad/s^2]."""
+        return tuple(unit / i for unit, i in zip(self.torque_max_nm, self.inertia_kg_m2))
 
     def autopilot_attitude_gains(self):
         """Its autopilot's attitude P and rate PID (MC_*_P, MC_*RATE_P/I/D/K) as the `pid`
@@ -247,14 +248,14 @@ class VehicleConfig:
         (scenario attitude_loop: autopilot); PX4's gyro filters, MC_*RATE_FF and its
         reduced-attitude yaw weighting are left out: at the position loop's frequencies the
         attitude P's lag is what matters."""
+        p = cascade_param_values(self.autopilot_params)
         gains = {}
-        for axis, px4_axis, unit_nm, inertia in zip(ATTITUDE_AXES, PARAM_AXES, self.torque_max_nm,
-                                                     self.inertia_kg_m2):
-            per_unit = self.autopilot_param(f"MC_{px4_axis}RATE_K") * unit_nm / inertia
-            gains[axis] = {"kp_att": self.autopilot_param(f"MC_{px4_axis}_P"),
-                           **{f"k{term.lower()}_rate": per_unit * self.autopilot_param(f"MC_{px4_axis}RATE_{term}")
+        for axis, px4_axis, per_unit in zip(ATTITUDE_AXES, PARAM_AXES, self.ang_accel_per_torque_unit_rad_s2):
+            per_unit = p[f"MC_{px4_axis}RATE_K"] * per_unit
+            gains[axis] = {"kp_att": p[f"MC_{px4_axis}_P"],
+                           **{f"k{term.lower()}_rate": per_unit * p[f"MC_{px4_axis}RATE_{term}"]
                               for term in ("P", "I", "D")}}
-        rate_max = tuple(math.radians(self.autopilot_param(f"MC_{a}RATE_MAX")) for a in PARAM_AXES)
+        rate_max = tuple(math.radians(p[f"MC_{a}RATE_MAX"]) for a in PARAM_AXES)
         return gains, rate_max
 
     def rate_loop_time_constants_s(self, rate_p, rate_k):

@@ -393,23 +393,23 @@ class CascadeController:
         self.attitude_aided = attitude_aided
         self.adapt_thrust = True            # fly turns it off on the ground (the ground is no disturbance)
         ff = cfg.reference_feedforward
-        if cfg.name == "pid":
-            self.position = PidPosition(cfg.position, ff, lim.speed_max_m_s)
-            # no attitude gains: the position loop alone (an autopilot flies its own attitude law)
-            self.attitude = None if cfg.attitude is None else PidAttitude(cfg.attitude, attitude_dt_s, lim.rate_max_rad_s)
-        else:
-            self.position = LadrcPosition(cfg.position, ff, velocity_aided)
-            if cfg.name == "ladrc-cism":
-                self.attitude = CismAttitude(cfg.attitude, attitude_dt_s)
-            else:
-                self.attitude = LadrcAttitude(cfg.attitude, attitude_dt_s)
+        self.position = (PidPosition(cfg.position, ff, lim.speed_max_m_s) if cfg.name == "pid"
+                         else LadrcPosition(cfg.position, ff, velocity_aided))
         if attitude_loop == "autopilot":
             gains, rate_max = vehicle.autopilot_attitude_gains()
             self.attitude = PidAttitude(gains, attitude_dt_s, rate_max)
             # PX4's rate loop saturates at one normalized unit of torque per axis
-            self.ang_accel_max = tuple(unit / i for unit, i in zip(vehicle.torque_max_nm, vehicle.inertia_kg_m2))
+            self.ang_accel_max = vehicle.ang_accel_per_torque_unit_rad_s2
         elif attitude_loop != "controller":
             raise ValueError(f"attitude_loop {attitude_loop!r}: controller or autopilot")
+        elif cfg.attitude is None:
+            self.attitude = None  # no attitude gains (pid): the position loop alone, an autopilot flies its own
+        elif cfg.name == "pid":
+            self.attitude = PidAttitude(cfg.attitude, attitude_dt_s, lim.rate_max_rad_s)
+        elif cfg.name == "ladrc-cism":
+            self.attitude = CismAttitude(cfg.attitude, attitude_dt_s)
+        else:
+            self.attitude = LadrcAttitude(cfg.attitude, attitude_dt_s)
         self.target = None
         self.m = ops  # until reset picks for the values it is given
 

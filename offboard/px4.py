@@ -177,3 +177,11 @@ CASCADE_PARAMS = {
     "MPC_XY_VEL_MAX": (12.0, 0.0, 20.0, "velocity setpoint limit [m/s] (the emulator: every axis)"),
     "MPC_TILTMAX_AIR": (45.0, 20.0, 89.0, "tilt limit in flight [deg]"),
 }
+
+
+def cascade_param_values(autopilot_params=()):
+    """{name: value} of the onboard cascade's parameters: PX4's defaults, with a vehicle's
+    autopilot_params ((name, value), ...) over them, as an airframe file sets them."""
+    values = {name: spec[0] for name, spec in CASCADE_PARAMS.items()}
+    values.update(autopilot_params)
+    return values

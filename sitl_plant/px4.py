@@ -8,7 +8,8 @@ import math
 
 from offboard.px4 import (CASCADE_PARAMS, FLAG_AUTO_ENABLED, FLAG_CUSTOM_MODE_ENABLED, FLAG_GUIDED_ENABLED,
                           FLAG_MANUAL_INPUT_ENABLED, FLAG_SAFETY_ARMED, FLAG_STABILIZE_ENABLED, MAIN_AUTO,
-                          PARAM_INT32, PARAM_REAL32, SUB_AUTO_LOITER, mode_code, param_from_wire, param_to_wire)
+                          PARAM_INT32, PARAM_REAL32, SUB_AUTO_LOITER, cascade_param_values, mode_code,
+                          param_from_wire, param_to_wire)
 from offboard.px4 import custom_mode as _custom_mode
 
 # The modes the emulator flies, by PX4's names (codes: offboard.px4, PX4's px4_custom_mode.h).
@@ -110,9 +111,8 @@ def cascade_param_table(autopilot_params):
     """The onboard cascade's parameters (offboard.px4.CASCADE_PARAMS), PX4's names, units and
     defaults, with the vehicle's autopilot_params ((name, value), ...) as its defaults instead,
     as a PX4 airframe file's `param set-default` does."""
-    overrides = dict(autopilot_params)
-    return [Param(name, REAL32, float(overrides.get(name, default)), lo, hi, doc)
-            for name, (default, lo, hi, doc) in CASCADE_PARAMS.items()]
+    values = cascade_param_values(autopilot_params)
+    return [Param(name, REAL32, float(values[name]), lo, hi, doc) for name, (_, lo, hi, doc) in CASCADE_PARAMS.items()]
 
 
 class Params:

@@ -18,10 +18,11 @@ import pytest
 from conftest import ROOT
 from inprocess import InProcessEmulator, fly_in_process
 from offboard import metrics, px4
-from offboard.config import load_scenario
+from offboard.config import load_controller, load_scenario
 from offboard.fly import LOG_COLUMNS
 from offboard.link import Link
 from offboard.logfile import read_csv_log
+from offboard.sim import simulate
 
 from pymavlink import mavutil  # noqa: E402  (MAVLINK20 set by inprocess)
 
@@ -292,9 +293,6 @@ def test_sims_autopilot_attitude_loop_predicts_the_emulators_px4_cascade(tmp_pat
     the two agree per axis within 20% + 0.005 m (measured 2026-12-21, shipped ladrc-cism:
     sim x / y / z 0.119 / 0.054 / 0.026 m, the emulator 0.104 / 0.060 / 0.027; the gains
     before them: 0.140 / 0.062 / 0.018 against 0.127 / 0.069 / 0.018)."""
-    from offboard.config import load_controller
-    from offboard.sim import simulate
-
     scenario = load_scenario("px4-sih-lissajous")
     sim = metrics.axis_metrics(simulate(scenario, load_controller("ladrc-cism")).columns)
     log = tmp_path / "sih.csv"

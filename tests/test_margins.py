@@ -5,10 +5,12 @@ import math
 import numpy as np
 import pytest
 
+from offboard import metrics
 from offboard.config import load_controller, load_scenario
 from offboard.controllers import AttitudeTarget, make_controller
 from offboard.margins import attitude_responses, least_phase_margin_deg, phase_margin_deg, plant_box
-from offboard.tuning import GainSpace, margin_cost
+from offboard.sim import simulate
+from offboard.tuning import GainSpace, drawn_scenario, margin_cost
 
 ATTITUDE_DT_S = 0.004
 
@@ -100,9 +102,6 @@ def test_the_shipped_gains_keep_their_margin_and_fly_the_weakest_slowest_plant(n
     plant of the ranges with the slowest motors (a corner of paper-lissajous's draws) they
     track, ladrc-cism and pid without an attitude limit cycle (0.051 and 0.038 rad); the gains
     shipped before broke there (ladrc-cism, y e_mse 8.9 m) or shook at 0.24-0.49 rad (pid)."""
-    from offboard import metrics
-    from offboard.sim import simulate
-    from offboard.tuning import drawn_scenario
     scenario = load_scenario("paper-lissajous")
     cfg = load_controller(name)
     assert least_phase_margin_deg(cfg, scenario) >= 15.0

@@ -9,7 +9,9 @@ import pytest
 import yaml
 
 from offboard.config import CONFIG_ROOT, ConfigError, load_controller, load_scenario
-from offboard.tuning import VALIDATION_DRAWS, GainSpace, draw_groups, risk, robust_cost, robust_draws, tune_robust
+from offboard.sim import simulate
+from offboard.tuning import (VALIDATION_DRAWS, GainSpace, draw_groups, drawn_scenario, risk, robust_cost, robust_draws,
+                             tune_robust)
 
 
 def _short(scenario, **robust):
@@ -303,9 +305,6 @@ def test_a_corner_may_name_its_attitude_loop_and_a_bad_one_is_refused(tmp_path):
 def test_a_draw_may_start_turned_from_the_references_heading():
     """start_yaw_error_rad: the vehicle is armed facing anywhere, so the yaw loop must turn
     it; the sim starts there and the reference keeps the trajectory's heading."""
-    from offboard.sim import simulate
-    from offboard.tuning import drawn_scenario
-
     scenario = load_scenario("paper-lissajous")
     lo, hi = scenario.tuning.robust.ranges["start_yaw_error_rad"]
     assert lo < 0.0 < hi
