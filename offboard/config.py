@@ -420,9 +420,11 @@ ATTITUDE_LOOPS = ("controller", "autopilot")  # ScenarioConfig.attitude_loop
 
 # autopilot_attitude_p: the autopilot's MC_ROLL_P = MC_PITCH_P (its attitude loop's speed) where
 # a draw flies behind it (attitude_loop autopilot); start_yaw_error_rad: the heading the vehicle
-# starts at less the reference's (a vehicle is armed facing anywhere)
+# starts at less the reference's (a vehicle is armed facing anywhere); drag_scale: the plant's
+# drag (linear and quadratic) over what the vehicle file states, which the controllers cancel
 ROBUST_RANGES = ("gps_delay_s", "mass_scale", "inertia_scale", "motor_time_constant_s", "gust_max_m_s",
-                 "arm_length_m", "delay_error_s", "link_latency_s", "autopilot_attitude_p", "start_yaw_error_rad")
+                 "arm_length_m", "delay_error_s", "link_latency_s", "autopilot_attitude_p", "start_yaw_error_rad",
+                 "drag_scale")
 SIGNED_RANGES = ("delay_error_s", "start_yaw_error_rad")  # may be negative
 
 

@@ -32,6 +32,9 @@ class ModelKnowledge:
         self.thrust_max_n = vehicle.thrust_max_n
         # keep a thrust floor so the vehicle never commands a free fall with no attitude authority
         self.thrust_min_n = max(vehicle.thrust_min_n, 0.1 * vehicle.hover_thrust_n)
+        # the drag the vehicle file states, per world axis: (linear c_v / m [1/s], quadratic k / m [1/m])
+        self.drag_per_mass = tuple((c / vehicle.mass_kg, k / vehicle.mass_kg)
+                                   for c, k in zip(vehicle.linear_drag_n_per_m_s, vehicle.drag_coeff))
 
 
 class Reference:
@@ -55,6 +58,12 @@ class AttitudeTarget:
 class LadrcPosition:
     """Three LESO + LADRC channels (x, y, z), output: desired acceleration (m/s^2) per axis.
 
+    drag_per_mass: the model's drag per axis (ModelKnowledge.drag_per_mass). The observers
+    are told of it (laws.leso_advance's known acceleration, at their velocity estimate) and
+    the law cancels it, so that z3 is only what the model leaves out: a disturbance the
+    observer must track at the reference's frequency otherwise (PX4's SIH drags 1 N per m/s
+    on 1 kg) lags it by about 3 w / w_o of itself.
+
     The observers run at the measurements' own times tau (sample time less the known
     measurement delay), with gains for each interval, and their estimate is predicted to
     now with the applied accelerations (offboard.prediction) before the law acts on it.
@@ -68,8 +77,9 @@ class LadrcPosition:
     """
     m = ops  # the math functions; CascadeController.reset picks them for its values
 
-    def __init__(self, gains, feedforward, velocity_aided=False):
+    def __init__(self, gains, feedforward, velocity_aided=False, drag_per_mass=((0.0, 0.0),) * 3):
         self.gains = [gains[a] for a in POSITION_AXES]
+        self.drag_per_mass = drag_per_mass
         self.omega_o = [g["omega_o_rad_s"] for g in self.gains]
         self.omega_c = [g["omega_c_rad_s"] for g in self.gains]
         self.b0 = [g["b0"] for g in self.gains]
@@ -96,13 +106,14 @@ class LadrcPosition:
         z, b0, wc, r = self.z, self.b0, self.omega_c, ref.pos
         rd, rdd = (ref.vel, ref.acc) if self.feedforward else (_ZERO3, _ZERO3)
         gains = self._gains_for(dt_meas_s)
-        advance, command = laws.leso_advance, laws.ladrc_command
+        advance, command, drag, c = laws.leso_advance, laws.ladrc_command, laws.drag_acceleration, self.drag_per_mass
         dv, dp = delayed
         zn = self.z_now
         # eq. (13): predict to this measurement's time and correct there (three channels written
         # out: this runs on every position sample)
-        z0, z1, z2 = (advance(z[0], dt_meas_s, dv[0], dp[0], b0[0]), advance(z[1], dt_meas_s, dv[1], dp[1], b0[1]),
-                      advance(z[2], dt_meas_s, dv[2], dp[2], b0[2]))
+        z0, z1, z2 = (advance(z[0], dt_meas_s, dv[0], dp[0], b0[0], drag(z[0][1], *c[0])),
+                      advance(z[1], dt_meas_s, dv[1], dp[1], b0[1], drag(z[1][1], *c[1])),
+                      advance(z[2], dt_meas_s, dv[2], dp[2], b0[2], drag(z[2][1], *c[2])))
         if self.velocity_aided:
             correct = laws.leso_correct_velocity_aided
             z[0], z[1], z[2] = (correct(z0, pos[0], vel[0], gains[0]), correct(z1, pos[1], vel[1], gains[1]),
@@ -112,13 +123,14 @@ class LadrcPosition:
             z[0], z[1], z[2] = correct(z0, pos[0], gains[0]), correct(z1, pos[1], gains[1]), correct(z2, pos[2], gains[2])
         if horizon_s:  # then on to when the command acts
             (nv, np_) = now
-            zn[0] = advance(z[0], horizon_s, nv[0], np_[0], b0[0])
-            zn[1] = advance(z[1], horizon_s, nv[1], np_[1], b0[1])
-            zn[2] = advance(z[2], horizon_s, nv[2], np_[2], b0[2])
+            zn[0] = advance(z[0], horizon_s, nv[0], np_[0], b0[0], drag(z[0][1], *c[0]))
+            zn[1] = advance(z[1], horizon_s, nv[1], np_[1], b0[1], drag(z[1][1], *c[1]))
+            zn[2] = advance(z[2], horizon_s, nv[2], np_[2], b0[2], drag(z[2][1], *c[2]))
         else:
             zn[0], zn[1], zn[2] = z
-        return (command(zn[0], r[0], rd[0], rdd[0], wc[0], b0[0]), command(zn[1], r[1], rd[1], rdd[1], wc[1], b0[1]),
-                command(zn[2], r[2], rd[2], rdd[2], wc[2], b0[2]))
+        return (command(zn[0], r[0], rd[0], rdd[0], wc[0], b0[0], drag(zn[0][1], *c[0])),
+                command(zn[1], r[1], rd[1], rdd[1], wc[1], b0[1], drag(zn[1][1], *c[1])),
+                command(zn[2], r[2], rd[2], rdd[2], wc[2], b0[2], drag(zn[2][1], *c[2])))
 
     def applied(self, acc_applied):
         pass  # the history keeps what was applied
@@ -142,12 +154,15 @@ class PidPosition:
     acceleration). Its state estimate gets the same delay compensation as the LADRC's
     observers: the measured position and velocity are predicted from their time to now with
     the applied accelerations plus the integrator's disturbance estimate, as PX4's EKF2
-    predicts its delayed GPS fusion to now for PX4's own PID.
+    predicts its delayed GPS fusion to now for PX4's own PID. It is told of the model's drag
+    as the LADRC's observers are (drag_per_mass): the drag at the velocity is added to its
+    command, and to the prediction (PX4's own PID knows none).
     """
     m = ops
 
-    def __init__(self, gains, feedforward, speed_max_m_s, d_cutoff_hz=5.0):
+    def __init__(self, gains, feedforward, speed_max_m_s, d_cutoff_hz=5.0, drag_per_mass=((0.0, 0.0),) * 3):
         self.gains = [gains[a] for a in POSITION_AXES]
+        self.drag_per_mass = drag_per_mass
         self.feedforward = feedforward
         self.speed_max = speed_max_m_s
         self.d_cutoff_hz = d_cutoff_hz
@@ -165,9 +180,11 @@ class PidPosition:
         if dt_meas_s != self._alpha_dt:
             self.d_alpha = 1.0 - self.m.exp(-2.0 * 3.141592653589793 * self.d_cutoff_hz * dt_meas_s)
             self._alpha_dt = dt_meas_s
+        drag, c = laws.drag_acceleration, self.drag_per_mass
         if horizon_s:  # the LESO's own prediction, the integrators' estimate as its disturbance
             (dv, dp), d, advance = now, self.disturbance(), laws.leso_advance
-            pos, vel = zip(*(advance((pos[i], vel[i], d[i]), horizon_s, dv[i], dp[i], 1.0)[:2] for i in range(3)))
+            pos, vel = zip(*(advance((pos[i], vel[i], d[i]), horizon_s, dv[i], dp[i], 1.0, drag(vel[i], *c[i]))[:2]
+                             for i in range(3)))
         acc = []
         for i in range(3):
             g = self.gains[i]
@@ -178,7 +195,7 @@ class PidPosition:
             out, self.integral[i] = laws.pid_command(
                 self.integral[i], vel_sp - vel[i], -self.accel_est[i], g["kp_vel"], g["ki_vel"], g["kd_vel"],
                 dt_meas_s, self.excess[i], 2.0 / g["kp_vel"])
-            acc.append(out + ff_acc)
+            acc.append(out + ff_acc - drag(vel[i], *c[i]))
         self._commanded = acc
         return acc
 
@@ -365,7 +382,8 @@ class CascadeController:
     (attitude_aided). The hover thrust is refined in flight (adapt_thrust): the thrust per
     unit of the model's, scaled so that the vertical disturbance estimate goes to zero, so
     that a plant heavier or lighter than the model, or a thrust curve off its model, ends up
-    with the right thrust gain.
+    with the right thrust gain. The position laws are told of the drag that the vehicle file
+    states (ModelKnowledge.drag_per_mass) and cancel it; the rest is their disturbance.
     """
 
     def __init__(self, cfg, vehicle, position_dt_s, attitude_dt_s, measurement_delay_s=0.0, attitude_aided=True,
@@ -393,8 +411,9 @@ class CascadeController:
         self.attitude_aided = attitude_aided
         self.adapt_thrust = True            # fly turns it off on the ground (the ground is no disturbance)
         ff = cfg.reference_feedforward
-        self.position = (PidPosition(cfg.position, ff, lim.speed_max_m_s) if cfg.name == "pid"
-                         else LadrcPosition(cfg.position, ff, velocity_aided))
+        drag = self.model.drag_per_mass
+        self.position = (PidPosition(cfg.position, ff, lim.speed_max_m_s, drag_per_mass=drag) if cfg.name == "pid"
+                         else LadrcPosition(cfg.position, ff, velocity_aided, drag))
         if attitude_loop == "autopilot":
             gains, rate_max = vehicle.autopilot_attitude_gains()
             self.attitude = PidAttitude(gains, attitude_dt_s, rate_max)

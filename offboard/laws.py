@@ -97,24 +97,36 @@ def leso_correct_velocity_aided(z, y, y_dot, gains):
     return (z1 + l1 * (y - z1), z2 + l2 * err_v, z3 + l3 * err_v)
 
 
-def leso_advance(z, h_s, dv, dp, b0):
+def leso_advance(z, h_s, dv, dp, b0, known=0.0):
     """Time update over h_s for any applied command u(t) over the span, given by its
     increments (dv, dp) as offboard.prediction gives them (v and p of a double integrator
     driven by u alone, from rest): eq. (10) integrated exactly with z3 held,
-    z1' = z2, z2' = z3 + b0 u."""
+    z1' = z2, z2' = z3 + f + b0 u. f, `known`: the model's own acceleration (drag_acceleration
+    at the span's start, held), so that z3 estimates only what the model leaves out (a
+    model-assisted ESO); 0, eq. (10)."""
     z1, z2, z3 = z
-    return (z1 + h_s * z2 + 0.5 * h_s * h_s * z3 + b0 * dp, z2 + h_s * z3 + b0 * dv, z3)
+    total = z3 + known
+    return (z1 + h_s * z2 + 0.5 * h_s * h_s * total + b0 * dp, z2 + h_s * total + b0 * dv, z3)
 
 
-def ladrc_command(z, ref, ref_dot, ref_ddot, omega_c_rad_s, b0):
+def ladrc_command(z, ref, ref_dot, ref_ddot, omega_c_rad_s, b0, known=0.0):
     """LADRC control law, eqs. (17), (20), (22).
 
     u0 = w_c^2 (r - z1) + 2 w_c (r' - z2) + r''; the paper's eq. (20) is the case
-    r' = r'' = 0 (pass zeros for no reference feedforward). u = (u0 - z3) / b0.
+    r' = r'' = 0 (pass zeros for no reference feedforward). u = (u0 - z3 - f) / b0, f the
+    model's own acceleration that the observer was told of (leso_advance's `known`; 0 in
+    the paper).
     """
     z1, z2, z3 = z
     u0 = omega_c_rad_s * omega_c_rad_s * (ref - z1) + 2.0 * omega_c_rad_s * (ref_dot - z2) + ref_ddot
-    return (u0 - z3) / b0
+    return (u0 - z3 - known) / b0
+
+
+def drag_acceleration(v, linear_per_mass, quadratic_per_mass):
+    """The model's drag on one world axis [m/s^2] at ground velocity v [m/s], as eq. (2)
+    (with SIH's linear term) has it in still air: -(c_v + k |v|) v / m. What wind adds is
+    left to the observers and integrators."""
+    return -(linear_per_mass + quadratic_per_mass * abs(v)) * v
 
 
 # --------------------------------------------------------------------------------------

@@ -367,6 +367,9 @@ def drawn_scenario(scenario, value, gps_rate_hz, trajectory):
     for key in ("motor_time_constant_s", "arm_length_m"):
         if key in value:
             overrides[key] = value[key]
+    if "drag_scale" in value:  # the model (the controllers' knowledge) keeps the vehicle's drag
+        for key in ("drag_coeff", "linear_drag_n_per_m_s"):
+            overrides[key] = [c * value["drag_scale"] for c in getattr(s.plant, key)]
     plant = apply_overrides(s.plant, overrides, scenario.path)
     vehicle = s.vehicle
     if "autopilot_attitude_p" in value:  # the autopilot's own tuning: the same on the aircraft and in its model

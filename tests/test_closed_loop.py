@@ -183,3 +183,30 @@ def test_paper_tables_are_marked_as_reference_only():
         cfg = load_controller(_paper(table))
         assert cfg.reference_feedforward is False  # as printed: eq. (20), no feedforward
         assert "reference" in cfg.origin.lower()
+
+
+def _sih_without_noise(model_drag):
+    """px4-sih-lissajous with every sensor exact (what is left is the loops' own error), the
+    model's linear drag as given (the plant keeps SIH's 1 N per m/s)."""
+    s = load_scenario("px4-sih-lissajous")
+    return dataclasses.replace(
+        s, vehicle=dataclasses.replace(s.vehicle, linear_drag_n_per_m_s=model_drag),
+        gps=dataclasses.replace(s.gps, noise_std_m=0.0, velocity_noise_std_m_s=0.0),
+        position_estimate=dataclasses.replace(s.position_estimate, accel_noise_std_m_s2=0.0),
+        imu=dataclasses.replace(s.imu, attitude_noise_std_rad=0.0, gyro_noise_std_rad_s=0.0))
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_every_controller_cancels_the_drag_its_model_states(name):
+    """PX4's SIH drags 1 N per m/s on its 1 kg: left to the observers (and integrators), a
+    disturbance that moves with the velocity, they lag it at the reference's frequency. Told
+    of it by the vehicle file (ModelKnowledge.drag_per_mass), each controller cancels it.
+    Measured x true e_mse, ekf2/ gains, sensors exact, behind PX4's attitude loop: told /
+    not told: ladrc-cism 0.039 / 0.074, ladrc 0.038 / 0.085, pid 0.034 / 0.081 m."""
+    cfg = load_controller(f"ekf2/{name}")
+    sih = load_scenario("px4-sih-lissajous")
+    assert sih.vehicle.linear_drag_n_per_m_s == sih.plant.linear_drag_n_per_m_s == (1.0, 1.0, 1.0)
+    told = axis_metrics(simulate(_sih_without_noise((1.0, 1.0, 1.0)), cfg).columns, truth=True)
+    not_told = axis_metrics(simulate(_sih_without_noise((0.0, 0.0, 0.0)), cfg).columns, truth=True)
+    assert told["x"]["e_mse"] < 0.7 * not_told["x"]["e_mse"], (told["x"], not_told["x"])
+    assert told["y"]["e_mse"] < not_told["y"]["e_mse"], (told["y"], not_told["y"])

@@ -250,6 +250,50 @@ def test_ladrc_command_formula():
     assert u == pytest.approx(3.65, abs=1e-15)
 
 
+def test_drag_acceleration_formula():
+    # -(c_v + k |v|) v / m per axis, given per mass: odd in v, pinned numbers, arrays alike
+    assert laws.drag_acceleration(2.0, 1.0, 0.05) == pytest.approx(-2.2, abs=1e-15)
+    assert laws.drag_acceleration(-2.0, 1.0, 0.05) == pytest.approx(2.2, abs=1e-15)
+    batch = laws.drag_acceleration(np.array([2.0, -2.0, 0.0]), 1.0, 0.05)
+    np.testing.assert_allclose(batch, [-2.2, 2.2, 0.0], atol=1e-15)
+
+
+def _drag_loop(told, c=1.0, d=0.3, omega_o=6.0, omega_c=1.6, T=0.02, tend=40.0):
+    """LADRC tracking r = sin(0.5 t) on y'' = -c y' + d + u (PX4 SIH's linear drag per mass,
+    c = 1 /s), its observer told of the drag (leso_advance's and ladrc_command's `known`) or
+    not. Returns the tracking errors and disturbance estimates of the last 20 s."""
+    gains = laws.leso_gains(omega_o, T)
+    z = laws.leso_initial_state(0.0, 0.0, 0.0, 1.0)
+    y = v = u = 0.0
+    errors, z3 = [], []
+    for k in range(int(round(tend / T))):
+        t = k * T
+        z = laws.leso_correct_with(laws.leso_advance(z, T, T * u, 0.5 * T * T * u, 1.0, -c * z[1] if told else 0.0),
+                                   y, gains)
+        u = laws.ladrc_command(z, math.sin(0.5 * t), 0.5 * math.cos(0.5 * t), -0.25 * math.sin(0.5 * t), omega_c, 1.0,
+                               -c * z[1] if told else 0.0)
+        for _ in range(10):  # the plant at T / 10, the drag on its own velocity
+            a = -c * v + d + u
+            y, v = y + 0.1 * T * v + 0.5 * (0.1 * T) ** 2 * a, v + 0.1 * T * a
+        if t >= tend - 20.0:
+            errors.append(math.sin(0.5 * (t + T)) - y)
+            z3.append(z[2])
+    return np.array(errors), np.array(z3)
+
+
+def test_an_observer_told_of_the_drag_estimates_only_the_rest_and_tracks_closer():
+    """A model-assisted ESO: with the drag in its model, z3 is the constant d alone, and the
+    error at the reference's frequency shrinks (the observer no longer lags a disturbance that
+    moves with the velocity). Measured: error rms 0.00053 m told, 0.048 m not; z3 within
+    0.0022 of d told, 1.04 peak to peak not."""
+    e_told, z3_told = _drag_loop(True)
+    e_not, z3_not = _drag_loop(False)
+    assert np.max(np.abs(z3_told - 0.3)) < 0.01
+    assert np.ptp(z3_not) > 0.5
+    rms_told, rms_not = np.sqrt(np.mean(e_told ** 2)), np.sqrt(np.mean(e_not ** 2))
+    assert rms_told < 0.05 * rms_not, (rms_told, rms_not)
+
+
 def _ladrc_loop(feed_saturated, umax, omega_o=25.0, omega_c=3.0, T=0.02, b0=1.0, d=2.0, r=1.0, tend=20.0):
     c = laws.LesoCoefficients(omega_o, b0, T)
     z = laws.leso_initial_state(0.0, 0.0, 0.0, b0)

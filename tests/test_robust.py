@@ -315,3 +315,17 @@ def test_a_draw_may_start_turned_from_the_references_heading():
     assert yaw[0] == pytest.approx(scenario.trajectory.yaw_rad + 0.4)
     assert np.all(result.columns["yaw_ref"][1:] == scenario.trajectory.yaw_rad)
     assert abs(yaw[-1] - scenario.trajectory.yaw_rad) < 0.2  # turned towards it
+
+
+def test_a_draw_scales_the_plants_drag_and_not_the_models():
+    """drag_scale: the aircraft drags more or less than its vehicle file says, which the
+    controllers are told of and cancel (ModelKnowledge.drag_per_mass)."""
+    scenario = load_scenario("px4-sih-lissajous")
+    assert scenario.tuning.robust.ranges["drag_scale"] == (0.5, 1.5)
+    drawn = drawn_scenario(scenario, {"drag_scale": 1.5}, None, scenario.trajectory)
+    assert drawn.plant.linear_drag_n_per_m_s == pytest.approx((1.5, 1.5, 1.5))
+    assert drawn.vehicle.linear_drag_n_per_m_s == (1.0, 1.0, 1.0)
+    x450 = load_scenario("paper-lissajous")
+    drawn = drawn_scenario(x450, {"drag_scale": 0.5}, None, x450.trajectory)
+    assert drawn.plant.drag_coeff == pytest.approx(tuple(0.5 * k for k in x450.vehicle.drag_coeff))
+    assert drawn.vehicle.drag_coeff == x450.vehicle.drag_coeff
