@@ -71,6 +71,7 @@ tuning:
       motor_time_constant_s: [0.03, 0.08]
       gust_max_m_s: [0.0, 5.0]            # SIH has none; a real aircraft flies in wind
       arm_length_m: [0.2, 0.35]           # SIH's 0.28 m (its 0.2 m lever), a 450 frame's 0.225 m
+      drag_scale: [0.5, 1.5]              # SIH's drag is known exactly; a real airframe's is not
       link_latency_s: [0.0, 0.03]         # each way, companion to autopilot
       start_yaw_error_rad: [-0.5, 0.5]    # the heading it starts at less the reference's: the yaw loop must turn it
     phase_margin_deg: 30
