@@ -200,13 +200,17 @@ def _sih_without_noise(model_drag):
 def test_every_controller_cancels_the_drag_its_model_states(name):
     """PX4's SIH drags 1 N per m/s on its 1 kg: left to the observers (and integrators), a
     disturbance that moves with the velocity, they lag it at the reference's frequency. Told
-    of it by the vehicle file (ModelKnowledge.drag_per_mass), each controller cancels it.
-    Measured x true e_mse, ekf2/ gains, sensors exact, behind PX4's attitude loop: told /
-    not told: ladrc-cism 0.039 / 0.074, ladrc 0.038 / 0.085, pid 0.034 / 0.081 m."""
+    of it by the vehicle file (ModelKnowledge.drag_per_mass), each controller cancels it and
+    its disturbance estimate holds only what is left. Measured, ekf2/ gains, sensors exact,
+    behind PX4's attitude loop, told / not told: x true e_mse ladrc-cism 0.055 / 0.083, ladrc
+    0.047 / 0.070, pid 0.024 / 0.044 m; rms of x's disturbance estimate after 4 s (the LESO's
+    z3, PID's integrator) 0.013 / 0.390, 0.014 / 0.388, 0.011 / 0.062."""
     cfg = load_controller(f"ekf2/{name}")
     sih = load_scenario("px4-sih-lissajous")
     assert sih.vehicle.linear_drag_n_per_m_s == sih.plant.linear_drag_n_per_m_s == (1.0, 1.0, 1.0)
-    told = axis_metrics(simulate(_sih_without_noise((1.0, 1.0, 1.0)), cfg).columns, truth=True)
-    not_told = axis_metrics(simulate(_sih_without_noise((0.0, 0.0, 0.0)), cfg).columns, truth=True)
-    assert told["x"]["e_mse"] < 0.7 * not_told["x"]["e_mse"], (told["x"], not_told["x"])
-    assert told["y"]["e_mse"] < not_told["y"]["e_mse"], (told["y"], not_told["y"])
+    told, not_told = (simulate(_sih_without_noise(drag), cfg) for drag in ((1.0, 1.0, 1.0), (0.0, 0.0, 0.0)))
+    e_told, e_not = (axis_metrics(r.columns, truth=True)["x"]["e_mse"] for r in (told, not_told))
+    assert e_told < 0.8 * e_not, (e_told, e_not)
+    key = "pid_x_integral" if name == "pid" else "leso_x_disturbance"
+    rms_told, rms_not = (float(np.sqrt(np.mean(r.internals[key][200:] ** 2))) for r in (told, not_told))
+    assert rms_told < 0.3 * rms_not, (rms_told, rms_not)

@@ -255,9 +255,11 @@ def test_30_ms_latency_each_way_is_measured_and_predicted_over(tmp_path):
 # against 1.82 rad/s): x 0.127 / 0.259, y 0.069 / 0.176, z 0.018 / 0.046. Since then the test
 # flies the gains for EKF2's output (configs/controllers/ekf2/, as PX4 users fly; real PX4 SIH:
 # x / y / z e_mse 0.064-0.077 / 0.052-0.056 / 0.008-0.011): x 0.082 / 0.246, y 0.059 / 0.157,
-# z 0.016 / 0.046.
+# z 0.016 / 0.046. With the drag told to the controllers and the ekf2 gains tuned again (real
+# PX4 SIH 0.047-0.055 / 0.044-0.047 / 0.005-0.007): x 0.056 / 0.194, y 0.059 / 0.234, z
+# 0.014 / 0.040.
 SIH_CONTROLLER = "ekf2/ladrc-cism"
-SIH_MEASURED = {"x": (0.082, 0.246), "y": (0.059, 0.157), "z": (0.016, 0.046)}
+SIH_MEASURED = {"x": (0.056, 0.194), "y": (0.059, 0.234), "z": (0.014, 0.040)}
 SIH_BOUNDS = {a: (1.25 * mse + 0.005, 1.5 * emax + 0.05) for a, (mse, emax) in SIH_MEASURED.items()}
 
 

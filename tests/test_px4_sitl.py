@@ -24,7 +24,10 @@ position loop), two attitude flights: x 0.130-0.147 / 0.194-0.244, y 0.073-0.083
 0.192-0.245, z 0.012-0.014 / 0.030-0.041. Since 2026-12-21 (later) the test flies the gains
 for PX4's EKF2 output, configs/controllers/ekf2/ladrc-cism.yaml (tuned on px4-sih-lissajous's
 draws): three attitude flights x 0.064-0.077 / 0.166-0.212, y 0.052-0.056 / 0.153-0.167, z
-0.008-0.011 / 0.023-0.036; one rates flight 0.068 / 0.185, 0.060 / 0.173, 0.012 / 0.032. The
+0.008-0.011 / 0.023-0.036; one rates flight 0.068 / 0.185, 0.060 / 0.173, 0.012 / 0.032.
+With the drag told to the controllers and the ekf2 gains tuned again (2026-12-21, night):
+three attitude flights x 0.047-0.055 / 0.174-0.227, y 0.044-0.047 / 0.107-0.132, z
+0.005-0.007 / 0.014-0.025; one rates flight 0.057 / 0.243, 0.047 / 0.113, 0.005 / 0.019. The
 test allows 1.5 x the worst plus 0.02 m (e_mse) and 0.1 m (e_max). The ULog's score of the attitude flight (PX4's
 vehicle_local_position at 125 Hz against the mission, offboard.logs) is the CSV's within
 5% per position axis (measured: the same to 0.5%).
@@ -63,7 +66,7 @@ READY_TIMEOUT_S = 90      # PX4's boot, its heartbeat and EKF2's 3D fix, wall ti
 FLIGHT_TIMEOUT_S = 240    # the mission is about 50 s of PX4's clock
 STOP_TIMEOUT_S = 15
 CONTROLLER = "ekf2/ladrc-cism"  # the gains for a position from EKF2 (LOCAL_POSITION_NED), as a PX4 user flies
-MEASURED = {"x": (0.077, 0.212), "y": (0.060, 0.173), "z": (0.012, 0.036)}  # the worst of the ekf2 flights above
+MEASURED = {"x": (0.057, 0.243), "y": (0.047, 0.132), "z": (0.007, 0.025)}  # the worst of the ekf2 flights above
 BOUNDS = {a: (1.5 * mse + 0.02, 1.5 * emax + 0.1) for a, (mse, emax) in MEASURED.items()}
 ULOG_MATCH = 0.05
 # worst of 4 flights: PX4's own cascade on SIH varies from flight to flight (its z e_mse

@@ -7,38 +7,39 @@ description: >
   own, drawn), as its origin says. For `fly` on a real PX4: --controller ekf2/NAME. The
   shipped configs/controllers/NAME.yaml are tuned for the paper's raw, late GPS.
 origin: 'offboard tune --robust: cma (seed 1), population 16 x 30 iterations, cvar 0.25 of the tracking
-  cost over 16 draws of px4-sih-lissajous (draw seed 1; arm_length_m, gps_delay_s, gust_max_m_s, inertia_scale,
-  link_latency_s, mass_scale, motor_time_constant_s, start_yaw_error_rad, gps_rate_hz, attitude loop (autopilot/controller);
-  3 trajectories), 10 s flights, tuning seeds [101], 0.05 per degree of attitude phase margin short of
-  30, from configs/controllers/nominal/ladrc.yaml; risk 4.449 -> 2.533; of the best at iterations [0,
-  8, 22, 30] (tuning draws'' risk 4.449, 3.059, 2.727, 2.533), judged on 16 validation draws (4.116, 3.018,
-  2.634, 2.58), iteration 30''s: mean risk 2.557; attitude phase margin 29.8 deg over the ranges'' plants'
+  cost over 16 draws of px4-sih-lissajous (draw seed 1; arm_length_m, drag_scale, gps_delay_s, gust_max_m_s,
+  inertia_scale, link_latency_s, mass_scale, motor_time_constant_s, start_yaw_error_rad, gps_rate_hz,
+  attitude loop (autopilot/controller); 3 trajectories), 10 s flights, tuning seeds [101], 0.05 per degree
+  of attitude phase margin short of 30, from configs/controllers/nominal/ladrc.yaml; risk 4.37 -> 2.574;
+  of the best at iterations [0, 8, 15, 22, 30] (tuning draws'' risk 4.37, 3.033, 2.789, 2.653, 2.574),
+  judged on 16 validation draws (4.101, 3.152, 2.977, 2.908, 2.769), iteration 30''s: mean risk 2.672;
+  attitude phase margin 30.9 deg over the ranges'' plants'
 reference_feedforward: true
 position:
   x:
-    omega_o_rad_s: 4.9635
-    omega_c_rad_s: 1.675
+    omega_o_rad_s: 9.6191
+    omega_c_rad_s: 1.4183
     b0: 1.0
   y:
-    omega_o_rad_s: 4.9635
-    omega_c_rad_s: 1.675
+    omega_o_rad_s: 9.6191
+    omega_c_rad_s: 1.4183
     b0: 1.0
   z:
-    omega_o_rad_s: 5.3494
-    omega_c_rad_s: 5.2231
+    omega_o_rad_s: 4.5587
+    omega_c_rad_s: 3.7943
     b0: 1.0
 attitude:
   roll:
-    omega_o_rad_s: 2.0909
-    omega_c_rad_s: 44.018
+    omega_o_rad_s: 2.0111
+    omega_c_rad_s: 45.695
     b0: 1.0
   pitch:
-    omega_o_rad_s: 2.0909
-    omega_c_rad_s: 44.018
+    omega_o_rad_s: 2.0111
+    omega_c_rad_s: 45.695
     b0: 1.0
   yaw:
-    omega_o_rad_s: 1.2966
-    omega_c_rad_s: 32.365
+    omega_o_rad_s: 3.4981
+    omega_c_rad_s: 0.64023
     b0: 1.0
 limits:
   tilt_max_rad: 0.6

@@ -7,46 +7,46 @@ description: >
   own, drawn), as its origin says. For `fly` on a real PX4: --controller ekf2/NAME. The
   shipped configs/controllers/NAME.yaml are tuned for the paper's raw, late GPS.
 origin: 'offboard tune --robust: cma (seed 1), population 16 x 30 iterations, cvar 0.25 of the tracking
-  cost over 16 draws of px4-sih-lissajous (draw seed 1; arm_length_m, gps_delay_s, gust_max_m_s, inertia_scale,
-  link_latency_s, mass_scale, motor_time_constant_s, start_yaw_error_rad, gps_rate_hz, attitude loop (autopilot/controller);
-  3 trajectories), 10 s flights, tuning seeds [101], 0.05 per degree of attitude phase margin short of
-  30, from configs/controllers/nominal/pid.yaml; risk 69.58 -> 2.237; of the best at iterations [0, 8,
-  15, 22, 30] (tuning draws'' risk 69.58, 2.348, 2.335, 2.269, 2.237), judged on 16 validation draws (53.32,
-  2.437, 2.225, 2.204, 2.208), iteration 30''s: mean risk 2.222; attitude phase margin 34.2 deg over the
-  ranges'' plants'
+  cost over 16 draws of px4-sih-lissajous (draw seed 1; arm_length_m, drag_scale, gps_delay_s, gust_max_m_s,
+  inertia_scale, link_latency_s, mass_scale, motor_time_constant_s, start_yaw_error_rad, gps_rate_hz,
+  attitude loop (autopilot/controller); 3 trajectories), 10 s flights, tuning seeds [101], 0.05 per degree
+  of attitude phase margin short of 30, from configs/controllers/nominal/pid.yaml; risk 69.44 -> 2.226;
+  of the best at iterations [0, 8, 15, 22, 30] (tuning draws'' risk 69.44, 2.726, 2.35, 2.326, 2.226),
+  judged on 16 validation draws (38.39, 3.044, 2.489, 2.674, 2.396), iteration 30''s: mean risk 2.311;
+  attitude phase margin 54.7 deg over the ranges'' plants'
 reference_feedforward: true
 position:
   x:
-    kp_pos: 0.87186
-    kp_vel: 4.0528
-    ki_vel: 0.55068
-    kd_vel: 0.052605
+    kp_pos: 0.47759
+    kp_vel: 6.5226
+    ki_vel: 4.679
+    kd_vel: 0.056982
   y:
-    kp_pos: 0.87186
-    kp_vel: 4.0528
-    ki_vel: 0.55068
-    kd_vel: 0.052605
+    kp_pos: 0.47759
+    kp_vel: 6.5226
+    ki_vel: 4.679
+    kd_vel: 0.056982
   z:
-    kp_pos: 0.75642
-    kp_vel: 5.2684
-    ki_vel: 13.628
-    kd_vel: 0.0053729
+    kp_pos: 5.8191
+    kp_vel: 5.8354
+    ki_vel: 2.2183
+    kd_vel: 0.18683
 attitude:
   roll:
-    kp_att: 6.9307
-    kp_rate: 52.804
-    ki_rate: 3.0122
-    kd_rate: 1.2636
+    kp_att: 8.626
+    kp_rate: 34.863
+    ki_rate: 0.68142
+    kd_rate: 2.2575
   pitch:
-    kp_att: 6.9307
-    kp_rate: 52.804
-    ki_rate: 3.0122
-    kd_rate: 1.2636
+    kp_att: 8.626
+    kp_rate: 34.863
+    ki_rate: 0.68142
+    kd_rate: 2.2575
   yaw:
-    kp_att: 1.5786
-    kp_rate: 3.6532
-    ki_rate: 0.37775
-    kd_rate: 0.0028022
+    kp_att: 0.72117
+    kp_rate: 2.2876
+    ki_rate: 0.0035088
+    kd_rate: 0.00036457
 limits:
   tilt_max_rad: 0.6
   speed_max_m_s: 5.0
