@@ -595,9 +595,13 @@ class EstimatorConfig:
     default) and its Doppler velocity is white noise about the truth (velocity_aided, the
     default); PX4's EKF2 output is already predicted to now (0 on a real PX4), and its
     velocity may carry a slow error of its own, which a velocity-aided LESO would track
-    (false, the default with the emulator's EKF-like estimate)."""
+    (false, the default with the emulator's EKF-like estimate). drag_known: the controllers
+    cancel the drag the vehicle file states (ModelKnowledge.drag_per_mass), as where it is
+    known, PX4's SIH; false (the default) leaves it to their observers and integrators, as
+    for the X450, whose drag is an estimate (configs/vehicles/x450.yaml)."""
     position_delay_s: float
     velocity_aided: bool
+    drag_known: bool = False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -702,7 +706,8 @@ def load_scenario(name_or_path):
     e = r.sub("estimator", {})
     known_delay_s = 0.0 if position_estimate.type == "ekf" else gps.delay_s  # an EKF's output is predicted to now
     estimator = EstimatorConfig(position_delay_s=e.number("position_delay_s", default=known_delay_s, lo=0.0, hi=2.0),
-                                velocity_aided=e.flag("velocity_aided", default=position_estimate.type == "gps"))
+                                velocity_aided=e.flag("velocity_aided", default=position_estimate.type == "gps"),
+                                drag_known=e.flag("drag_known", default=False))
     e.done()
     attitude_loop = r.text("attitude_loop", default="controller", choices=ATTITUDE_LOOPS)
     r.done()

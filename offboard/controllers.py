@@ -24,16 +24,17 @@ _ZERO3 = (0.0, 0.0, 0.0)
 
 
 class ModelKnowledge:
-    """What the controller assumes about the vehicle (the model, not the plant)."""
+    """What the controller assumes about the vehicle (the model, not the plant). drag_known:
+    whether it takes the vehicle file's drag as known (else drag_per_mass is zero)."""
 
-    def __init__(self, vehicle):
+    def __init__(self, vehicle, drag_known=False):
         self.mass_kg = vehicle.mass_kg
         self.inertia_kg_m2 = tuple(vehicle.inertia_kg_m2)
         self.thrust_max_n = vehicle.thrust_max_n
         # keep a thrust floor so the vehicle never commands a free fall with no attitude authority
         self.thrust_min_n = max(vehicle.thrust_min_n, 0.1 * vehicle.hover_thrust_n)
         # the drag the vehicle file states, per world axis: (linear c_v / m [1/s], quadratic k / m [1/m])
-        self.drag_per_mass = tuple((c / vehicle.mass_kg, k / vehicle.mass_kg)
+        self.drag_per_mass = tuple((c / vehicle.mass_kg, k / vehicle.mass_kg) if drag_known else (0.0, 0.0)
                                    for c, k in zip(vehicle.linear_drag_n_per_m_s, vehicle.drag_coeff))
 
 
@@ -382,19 +383,20 @@ class CascadeController:
     (attitude_aided). The hover thrust is refined in flight (adapt_thrust): the thrust per
     unit of the model's, scaled so that the vertical disturbance estimate goes to zero, so
     that a plant heavier or lighter than the model, or a thrust curve off its model, ends up
-    with the right thrust gain. The position laws are told of the drag that the vehicle file
-    states (ModelKnowledge.drag_per_mass) and cancel it; the rest is their disturbance.
+    with the right thrust gain. drag_known: the position laws are told of the drag that the
+    vehicle file states (ModelKnowledge.drag_per_mass) and cancel it; the rest is their
+    disturbance.
     """
 
     def __init__(self, cfg, vehicle, position_dt_s, attitude_dt_s, measurement_delay_s=0.0, attitude_aided=True,
-                 velocity_aided=False, attitude_loop="controller"):
+                 velocity_aided=False, attitude_loop="controller", drag_known=False):
         """attitude_loop: who flies the position loop's attitude target: "controller", the
         controller's own attitude law (as `fly --setpoint torque` does), or "autopilot", its
         autopilot's attitude P and rate PID at the vehicle's parameters
         (VehicleConfig.autopilot_attitude_gains, as `fly --setpoint attitude` has PX4 do)."""
         self.name = cfg.name
         self.cfg = cfg
-        self.model = ModelKnowledge(vehicle)
+        self.model = ModelKnowledge(vehicle, drag_known)
         lim = cfg.limits
         self.tilt_max_rad = lim.tilt_max_rad
         self.tan_tilt_max = ops.tan(lim.tilt_max_rad)
@@ -541,6 +543,6 @@ class CascadeController:
 
 
 def make_controller(cfg, vehicle, position_dt_s, attitude_dt_s, measurement_delay_s=0.0, attitude_aided=True,
-                    velocity_aided=False, attitude_loop="controller"):
+                    velocity_aided=False, attitude_loop="controller", drag_known=False):
     return CascadeController(cfg, vehicle, position_dt_s, attitude_dt_s, measurement_delay_s, attitude_aided,
-                             velocity_aided, attitude_loop)
+                             velocity_aided, attitude_loop, drag_known)

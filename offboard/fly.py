@@ -195,7 +195,7 @@ class Flight:
         self.position_setpoint = args.setpoint == "position"  # the autopilot's cascade flies the reference
         self.ctrl = AutopilotCascade() if self.position_setpoint else make_controller(
             controller_cfg, v, 1.0 / POSITION_RATE_HZ, 1.0 / ATTITUDE_RATE_HZ, scenario.estimator.position_delay_s,
-            velocity_aided=scenario.estimator.velocity_aided)
+            velocity_aided=scenario.estimator.velocity_aided, drag_known=scenario.estimator.drag_known)
         self.hover_thrust = None
         self.rate_per_torque = None  # `rates`: rate setpoint offset per N m [rad/s per N m], set in prepare
         self.last_pos_ms = None

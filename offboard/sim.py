@@ -81,7 +81,7 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
     position_period = plant.position_period_steps  # the GPS's, or the estimate's
     ctrl = make_controller(controller_cfg, scenario.vehicle, position_period * PLANT_DT_S,
                            imu.period_steps * PLANT_DT_S, scenario.estimator.position_delay_s,
-                           velocity_aided=scenario.estimator.velocity_aided,
+                           velocity_aided=scenario.estimator.velocity_aided, drag_known=scenario.estimator.drag_known,
                            # the attitude steps are the controller's own attitude law's (its tuning, Fig. 5)
                            attitude_loop="controller" if attitude_step_rad is not None else scenario.attitude_loop)
     att0 = physics.euler_from_state(x)

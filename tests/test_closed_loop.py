@@ -208,9 +208,24 @@ def test_every_controller_cancels_the_drag_its_model_states(name):
     cfg = load_controller(f"ekf2/{name}")
     sih = load_scenario("px4-sih-lissajous")
     assert sih.vehicle.linear_drag_n_per_m_s == sih.plant.linear_drag_n_per_m_s == (1.0, 1.0, 1.0)
+    assert sih.estimator.drag_known  # the scenario says the drag is known
     told, not_told = (simulate(_sih_without_noise(drag), cfg) for drag in ((1.0, 1.0, 1.0), (0.0, 0.0, 0.0)))
     e_told, e_not = (axis_metrics(r.columns, truth=True)["x"]["e_mse"] for r in (told, not_told))
     assert e_told < 0.8 * e_not, (e_told, e_not)
     key = "pid_x_integral" if name == "pid" else "leso_x_disturbance"
     rms_told, rms_not = (float(np.sqrt(np.mean(r.internals[key][200:] ** 2))) for r in (told, not_told))
     assert rms_told < 0.3 * rms_not, (rms_told, rms_not)
+
+
+def test_the_drag_is_left_to_the_observers_unless_the_scenario_says_it_is_known():
+    """estimator.drag_known, false by default: the X450's drag is an estimate (its vehicle
+    file), and cancelling it in the law flew its manoeuvres past the tilt limit worse
+    (figure8-fast true x / y e_mse 0.689 / 0.823 against 0.646 / 0.753 m, seed 1)."""
+    from offboard.controllers import make_controller
+    scenario = load_scenario("paper-lissajous")
+    assert not scenario.estimator.drag_known
+    x450 = scenario.vehicle
+    assert make_controller(load_controller("ladrc-cism"), x450, 0.02, 0.004).model.drag_per_mass == ((0.0, 0.0),) * 3
+    told = make_controller(load_controller("ladrc-cism"), x450, 0.02, 0.004, drag_known=True).model.drag_per_mass
+    assert [quadratic for _, quadratic in told] == pytest.approx([k / x450.mass_kg for k in x450.drag_coeff])
+    assert [linear for linear, _ in told] == [0.0, 0.0, 0.0]

@@ -36,7 +36,7 @@ def median_time(fn, repeats):
 def controller_step_us(scenario, cfg, n, steps=2000):
     like = np.zeros(n) if n else 0.0
     ctrl = make_controller(cfg, scenario.vehicle, 0.02, 0.004, scenario.estimator.position_delay_s,
-                           velocity_aided=scenario.estimator.velocity_aided)
+                           velocity_aided=scenario.estimator.velocity_aided, drag_known=scenario.estimator.drag_known)
     pos = (like + 0.0, like + 0.0, like + 9.5)
     ctrl.reset(pos, (like, like, like), (like, like, like))
     ref = Reference((0.1, 0.0, 9.5), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0)

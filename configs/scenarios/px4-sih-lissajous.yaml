@@ -44,7 +44,9 @@ plant_overrides: {}
 # EKF2's velocity on SIH is off the truth by 0.14-0.25 m/s rms, slowly: a LESO correcting with
 # it tracked it (real PX4 SIH, ladrc-cism in attitude, 2026-12-15: x / y e_mse 0.22-0.23 /
 # 0.21-0.37 m velocity-aided, 0.080 / 0.051 m on the position alone)
-estimator: {position_delay_s: 0.0, velocity_aided: false}
+# SIH's drag is its SIH_KDV, known exactly: the controllers cancel it (a disturbance that moves
+# with the velocity, which their observers otherwise lag: x e_mse 0.083 -> 0.057 m in `sim`)
+estimator: {position_delay_s: 0.0, velocity_aided: false, drag_known: true}
 # `sim` flies the position loop's attitude target with PX4's attitude and rate loops at this
 # vehicle's parameters (PX4's defaults), as `fly --setpoint attitude` has real PX4 do
 attitude_loop: autopilot
