@@ -2,7 +2,8 @@
 """Robust tuning of the three controllers over several tuning seeds, and their comparison.
 
     python tools/robust_compare.py tune    [--seeds 1-5] [--population 16] [--iterations 40] [--out runs/robust] [--workers N]
-    python tools/robust_compare.py compare [--seeds 1-5] [--out runs/robust]
+                                           [--controllers NAME ...]
+    python tools/robust_compare.py compare [--seeds 1-5] [--out runs/robust] [--controllers NAME ...]
 
 tune: `offboard tune --robust` (offboard.tuning.tune_robust, CMA-ES) for every controller
 and tuning seed, the same population, iterations, draws and start for all three: the
@@ -43,7 +44,7 @@ def tune(args):
     out.mkdir(parents=True, exist_ok=True)
     with open_pool(args.workers) as pool:  # the same results on any number of workers
         for seed in seed_range(args.seeds):
-            for name in CONTROLLER_NAMES:
+            for name in args.controllers:
                 path = out / f"{name}-seed{seed}.yaml"
                 if path.exists():
                     continue
@@ -84,7 +85,7 @@ def compare(args):
           f"{list(FLIGHT_SEEDS)}; nominal: paper-lissajous seeds {NOMINAL_SEEDS[0]}-{NOMINAL_SEEDS[-1]}")
     print("| controller | gains | CVaR 25% cost | worst cost | worst 3D true e_mse [m] | nominal 3D true e_mse [m] |")
     print("|---|---|---|---|---|---|")
-    for name in CONTROLLER_NAMES:
+    for name in args.controllers:
         nominal = evaluate(load_controller(str(ROOT / "configs" / "controllers" / "nominal" / f"{name}.yaml")),
                            held_out, rc)
         print(f"| {name} | nominal-tuned | {nominal[0]:.3f} | {nominal[1]:.3f} | {nominal[2]:.3f} | {nominal[3]:.4f} |")
@@ -107,6 +108,8 @@ def main():
     c = sub.add_parser("compare")
     c.add_argument("--seeds", default="1-5")
     c.add_argument("--out", default="runs/robust")
+    for p in (t, c):
+        p.add_argument("--controllers", nargs="+", default=list(CONTROLLER_NAMES), choices=CONTROLLER_NAMES)
     args = ap.parse_args()
     {"tune": tune, "compare": compare}[args.command](args)
 
