@@ -38,6 +38,20 @@ class ModelKnowledge:
                                    for c, k in zip(vehicle.linear_drag_n_per_m_s, vehicle.drag_coeff))
 
 
+def _stated_drag(drag_per_mass):
+    """drag_per_mass (ModelKnowledge's), or None where it states no drag: nothing to cancel."""
+    return drag_per_mass if drag_per_mass is not None and any(map(any, drag_per_mass)) else None
+
+
+def _drag_at(velocities, drag_per_mass):
+    """The model's drag [m/s^2] per axis at these velocities (laws.drag_acceleration); zeros
+    and no arithmetic where none is stated (None: the common case, kept off the loop)."""
+    if drag_per_mass is None:
+        return _ZERO3
+    drag = laws.drag_acceleration
+    return tuple(drag(v, *c) for v, c in zip(velocities, drag_per_mass))
+
+
 class Reference:
     """Position-loop reference: position, velocity, acceleration (ENU) and yaw."""
     __slots__ = ("pos", "vel", "acc", "yaw")
@@ -78,9 +92,9 @@ class LadrcPosition:
     """
     m = ops  # the math functions; CascadeController.reset picks them for its values
 
-    def __init__(self, gains, feedforward, velocity_aided=False, drag_per_mass=((0.0, 0.0),) * 3):
+    def __init__(self, gains, feedforward, velocity_aided=False, drag_per_mass=None):
         self.gains = [gains[a] for a in POSITION_AXES]
-        self.drag_per_mass = drag_per_mass
+        self.drag_per_mass = _stated_drag(drag_per_mass)
         self.omega_o = [g["omega_o_rad_s"] for g in self.gains]
         self.omega_c = [g["omega_c_rad_s"] for g in self.gains]
         self.b0 = [g["b0"] for g in self.gains]
@@ -107,14 +121,15 @@ class LadrcPosition:
         z, b0, wc, r = self.z, self.b0, self.omega_c, ref.pos
         rd, rdd = (ref.vel, ref.acc) if self.feedforward else (_ZERO3, _ZERO3)
         gains = self._gains_for(dt_meas_s)
-        advance, command, drag, c = laws.leso_advance, laws.ladrc_command, laws.drag_acceleration, self.drag_per_mass
+        advance, command, c = laws.leso_advance, laws.ladrc_command, self.drag_per_mass
         dv, dp = delayed
         zn = self.z_now
         # eq. (13): predict to this measurement's time and correct there (three channels written
-        # out: this runs on every position sample)
-        z0, z1, z2 = (advance(z[0], dt_meas_s, dv[0], dp[0], b0[0], drag(z[0][1], *c[0])),
-                      advance(z[1], dt_meas_s, dv[1], dp[1], b0[1], drag(z[1][1], *c[1])),
-                      advance(z[2], dt_meas_s, dv[2], dp[2], b0[2], drag(z[2][1], *c[2])))
+        # out: this runs on every position sample); f: the stated drag at the velocity estimate
+        f = _drag_at((z[0][1], z[1][1], z[2][1]), c)
+        z0, z1, z2 = (advance(z[0], dt_meas_s, dv[0], dp[0], b0[0], f[0]),
+                      advance(z[1], dt_meas_s, dv[1], dp[1], b0[1], f[1]),
+                      advance(z[2], dt_meas_s, dv[2], dp[2], b0[2], f[2]))
         if self.velocity_aided:
             correct = laws.leso_correct_velocity_aided
             z[0], z[1], z[2] = (correct(z0, pos[0], vel[0], gains[0]), correct(z1, pos[1], vel[1], gains[1]),
@@ -124,14 +139,16 @@ class LadrcPosition:
             z[0], z[1], z[2] = correct(z0, pos[0], gains[0]), correct(z1, pos[1], gains[1]), correct(z2, pos[2], gains[2])
         if horizon_s:  # then on to when the command acts
             (nv, np_) = now
-            zn[0] = advance(z[0], horizon_s, nv[0], np_[0], b0[0], drag(z[0][1], *c[0]))
-            zn[1] = advance(z[1], horizon_s, nv[1], np_[1], b0[1], drag(z[1][1], *c[1]))
-            zn[2] = advance(z[2], horizon_s, nv[2], np_[2], b0[2], drag(z[2][1], *c[2]))
+            f = _drag_at((z[0][1], z[1][1], z[2][1]), c)
+            zn[0] = advance(z[0], horizon_s, nv[0], np_[0], b0[0], f[0])
+            zn[1] = advance(z[1], horizon_s, nv[1], np_[1], b0[1], f[1])
+            zn[2] = advance(z[2], horizon_s, nv[2], np_[2], b0[2], f[2])
         else:
             zn[0], zn[1], zn[2] = z
-        return (command(zn[0], r[0], rd[0], rdd[0], wc[0], b0[0], drag(zn[0][1], *c[0])),
-                command(zn[1], r[1], rd[1], rdd[1], wc[1], b0[1], drag(zn[1][1], *c[1])),
-                command(zn[2], r[2], rd[2], rdd[2], wc[2], b0[2], drag(zn[2][1], *c[2])))
+        f = _drag_at((zn[0][1], zn[1][1], zn[2][1]), c)
+        return (command(zn[0], r[0], rd[0], rdd[0], wc[0], b0[0], f[0]),
+                command(zn[1], r[1], rd[1], rdd[1], wc[1], b0[1], f[1]),
+                command(zn[2], r[2], rd[2], rdd[2], wc[2], b0[2], f[2]))
 
     def applied(self, acc_applied):
         pass  # the history keeps what was applied
@@ -161,9 +178,9 @@ class PidPosition:
     """
     m = ops
 
-    def __init__(self, gains, feedforward, speed_max_m_s, d_cutoff_hz=5.0, drag_per_mass=((0.0, 0.0),) * 3):
+    def __init__(self, gains, feedforward, speed_max_m_s, d_cutoff_hz=5.0, drag_per_mass=None):
         self.gains = [gains[a] for a in POSITION_AXES]
-        self.drag_per_mass = drag_per_mass
+        self.drag_per_mass = _stated_drag(drag_per_mass)
         self.feedforward = feedforward
         self.speed_max = speed_max_m_s
         self.d_cutoff_hz = d_cutoff_hz
@@ -181,11 +198,11 @@ class PidPosition:
         if dt_meas_s != self._alpha_dt:
             self.d_alpha = 1.0 - self.m.exp(-2.0 * 3.141592653589793 * self.d_cutoff_hz * dt_meas_s)
             self._alpha_dt = dt_meas_s
-        drag, c = laws.drag_acceleration, self.drag_per_mass
         if horizon_s:  # the LESO's own prediction, the integrators' estimate as its disturbance
             (dv, dp), d, advance = now, self.disturbance(), laws.leso_advance
-            pos, vel = zip(*(advance((pos[i], vel[i], d[i]), horizon_s, dv[i], dp[i], 1.0, drag(vel[i], *c[i]))[:2]
-                             for i in range(3)))
+            f = _drag_at(vel, self.drag_per_mass)
+            pos, vel = zip(*(advance((pos[i], vel[i], d[i]), horizon_s, dv[i], dp[i], 1.0, f[i])[:2] for i in range(3)))
+        f = _drag_at(vel, self.drag_per_mass)
         acc = []
         for i in range(3):
             g = self.gains[i]
@@ -196,7 +213,7 @@ class PidPosition:
             out, self.integral[i] = laws.pid_command(
                 self.integral[i], vel_sp - vel[i], -self.accel_est[i], g["kp_vel"], g["ki_vel"], g["kd_vel"],
                 dt_meas_s, self.excess[i], 2.0 / g["kp_vel"])
-            acc.append(out + ff_acc - drag(vel[i], *c[i]))
+            acc.append(out + ff_acc - f[i])
         self._commanded = acc
         return acc
 
@@ -546,3 +563,10 @@ def make_controller(cfg, vehicle, position_dt_s, attitude_dt_s, measurement_dela
                     velocity_aided=False, attitude_loop="controller", drag_known=False):
     return CascadeController(cfg, vehicle, position_dt_s, attitude_dt_s, measurement_delay_s, attitude_aided,
                              velocity_aided, attitude_loop, drag_known)
+
+
+def controller_for(cfg, scenario, position_dt_s, attitude_dt_s, attitude_loop="controller"):
+    """make_controller for a scenario's vehicle, told what its estimator section says."""
+    e = scenario.estimator
+    return make_controller(cfg, scenario.vehicle, position_dt_s, attitude_dt_s, e.position_delay_s,
+                           velocity_aided=e.velocity_aided, attitude_loop=attitude_loop, drag_known=e.drag_known)

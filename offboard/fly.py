@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 
 from offboard import frames, metrics, px4
-from offboard.controllers import AttitudeTarget, make_controller
+from offboard.controllers import AttitudeTarget, controller_for
 from offboard.link import Link, LinkError, mav
 from offboard.logfile import CsvLogWriter
 from offboard.mission import (ATTITUDE_RATE_HZ, AUTOPILOT_CONTROLLER, POSITION_RATE_HZ, POSITION_RATE_SETPOINTS,
@@ -193,9 +193,8 @@ class Flight:
         self.weight_n = v.hover_thrust_n
         self.torque_max = v.torque_max_nm  # the torque of one normalized unit (PX4's torque setpoints)
         self.position_setpoint = args.setpoint == "position"  # the autopilot's cascade flies the reference
-        self.ctrl = AutopilotCascade() if self.position_setpoint else make_controller(
-            controller_cfg, v, 1.0 / POSITION_RATE_HZ, 1.0 / ATTITUDE_RATE_HZ, scenario.estimator.position_delay_s,
-            velocity_aided=scenario.estimator.velocity_aided, drag_known=scenario.estimator.drag_known)
+        self.ctrl = AutopilotCascade() if self.position_setpoint else controller_for(
+            controller_cfg, scenario, 1.0 / POSITION_RATE_HZ, 1.0 / ATTITUDE_RATE_HZ)
         self.hover_thrust = None
         self.rate_per_torque = None  # `rates`: rate setpoint offset per N m [rad/s per N m], set in prepare
         self.last_pos_ms = None

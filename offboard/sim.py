@@ -10,7 +10,7 @@ import collections
 import numpy as np
 
 from offboard.config import PLANT_RATE_HZ
-from offboard.controllers import AttitudeTarget, Reference, make_controller
+from offboard.controllers import AttitudeTarget, Reference, controller_for
 from offboard.trajectory import Trajectory
 from sitl_plant import physics
 from sitl_plant.environment import Plant
@@ -79,11 +79,9 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
     imu = plant.imu
 
     position_period = plant.position_period_steps  # the GPS's, or the estimate's
-    ctrl = make_controller(controller_cfg, scenario.vehicle, position_period * PLANT_DT_S,
-                           imu.period_steps * PLANT_DT_S, scenario.estimator.position_delay_s,
-                           velocity_aided=scenario.estimator.velocity_aided, drag_known=scenario.estimator.drag_known,
-                           # the attitude steps are the controller's own attitude law's (its tuning, Fig. 5)
-                           attitude_loop="controller" if attitude_step_rad is not None else scenario.attitude_loop)
+    ctrl = controller_for(controller_cfg, scenario, position_period * PLANT_DT_S, imu.period_steps * PLANT_DT_S,
+                          # the attitude steps are the controller's own attitude law's (its tuning, Fig. 5)
+                          attitude_loop="controller" if attitude_step_rad is not None else scenario.attitude_loop)
     att0 = physics.euler_from_state(x)
     ctrl.reset((x[physics.PX], x[physics.PY], x[physics.PZ]), (like, like, like), att0)
     # a link: the sample reaches the companion, and its command the autopilot, each

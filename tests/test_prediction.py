@@ -146,7 +146,7 @@ def test_sim_flies_a_link_latency_as_fly_does_and_predicts_over_its_round_trip(m
             super().__setattr__(name, 0.0 if name == "actuation_delay_s" else value)
 
     none, predicted = true_x(scenario), true_x(late)
-    monkeypatch.setattr("offboard.sim.make_controller", Unpredicted)
+    monkeypatch.setattr("offboard.controllers.make_controller", Unpredicted)  # what controller_for builds
     blind = true_x(late)
     assert none < predicted < 1.8 * none, (none, predicted)
     assert blind > 1.1 * predicted, (blind, predicted)

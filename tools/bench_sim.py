@@ -20,7 +20,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from offboard.config import load_controller, load_scenario  # noqa: E402
-from offboard.controllers import Reference, make_controller  # noqa: E402
+from offboard.controllers import Reference, controller_for  # noqa: E402
 from offboard.sim import simulate  # noqa: E402
 
 
@@ -35,8 +35,7 @@ def median_time(fn, repeats):
 
 def controller_step_us(scenario, cfg, n, steps=2000):
     like = np.zeros(n) if n else 0.0
-    ctrl = make_controller(cfg, scenario.vehicle, 0.02, 0.004, scenario.estimator.position_delay_s,
-                           velocity_aided=scenario.estimator.velocity_aided, drag_known=scenario.estimator.drag_known)
+    ctrl = controller_for(cfg, scenario, 0.02, 0.004)
     pos = (like + 0.0, like + 0.0, like + 9.5)
     ctrl.reset(pos, (like, like, like), (like, like, like))
     ref = Reference((0.1, 0.0, 9.5), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0)
