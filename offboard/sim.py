@@ -76,6 +76,7 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
         x[i] = w_model
     # one vehicle on floats: numba's import would cost `sim` more than its step saves
     plant = Plant(scenario, plant_model, seeds, PLANT_DT_S, x, compiled=compiled and batch)
+    x = plant.x  # the state it steps in place
     imu = plant.imu
 
     position_period = plant.position_period_steps  # the GPS's, or the estimate's

@@ -18,6 +18,7 @@ control allocation (offboard.config.torque_max_nm).
 """
 import math
 
+from offboard import ops
 from offboard.config import ControllerConfig, Limits
 from offboard.controllers import AttitudeTarget, Reference, make_controller
 from sitl_plant import failsafe, multicopter, physics
@@ -297,15 +298,16 @@ class Autopilot:
             rate_sp = self.attitude_rate.rate_setpoint(att, (target.roll, target.pitch, target.yaw))
             torque_norm = self.attitude_rate.torque(rate_sp, rate, self.landed)
             thrust_n = target.thrust_n
-        torque = tuple(n * unit for n, unit in zip(torque_norm, self.torque_max))
-        self.motor_cmd = physics.mix(thrust_n, torque[0], torque[1], torque[2], m)
+        (nx, ny, nz), (unit_x, unit_y, unit_z) = torque_norm, self.torque_max
+        tx, ty, tz = nx * unit_x, ny * unit_y, nz * unit_z
+        self.motor_cmd = physics.mix(thrust_n, tx, ty, tz, m, ops.FLOAT)
         if not all(map(math.isfinite, self.motor_cmd)):
             self.motor_cmd = idle  # never let a NaN reach the motors
             self._controller_fresh = True  # and start the loops again from the state
             self.attitude_rate.reset()
             return self.motor_cmd
-        _, *allocated = physics.wrench_from_motor_speeds(*self.motor_cmd, m)
-        self.attitude_rate.allocated(tuple((d - a) / unit for d, a, unit in zip(torque, allocated, self.torque_max)))
+        _, ax, ay, az = physics.wrench_from_motor_speeds(*self.motor_cmd, m)
+        self.attitude_rate.allocated(((tx - ax) / unit_x, (ty - ay) / unit_y, (tz - az) / unit_z))
         return self.motor_cmd
 
     def cascade_params_changed(self, name):

@@ -238,7 +238,7 @@ class Plant:
         self.dt_s = dt_s
         self.vehicle = vehicle
         self.stepper = physics.RigidBodyStepper(vehicle, dt_s, n=self.n, compiled=compiled)
-        self.x = initial_state
+        self.x = initial_state if self.batch else self.stepper.state_buffer(initial_state)
         self.step_index = 0
         self.ground = ground
         altitude_m = float(np.max(initial_state[physics.PZ])) if self.batch else initial_state[physics.PZ]

@@ -81,20 +81,24 @@ def attitude_rate_setpoint(q, q_sp, gain, yaw_weight, yaw_rate_ff, rate_max):
         w, z = -w, -z
     w, z = min(max(w, -1.0), 1.0), min(max(z, -1.0), 1.0)
     q_dyaw = (math.cos(yaw_w * math.acos(w)), 0.0, 0.0, math.sin(yaw_w * math.asin(z)))
-    qe = frames.quat_multiply(frames.quat_conjugate(q), frames.quat_multiply(q_red, q_dyaw))
-    sign = 2.0 if qe[0] >= 0.0 else -2.0  # 2 sin(angle/2) along the axis, the shorter way
-    rate_sp = [sign * qe[i + 1] * gain[i] for i in range(3)]
-    if math.isfinite(yaw_rate_ff):
-        up_body = frames.quat_rotate(frames.quat_conjugate(q), (0.0, 0.0, 1.0))
-        rate_sp = [r + u * yaw_rate_ff for r, u in zip(rate_sp, up_body)]
-    return tuple(min(max(r, -lim), lim) for r, lim in zip(rate_sp, rate_max))
+    qe_w, qe_x, qe_y, qe_z = frames.quat_multiply(frames.quat_conjugate(q), frames.quat_multiply(q_red, q_dyaw))
+    sign = 2.0 if qe_w >= 0.0 else -2.0  # 2 sin(angle/2) along the axis, the shorter way
+    rx, ry, rz = sign * qe_x * gain[0], sign * qe_y * gain[1], sign * qe_z * gain[2]
+    if yaw_rate_ff != 0.0 and math.isfinite(yaw_rate_ff):  # (adding 0 changes nothing)
+        ux, uy, uz = frames.quat_rotate(frames.quat_conjugate(q), (0.0, 0.0, 1.0))
+        rx, ry, rz = rx + ux * yaw_rate_ff, ry + uy * yaw_rate_ff, rz + uz * yaw_rate_ff
+    lx, ly, lz = rate_max
+    return min(max(rx, -lx), lx), min(max(ry, -ly), ly), min(max(rz, -lz), lz)
 
 
 def rate_torque(rate_sp, rate, rate_dot, integral, g):
     """RateControl::update's output: normalized torque per axis, from the (filtered) body rate
     and its derivative, the integrator's state, and the gains g (K folded in)."""
-    return tuple(g.p[i] * (rate_sp[i] - rate[i]) + integral[i] - g.d[i] * rate_dot[i] + g.ff[i] * rate_sp[i]
-                 for i in range(3))
+    return tuple(map(_axis_torque, rate_sp, rate, rate_dot, integral, g.p, g.d, g.ff))
+
+
+def _axis_torque(rate_sp, rate, rate_dot, integral, p, d, ff):
+    return p * (rate_sp - rate) + integral - d * rate_dot + ff * rate_sp
 
 
 def rate_integral(integral, rate_error, saturated, g, dt_s):
@@ -161,11 +165,14 @@ class AttitudeRateControl:
         self.gyro_state = None
         self.rate = self.rate_dot = (0.0, 0.0, 0.0)
         self.yaw_torque = 0.0
+        self._target_att = self._target_q = None
 
     def rate_setpoint(self, att, target_att, yaw_rate_ff=0.0):
         """Body rate setpoint [rad/s] towards target_att (roll, pitch, yaw) from att (ZYX Euler)."""
         g = self.g
-        return attitude_rate_setpoint(frames.euler_to_quat(*att), frames.euler_to_quat(*target_att), g.att_p,
+        if target_att != self._target_att:  # the target changes at the position or setpoint rate, not the IMU's
+            self._target_att, self._target_q = target_att, frames.euler_to_quat(*target_att)
+        return attitude_rate_setpoint(frames.euler_to_quat(*att), self._target_q, g.att_p,
                                       g.yaw_weight, yaw_rate_ff, g.rate_max)
 
     def filter_gyro(self, gyro):
@@ -174,13 +181,14 @@ class AttitudeRateControl:
         if self.gyro_state is None:
             self.gyro_state = [lowpass2p_state_at(w, c) for w in gyro]
             self.rate = tuple(gyro)
-        filtered = []
-        for i, w in enumerate(gyro):
-            y, self.gyro_state[i] = lowpass2p_apply(w, self.gyro_state[i], c)
-            filtered.append(y)
-        a = self.rate_dot_alpha
-        self.rate_dot = tuple(d + a * ((y - prev) / self.dt_s - d) for d, y, prev in zip(self.rate_dot, filtered, self.rate))
-        self.rate = tuple(filtered)
+        state = self.gyro_state
+        (x, state[0]), (y, state[1]), (z, state[2]) = (lowpass2p_apply(gyro[0], state[0], c),
+                                                       lowpass2p_apply(gyro[1], state[1], c),
+                                                       lowpass2p_apply(gyro[2], state[2], c))
+        a, dt_s = self.rate_dot_alpha, self.dt_s
+        (dx, dy, dz), (px, py, pz) = self.rate_dot, self.rate
+        self.rate_dot = (dx + a * ((x - px) / dt_s - dx), dy + a * ((y - py) / dt_s - dy), dz + a * ((z - pz) / dt_s - dz))
+        self.rate = (x, y, z)
 
     def torque(self, rate_sp, gyro, landed):
         """Normalized torque (roll, pitch, yaw) towards rate_sp from the raw gyro [rad/s]."""
@@ -188,7 +196,8 @@ class AttitudeRateControl:
         g = self.g
         tx, ty, tz = rate_torque(rate_sp, self.rate, self.rate_dot, self.integral, g)
         if not landed:
-            error = tuple(s - r for s, r in zip(rate_sp, self.rate))
+            rate = self.rate
+            error = (rate_sp[0] - rate[0], rate_sp[1] - rate[1], rate_sp[2] - rate[2])
             self.integral = rate_integral(self.integral, error, self.saturated, g, self.dt_s)
         self.yaw_torque += self.yaw_torque_alpha * (tz - self.yaw_torque)
         return tx, ty, self.yaw_torque
@@ -196,4 +205,8 @@ class AttitudeRateControl:
     def allocated(self, unallocated):
         """What the mixer could not give (demanded less allocated, normalized): the integrator
         stops growing that way, as PX4's control_allocator_status tells its rate loop."""
-        self.saturated = tuple(1 if u > 1e-6 else -1 if u < -1e-6 else 0 for u in unallocated)
+        self.saturated = tuple(map(_saturation_sign, unallocated))
+
+
+def _saturation_sign(unallocated):
+    return 1 if unallocated > 1e-6 else -1 if unallocated < -1e-6 else 0

@@ -83,12 +83,13 @@ def wrench_from_motor_speeds(m1, m2, m3, m4, v):
     return thrust, tx, ty, tz
 
 
-def mix(thrust_n, tx, ty, tz, v):
+def mix(thrust_n, tx, ty, tz, v, m=ops):
     """Inverse of eq. (5) with desaturation that keeps roll/pitch authority, as PX4 does.
 
     Priority: roll/pitch (scaled down together only if their spread alone does not fit the
     motor range), then collective thrust (shifted to make room for roll/pitch), then yaw
-    (clipped to the headroom left). Returns the four motor speed commands [rad/s].
+    (clipped to the headroom left). Returns the four motor speed commands [rad/s]. m: the math
+    functions (offboard.ops, or the namespace a caller picked once, as the laws take it).
     """
     lo, hi = v.speed2_min, v.speed2_max
     base = thrust_n / (4.0 * v.thrust_coeff)
@@ -96,19 +97,19 @@ def mix(thrust_n, tx, ty, tz, v):
     ry = ty / (4.0 * v.lever)
     yaw = tz / (4.0 * v.moment_coeff)
     r1, r2, r3, r4 = rx + ry, -rx + ry, -rx - ry, rx - ry
-    r_max = ops.maximum(ops.maximum(r1, r2), ops.maximum(r3, r4))
-    r_min = ops.minimum(ops.minimum(r1, r2), ops.minimum(r3, r4))
+    r_max = m.maximum(m.maximum(r1, r2), m.maximum(r3, r4))
+    r_min = m.minimum(m.minimum(r1, r2), m.minimum(r3, r4))
     spread = r_max - r_min
-    scale = ops.minimum(1.0, (hi - lo) / ops.maximum(spread, 1e-12))
+    scale = m.minimum(1.0, (hi - lo) / m.maximum(spread, 1e-12))
     r1, r2, r3, r4 = r1 * scale, r2 * scale, r3 * scale, r4 * scale
-    base = ops.clip(base, lo - r_min * scale, hi - r_max * scale)
+    base = m.clip(base, lo - r_min * scale, hi - r_max * scale)
     u1, u2, u3, u4 = base + r1, base + r2, base + r3, base + r4
     # yaw acts +on motors 2 and 4, -on motors 1 and 3 (eq. 5, last row)
-    yaw_pos = ops.minimum(ops.minimum(hi - u2, hi - u4), ops.minimum(u1 - lo, u3 - lo))
-    yaw_neg = ops.minimum(ops.minimum(hi - u1, hi - u3), ops.minimum(u2 - lo, u4 - lo))
-    yaw = ops.clip(yaw, -ops.maximum(yaw_neg, 0.0), ops.maximum(yaw_pos, 0.0))
-    return (ops.sqrt(ops.clip(u1 - yaw, lo, hi)), ops.sqrt(ops.clip(u2 + yaw, lo, hi)),
-            ops.sqrt(ops.clip(u3 - yaw, lo, hi)), ops.sqrt(ops.clip(u4 + yaw, lo, hi)))
+    yaw_pos = m.minimum(m.minimum(hi - u2, hi - u4), m.minimum(u1 - lo, u3 - lo))
+    yaw_neg = m.minimum(m.minimum(hi - u1, hi - u3), m.minimum(u2 - lo, u4 - lo))
+    yaw = m.clip(yaw, -m.maximum(yaw_neg, 0.0), m.maximum(yaw_pos, 0.0))
+    return (m.sqrt(m.clip(u1 - yaw, lo, hi)), m.sqrt(m.clip(u2 + yaw, lo, hi)),
+            m.sqrt(m.clip(u3 - yaw, lo, hi)), m.sqrt(m.clip(u4 + yaw, lo, hi)))
 
 
 def _rigid_body_rates(vx, vy, vz, qw, qx, qy, qz, wx, wy, wz, u, c):
@@ -283,6 +284,12 @@ class RigidBodyStepper:
             self.u = np.zeros((INPUT_SIZE, n), order="F")
             self._batch_step = kernels[1] if kernels is not None else None
 
+    def state_buffer(self, x):
+        """One vehicle's state as this stepper steps it fastest: an array.array of the same
+        floats for the compiled step (read in place; indexing gives the same Python floats as
+        the list), else x itself."""
+        return array.array("d", x) if self._single_step is not None else x
+
     def step(self, x, motor_cmd, wind, accel_disturbance):
         """Advance x in place by one step.
 
@@ -294,9 +301,12 @@ class RigidBodyStepper:
         u[4], u[5], u[6] = wind
         u[7], u[8], u[9] = accel_disturbance
         if self._single_step is not None:
-            buf = array.array("d", x)  # the state stays a list of floats for everyone else
-            self._single_step(buf, u, self.c, self.dt_s)
-            x[:] = buf
+            if type(x) is array.array:  # a buffer numba reads in place (state_buffer)
+                self._single_step(x, u, self.c, self.dt_s)
+            else:
+                buf = array.array("d", x)
+                self._single_step(buf, u, self.c, self.dt_s)
+                x[:] = buf
         elif self._batch_step is not None:
             self._batch_step(x, u, self.c, self.dt_s)
         else:

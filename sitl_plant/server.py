@@ -159,11 +159,11 @@ class Emulator:
     def _update_specific_force(self):
         x = self.plant.x
         dt = self.plant.imu.period_steps * PLANT_DT_S
-        vel = (x[physics.VX], x[physics.VY], x[physics.VZ])
-        acc = tuple((v - v0) / dt for v, v0 in zip(vel, self.prev_vel))
+        vx, vy, vz = vel = (x[physics.VX], x[physics.VY], x[physics.VZ])
+        vx0, vy0, vz0 = self.prev_vel
         self.prev_vel = vel
         q = (x[physics.QW], x[physics.QX], x[physics.QY], x[physics.QZ])
-        f_world = (acc[0], acc[1], acc[2] + 9.80665)
+        f_world = ((vx - vx0) / dt, (vy - vy0) / dt, (vz - vz0) / dt + 9.80665)
         f_body = frames.quat_rotate(frames.quat_conjugate(q), f_world)
         self.specific_force_frd = frames.flu_to_frd(*f_body)
 
