@@ -396,9 +396,15 @@ class PositionEstimateConfig:
 
 @dataclasses.dataclass(frozen=True)
 class ImuConfig:
+    """The attitude and body rates the autopilot's estimator gives. tilt_error_std_rad: the
+    slow part of its roll and pitch error (estimate less truth; EKF2's, from its accelerometer),
+    a first-order Gauss-Markov process of correlation time tilt_error_time_s; its estimate of
+    the position integrates the accelerometer with that attitude too."""
     rate_hz: float
     attitude_noise_std_rad: float
     gyro_noise_std_rad_s: float
+    tilt_error_std_rad: tuple = (0.0, 0.0)
+    tilt_error_time_s: float = 2.5
 
 
 @dataclasses.dataclass(frozen=True)
@@ -678,7 +684,9 @@ def load_scenario(name_or_path):
     i = env.sub("imu", {})
     imu = ImuConfig(rate_hz=i.positive("rate_hz", default=250.0),
                     attitude_noise_std_rad=i.number("attitude_noise_std_rad", default=0.002, lo=0.0),
-                    gyro_noise_std_rad_s=i.number("gyro_noise_std_rad_s", default=0.005, lo=0.0))
+                    gyro_noise_std_rad_s=i.number("gyro_noise_std_rad_s", default=0.005, lo=0.0),
+                    tilt_error_std_rad=i.vector("tilt_error_std_rad", length=2, default=(0.0, 0.0), lo=0.0),
+                    tilt_error_time_s=i.positive("tilt_error_time_s", default=2.5))
     i.done()
     ld = env.sub("lumped_disturbance", {})
     lumped = LumpedDisturbanceConfig(accel_std_m_s2=ld.number("accel_std_m_s2", default=0.0, lo=0.0),

@@ -13,7 +13,7 @@ from offboard import ops
 from sitl_plant import physics
 from sitl_plant.estimate import FusedPosition
 
-STREAM_IDS = {"turbulence": 1, "gusts": 2, "gps": 3, "imu": 4, "lumped": 5, "accel": 6}
+STREAM_IDS = {"turbulence": 1, "gusts": 2, "gps": 3, "imu": 4, "lumped": 5, "accel": 6, "tilt": 7}
 
 
 class NormalStream:
@@ -210,11 +210,27 @@ class Imu:
         self.cfg = cfg
         self.period_steps = int(round(1.0 / (cfg.rate_hz * plant_dt_s)))
         self.noise = NormalStream(seeds, "imu", 6)
+        # the slow tilt error (ImuConfig.tilt_error_std_rad), started in its stationary spread
+        self.tilt_error = (0.0, 0.0)
+        self.tilt_noise = None
+        std_roll, std_pitch = cfg.tilt_error_std_rad
+        if std_roll > 0.0 or std_pitch > 0.0:
+            self.tilt_noise = NormalStream(seeds, "tilt", 2)
+            self.tilt_decay = math.exp(-self.period_steps * plant_dt_s / cfg.tilt_error_time_s)
+            drive = math.sqrt(1.0 - self.tilt_decay * self.tilt_decay)
+            self.tilt_drive = (std_roll * drive, std_pitch * drive)
+            n = self.tilt_noise.next()
+            self.tilt_error = (std_roll * n[0], std_pitch * n[1])
 
     def sample(self, x):
         roll, pitch, yaw = physics.euler_from_state(x)
         n = self.noise.next()
         sa, sg = self.cfg.attitude_noise_std_rad, self.cfg.gyro_noise_std_rad_s
+        if self.tilt_noise is not None:
+            w = self.tilt_noise.next()
+            a, (d_roll, d_pitch), (e_roll, e_pitch) = self.tilt_decay, self.tilt_drive, self.tilt_error
+            self.tilt_error = (a * e_roll + d_roll * w[0], a * e_pitch + d_pitch * w[1])
+            roll, pitch = roll + self.tilt_error[0], pitch + self.tilt_error[1]
         return ((roll + sa * n[0], pitch + sa * n[1], ops.wrap_pi(yaw + sa * n[2])),
                 (x[physics.WX] + sg * n[3], x[physics.WY] + sg * n[4], x[physics.WZ] + sg * n[5]))
 
@@ -298,4 +314,7 @@ class Plant:
         self.step_index = i + 1
         self.gps.record(self.step_index, self.x)
         if self.estimate is not None and self.imu_due():
-            self.estimate.propagate(self.t_s, _truth(self.x)[3:])
+            tilted = None
+            if self.imu.tilt_noise is not None:  # the estimator's accelerometer turned by its tilt error
+                tilted = physics.euler_from_state(self.x), self.imu.tilt_error
+            self.estimate.propagate(self.t_s, _truth(self.x)[3:], tilted)

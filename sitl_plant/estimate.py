@@ -14,6 +14,9 @@ truth whatever the GPS delay; its lag is its propagation's, not the GPS's.
 import math
 from collections import deque
 
+from offboard import ops
+from offboard.laws import GRAVITY_M_S2, thrust_direction
+
 
 def _advance(pos, vel, acc, rates, dt):
     """One step of the kinematics, with the correction rates (position, velocity) applied."""
@@ -47,13 +50,23 @@ class FusedPosition:
     def _rates_at(self, t_s):
         return self.rates if t_s <= self.rates_until_s + 1e-9 else self.no_rates
 
-    def propagate(self, t_s, true_vel):
+    def propagate(self, t_s, true_vel, tilted=None):
         """Advance the output to t_s with the true velocity there: the acceleration over the
-        step is its change (what an accelerometer integrates), plus white noise."""
+        step is its change (what an accelerometer integrates), plus white noise. tilted:
+        ((roll, pitch, yaw) true, (roll, pitch) error) when the estimator's attitude is off
+        the truth: it turns the specific force (along body z) into the world with its own
+        attitude, so it sees the acceleration that tilt would give, not the one flown."""
         dt = t_s - self.t_s
         if dt <= 0.0:
             return
         acc = tuple((v - v0) / dt for v, v0 in zip(true_vel, self.true_vel))
+        if tilted is not None:
+            (roll, pitch, yaw), (e_roll, e_pitch) = tilted
+            ax, ay, az = acc
+            f = ops.sqrt(ax * ax + ay * ay + (az + GRAVITY_M_S2) * (az + GRAVITY_M_S2))
+            seen = thrust_direction(roll + e_roll, pitch + e_pitch, yaw)
+            flown = thrust_direction(roll, pitch, yaw)
+            acc = tuple(a + f * (s - d) for a, s, d in zip(acc, seen, flown))
         if self.noise is not None and self.accel_noise > 0.0:
             n = self.noise.next()
             acc = tuple(a + self.accel_noise * n[i] for i, a in enumerate(acc))

@@ -193,7 +193,7 @@ def _sih_without_noise(model_drag):
         s, vehicle=dataclasses.replace(s.vehicle, linear_drag_n_per_m_s=model_drag),
         gps=dataclasses.replace(s.gps, noise_std_m=0.0, velocity_noise_std_m_s=0.0),
         position_estimate=dataclasses.replace(s.position_estimate, accel_noise_std_m_s2=0.0),
-        imu=dataclasses.replace(s.imu, attitude_noise_std_rad=0.0, gyro_noise_std_rad_s=0.0))
+        imu=dataclasses.replace(s.imu, attitude_noise_std_rad=0.0, gyro_noise_std_rad_s=0.0, tilt_error_std_rad=(0.0, 0.0)))
 
 
 @pytest.mark.parametrize("name", CONTROLLERS)

@@ -154,3 +154,39 @@ def test_the_gps_default_changes_nothing():
     a = simulate(s, cfg, duration_s=2.0)
     b = simulate(dataclasses.replace(s, position_estimate=PositionEstimateConfig("gps")), cfg, duration_s=2.0)
     assert np.array_equal(a.columns["x"], b.columns["x"])
+
+
+# ----------------------------------------------------------------------------- the slow tilt error
+
+def test_a_tilt_error_turns_the_acceleration_the_estimator_integrates():
+    """EKF2 turns its accelerometer into the world with its own attitude: off the truth by a
+    tilt error, it sees the specific force tilted by it, and its velocity runs off by that
+    acceleration where the vehicle truly holds still. No error: the same floats as none given."""
+    from offboard.laws import GRAVITY_M_S2, thrust_direction
+    cfg = PositionEstimateConfig("ekf")
+    level = ((0.0, 0.0, 0.3), (0.0, 0.0))
+    plain, zero, tilted = (FusedPosition(cfg, 0.125, (0.0, 0.0, 5.0), (0.0, 0.0, 0.0)) for _ in range(3))
+    for i in range(1, 26):
+        plain.propagate(i * IMU_DT_S, (0.0, 0.0, 0.0))
+        zero.propagate(i * IMU_DT_S, (0.0, 0.0, 0.0), level)
+        tilted.propagate(i * IMU_DT_S, (0.0, 0.0, 0.0), ((0.0, 0.0, 0.3), (0.01, -0.005)))
+    assert zero.vel == plain.vel and zero.pos == plain.pos
+    seen = thrust_direction(0.01, -0.005, 0.3)
+    expected = [GRAVITY_M_S2 * (s - level_z) * 25 * IMU_DT_S for s, level_z in zip(seen, (0.0, 0.0, 1.0))]
+    assert tilted.vel == pytest.approx(expected, rel=1e-9, abs=1e-12)
+    assert abs(tilted.vel[1]) > 0.009  # 0.1 s of 0.01 rad of roll: about 0.01 m/s
+
+
+def test_the_imus_tilt_error_has_its_spread_and_time_and_is_off_by_default():
+    from offboard.config import ImuConfig
+    from sitl_plant.environment import Imu
+    from sitl_plant.physics import hover_state, vehicle_model
+    x = hover_state(0.0, 0.0, 5.0, 0.0, vehicle_model(load_scenario("paper-lissajous").plant))
+    assert Imu(load_scenario("paper-lissajous").imu, 0.001, 1).tilt_noise is None  # no stream drawn
+    imu = Imu(ImuConfig(250.0, 0.0, 0.0, tilt_error_std_rad=(0.014, 0.006), tilt_error_time_s=2.5), 0.001, 1)
+    samples = np.array([imu.sample(x)[0][:2] for _ in range(250 * 1200)])  # 20 minutes at 250 Hz
+    assert samples.std(axis=0) == pytest.approx([0.014, 0.006], rel=0.15)
+    lag = int(2.5 * 250)
+    for k in range(2):
+        e = samples[:, k] - samples[:, k].mean()
+        assert np.mean(e[lag:] * e[:-lag]) / np.var(e) == pytest.approx(math.exp(-1.0), abs=0.12)

@@ -257,9 +257,10 @@ def test_30_ms_latency_each_way_is_measured_and_predicted_over(tmp_path):
 # x / y / z e_mse 0.064-0.077 / 0.052-0.056 / 0.008-0.011): x 0.082 / 0.246, y 0.059 / 0.157,
 # z 0.016 / 0.046. With the drag told to the controllers and the ekf2 gains tuned again (real
 # PX4 SIH 0.047-0.055 / 0.044-0.047 / 0.005-0.007): x 0.056 / 0.194, y 0.059 / 0.234, z
-# 0.014 / 0.040.
+# 0.014 / 0.040. With EKF2's slow tilt error modelled (imu.tilt_error_std_rad): x 0.055 /
+# 0.193, y 0.059 / 0.234, z 0.014 / 0.040.
 SIH_CONTROLLER = "ekf2/ladrc-cism"
-SIH_MEASURED = {"x": (0.056, 0.194), "y": (0.059, 0.234), "z": (0.014, 0.040)}
+SIH_MEASURED = {"x": (0.055, 0.193), "y": (0.059, 0.234), "z": (0.014, 0.040)}
 SIH_BOUNDS = {a: (1.25 * mse + 0.005, 1.5 * emax + 0.05) for a, (mse, emax) in SIH_MEASURED.items()}
 
 
@@ -294,7 +295,8 @@ def test_sims_autopilot_attitude_loop_predicts_the_emulators_px4_cascade(tmp_pat
     exact cascade (quaternion attitude P, gyro filters, integrator limits); on px4-sih-lissajous
     the two agree per axis within 20% + 0.005 m (measured 2026-12-21, shipped ladrc-cism:
     sim x / y / z 0.119 / 0.054 / 0.026 m, the emulator 0.104 / 0.060 / 0.027; the gains
-    before them: 0.140 / 0.062 / 0.018 against 0.127 / 0.069 / 0.018)."""
+    before them: 0.140 / 0.062 / 0.018 against 0.127 / 0.069 / 0.018; with the drag told and
+    EKF2's tilt error, both flying it: 0.058 / 0.051 / 0.029 against 0.059 / 0.063 / 0.028)."""
     scenario = load_scenario("px4-sih-lissajous")
     sim = metrics.axis_metrics(simulate(scenario, load_controller("ladrc-cism")).columns)
     log = tmp_path / "sih.csv"
@@ -303,3 +305,27 @@ def test_sims_autopilot_attitude_loop_predicts_the_emulators_px4_cascade(tmp_pat
     emulated, _ = track_metrics(log)
     for axis in "xyz":
         assert abs(sim[axis]["e_mse"] - emulated[axis]["e_mse"]) <= 0.2 * emulated[axis]["e_mse"] + 0.005, axis
+
+
+# PX4's own controller (`--setpoint position`) on real PX4 SIH, 3 flights of 2026-12-15 (docs/
+# px4-sitl.md): x / y / z e_mse 0.223-0.248 / 0.346-0.383 / 0.070-0.126 m; the middles of
+# those ranges. Its velocity PID reads EKF2's velocity, which wanders on SIH with EKF2's tilt
+# error (the scenario's imu.tilt_error_std_rad); without that error the emulator flew y 0.09-0.17.
+PX4_OWN_ON_SIH = {"x": 0.2355, "y": 0.3645, "z": 0.098}
+
+
+def test_the_emulator_predicts_px4s_own_controller_on_sih_within_30_percent(tmp_path):
+    """Issue 11's parity for `--setpoint position`: the emulator's mean over three seeds per
+    axis within 30% + 0.01 m of real PX4 SIH's (measured 2026-12-21: x / y / z 0.222 / 0.282 /
+    0.073 m over seeds 1-3)."""
+    scenario = load_scenario("px4-sih-lissajous")
+    flown = []
+    for seed in (1, 2, 3):
+        log = tmp_path / f"pos-{seed}.csv"
+        code, _ = fly_in_process("px4-sih-lissajous", None, "position", log=log,
+                                 wire=InProcessEmulator(scenario.with_seed(seed)))
+        assert code == 0
+        flown.append(track_metrics(log)[0])
+    for axis, real in PX4_OWN_ON_SIH.items():
+        mean = float(np.mean([m[axis]["e_mse"] for m in flown]))
+        assert abs(mean - real) <= 0.3 * real + 0.01, (axis, mean, real)

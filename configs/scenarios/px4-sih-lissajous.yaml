@@ -35,9 +35,15 @@ environment:
   position_estimate: {type: ekf, rate_hz: 50, position_time_constant_s: 2.0,
                       velocity_time_constant_s: 2.0, accel_noise_std_m_s2: 1.3}
   # SIH's IMU runs at 250 Hz; EKF2's attitude at 250 Hz with a white part of 0.1-0.3 mrad
-  # (its slow error 5-18 mrad std), the filtered gyro (vehicle_angular_velocity) 0.018-0.082
+  # (its slow error below), the filtered gyro (vehicle_angular_velocity) 0.018-0.082
   # rad/s from SIH's truth (SIH adds 0.14, 0.07, 0.03 rad/s of gyro noise when armed).
-  imu: {rate_hz: 250, attitude_noise_std_rad: 0.0003, gyro_noise_std_rad_s: 0.05}
+  # EKF2's roll and pitch on SIH are off the truth slowly as well (SIH's body-y accelerometer is
+  # the noisiest, so roll most): 12.0-17.1 / 5.1-7.0 mrad std, correlation time 2.0-4.4 s, over
+  # five real flights (vehicle_attitude against vehicle_attitude_groundtruth in their ULogs,
+  # 2026-12-21). PX4's attitude loop flies that attitude, and EKF2 integrates its accelerometer
+  # with it, which is why its velocity wanders (north 0.21-0.33 m/s rms, east 0.08-0.11).
+  imu: {rate_hz: 250, attitude_noise_std_rad: 0.0003, gyro_noise_std_rad_s: 0.05,
+        tilt_error_std_rad: [0.014, 0.006], tilt_error_time_s: 2.5}
 vehicle: px4-sih-quadx
 plant_overrides: {}
 # PX4's LOCAL_POSITION_NED is EKF2's output, predicted to now (no delay to compensate), and
