@@ -264,11 +264,11 @@ class Autopilot:
     def on_imu(self, t, att, rate):
         """Attitude/rate loops at the IMU rate; returns the 4 motor speed commands."""
         self.att, self.rate = att, rate
-        m = self.model
+        model = self.model
         if not self.armed:
             self.motor_cmd = (0.0, 0.0, 0.0, 0.0)
             return self.motor_cmd
-        idle = (m.motor_min_rad_s,) * 4
+        idle = (model.motor_min_rad_s,) * 4
         sp = self.setpoint if self.mode == "OFFBOARD" else None
         if sp is not None and sp.kind != "position":
             thrust_n = sp.thrust_norm * self.thrust_max_n
@@ -300,13 +300,13 @@ class Autopilot:
             thrust_n = target.thrust_n
         (nx, ny, nz), (unit_x, unit_y, unit_z) = torque_norm, self.torque_max
         tx, ty, tz = nx * unit_x, ny * unit_y, nz * unit_z
-        self.motor_cmd = physics.mix(thrust_n, tx, ty, tz, m, ops.FLOAT)
+        self.motor_cmd = physics.mix(thrust_n, tx, ty, tz, model, ops.FLOAT)
         if not all(map(math.isfinite, self.motor_cmd)):
             self.motor_cmd = idle  # never let a NaN reach the motors
             self._controller_fresh = True  # and start the loops again from the state
             self.attitude_rate.reset()
             return self.motor_cmd
-        _, ax, ay, az = physics.wrench_from_motor_speeds(*self.motor_cmd, m)
+        _, ax, ay, az = physics.wrench_from_motor_speeds(*self.motor_cmd, model)
         self.attitude_rate.allocated(((tx - ax) / unit_x, (ty - ay) / unit_y, (tz - az) / unit_z))
         return self.motor_cmd
 
