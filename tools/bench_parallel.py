@@ -16,6 +16,7 @@ the speedup that N pure-Python processes get at that moment over one (its ceilin
 shared machine the others' load takes cores from the workers, so read the speedup with it.
 """
 import argparse
+import json
 import os
 import resource
 import subprocess
@@ -67,7 +68,8 @@ def run(args, workers, out, label):
 
 
 def bench(label, args, workers_list, repeats, result_file, tmp):
-    """Time the command with each worker count; True if every run wrote the same result file."""
+    """Time the command with each worker count: (True if every run wrote the same result file,
+    {workers: best wall s})."""
     walls = {w: [] for w in workers_list}
     texts = {w: [] for w in workers_list}
     top = max(workers_list)
@@ -86,7 +88,7 @@ def bench(label, args, workers_list, repeats, result_file, tmp):
         same = all(t == reference for t in texts[w])
         print(f"{label} --workers {w}: best of {repeats} {min(walls[w]):.1f} s, speedup {base / min(walls[w]):.2f}x "
               f"over --workers {workers_list[0]}; {result_file} {'identical' if same else 'DIFFERENT'}")
-    return all(t == reference for w in workers_list for t in texts[w])
+    return all(t == reference for w in workers_list for t in texts[w]), {w: min(walls[w]) for w in workers_list}
 
 
 def main():
@@ -99,6 +101,7 @@ def main():
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--tune", action="store_true", help="also time a short offboard tune")
+    ap.add_argument("--json", metavar="PATH", help="also write the figures to PATH as JSON (tools/speed_table.py reads them)")
     args = ap.parse_args(argv)
     print(f"bench_parallel: {os.cpu_count()} cores, load average {load()}; uptime: "
           f"{subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip()}")
@@ -106,15 +109,20 @@ def main():
     with tempfile.TemporaryDirectory(prefix="bench_parallel-") as tmp:
         sweep_args = ["sweep", *extra]
         print(f"offboard {' '.join(sweep_args)} (the defaults unless given after --):")
-        identical &= bench("sweep", sweep_args, args.workers, args.repeats, "sweep.csv", tmp)
+        same, walls = bench("sweep", sweep_args, args.workers, args.repeats, "sweep.csv", tmp)
+        identical &= same
+        figures = {f"sweep_workers{w}_wall_s": s for w, s in walls.items()}
+        figures["sweep_identical"] = same
         if args.tune:
             for label, tune_args in (
                     ("tune", ["tune", "--controller", "ladrc-cism", "--population", "30", "--iterations", "3"]),
                     ("robust", ["tune", "--controller", "ladrc-cism", "--robust", "--population", "16",
                                 "--iterations", "2"])):
                 print(f"offboard {' '.join(tune_args)}:")
-                identical &= bench(label, tune_args, args.workers, args.repeats, "tuned.yaml", tmp)
+                identical &= bench(label, tune_args, args.workers, args.repeats, "tuned.yaml", tmp)[0]
     print(f"after: load average {load()}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(figures, indent=1))
     return 0 if identical else 1
 
 

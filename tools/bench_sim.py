@@ -9,6 +9,7 @@ N=1024, and batch closed-loop vehicle-steps per second at N=30 and N=1024 (compi
 physics when numba is installed, and the pure-numpy path for comparison).
 """
 import argparse
+import json
 import importlib.util
 import statistics
 import sys
@@ -51,18 +52,23 @@ def controller_step_us(scenario, cfg, n, steps=2000):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--json", metavar="PATH", help="also write the figures to PATH as JSON (tools/speed_table.py reads them)")
     args = ap.parse_args()
+    figures = {}
     sc = load_scenario("paper-lissajous")
     cfg = load_controller("ladrc-cism")
     have_numba = importlib.util.find_spec("numba") is not None
 
     wall = median_time(lambda: simulate(sc, cfg), args.repeats)
     print(f"sim paper-lissajous 20 s (20,000 plant steps), one vehicle: median {wall:.3f} s wall (target < 1 s)")
+    figures["sim_20s_wall_s"] = wall
 
     one = statistics.median(controller_step_us(sc, cfg, None) for _ in range(args.repeats))
     print(f"ladrc-cism controller step (position + attitude update), one vehicle: median {one:.1f} us (target < 15 us)")
+    figures["controller_step_us"] = one
     batch = statistics.median(controller_step_us(sc, cfg, 1024, steps=200) for _ in range(args.repeats))
     print(f"ladrc-cism controller step at N=1024: median {batch:.0f} us, {batch / 1024 * 1000:.0f} ns per vehicle")
+    figures["controller_step_n1024_ns_per_vehicle"] = batch / 1024 * 1000
 
     for n in (30, 1024):
         for compiled in ((True, False) if have_numba else (False,)):
@@ -75,8 +81,11 @@ def main():
             kind = "numba physics" if compiled else "numpy physics"
             print(f"batch closed loop N={n:<5} {kind}: median {rate / 1e6:.2f} M vehicle-steps/s "
                   f"({t:.2f} s for {dur:g} s of flight)")
+            figures[f"batch_n{n}_{'numba' if compiled else 'numpy'}_m_steps_s"] = rate / 1e6
     if not have_numba:
         print("numba not installed: batch figures are for the pure-numpy path (pip install .[tune])")
+    if args.json:
+        Path(args.json).write_text(json.dumps(figures, indent=1))
 
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@
 Loopback only; every process started is stopped.
 """
 import argparse
+import json
 import os
 import pstats
 import select
@@ -154,11 +155,14 @@ def main():
     ap.add_argument("--seconds", type=float, default=10.0, help="wall seconds measured per run")
     ap.add_argument("--repeats", type=int, default=3, help="runs per figure (medians)")
     ap.add_argument("--profile", action="store_true", help="and the share of each part of the loop, by cProfile")
+    ap.add_argument("--json", metavar="PATH", help="also write the figures to PATH as JSON (tools/speed_table.py reads them)")
     args = ap.parse_args()
+    figures = {}
     print(f"load average before: {os.getloadavg()[0]:.2f}")
     cpu, rss, factor, rate = run(1, args.seconds)
     print(f"--speed 1, default streams: CPU {cpu * 100:.1f}% of one core (target < 25%), peak RSS {rss:.0f} MB "
           f"(target < 150 MB), {rate:.0f} messages/s received, clock x{factor:.2f}")
+    figures.update(speed1_cpu_share=cpu, speed1_peak_rss_mb=rss)
     for hover in (False, True):
         (cpu, _, factor, rate), each = median_run(50, args.seconds, args.repeats, hover)
         # per second of its CPU: what it reaches on a core of its own (this machine is shared)
@@ -166,6 +170,7 @@ def main():
               f"x{factor:.1f} emulator s per wall s (target >= 45), median of {args.repeats} "
               f"({', '.join(f'{f:.1f}' for f in each)}), CPU {cpu * 100:.0f}% (x{factor / cpu:.1f} per CPU s), "
               f"{rate:.0f} messages/s received")
+        figures[f"speed50_{'hovering' if hover else 'ground'}_x"] = factor
     if args.profile:
         with tempfile.TemporaryDirectory() as tmp:
             for hover in (False, True):
@@ -175,6 +180,8 @@ def main():
                 for part, share in shares(path).items():
                     print(f"  {share * 100:5.1f}%  {part}")
     print(f"load average after: {os.getloadavg()[0]:.2f}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(figures, indent=1))
 
 
 if __name__ == "__main__":

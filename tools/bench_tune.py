@@ -10,6 +10,7 @@ whole run and of each loop, the vehicle-steps per second, and the median wall ti
 iteration (one batch of the population) per loop.
 """
 import argparse
+import json
 import statistics
 import sys
 import time
@@ -29,6 +30,7 @@ def main():
     ap.add_argument("--optimizer", default="afoa")
     ap.add_argument("--population", type=int, default=30)
     ap.add_argument("--iterations", type=int, default=100)
+    ap.add_argument("--json", metavar="PATH", help="also write the figures to PATH as JSON (tools/speed_table.py reads them)")
     args = ap.parse_args()
     scenario = load_scenario(args.scenario)
     start = load_controller(args.controller)
@@ -56,6 +58,9 @@ def main():
         previous = s[-1]
     print(f"whole run (both loops, {2 * per_loop / 1e6:.0f} M vehicle-steps): {wall:.1f} s wall "
           f"(target: a 15 M vehicle-step run in < 120 s)")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"tune_in_process_wall_s": wall, "population": args.population,
+                                               "iterations": args.iterations}, indent=1))
 
 
 if __name__ == "__main__":
