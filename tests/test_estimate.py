@@ -190,3 +190,15 @@ def test_the_imus_tilt_error_has_its_spread_and_time_and_is_off_by_default():
     for k in range(2):
         e = samples[:, k] - samples[:, k].mean()
         assert np.mean(e[lag:] * e[:-lag]) / np.var(e) == pytest.approx(math.exp(-1.0), abs=0.12)
+
+
+def test_the_tilt_error_flies_the_same_in_a_batch_as_alone():
+    s = load_scenario("px4-sih-lissajous")
+    assert s.imu.tilt_error_std_rad[0] > 0.0
+    cfg = load_controller("ekf2/ladrc-cism")
+    batch = simulate(s, cfg, seeds=[1, 2], duration_s=3.0)
+    for k, seed in enumerate((1, 2)):
+        alone = simulate(s, cfg, seeds=seed, duration_s=3.0)
+        for name in ("x", "y", "roll", "pitch", "x_true"):
+            assert np.allclose(batch.columns[name][:, k], alone.columns[name], rtol=0.0, atol=1e-12), name
+    assert not np.allclose(batch.columns["roll"][:, 0], batch.columns["roll"][:, 1])  # each its own error
