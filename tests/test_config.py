@@ -456,3 +456,13 @@ def test_the_autopilots_attitude_gains_are_px4s_in_angular_acceleration():
     taus = sih.rate_loop_time_constants_s((0.15, 0.15, 0.2), (1.0, 1.0, 1.0))
     assert [1.0 / gains[a]["kp_rate"] for a in ("roll", "pitch", "yaw")] == pytest.approx(taus)
     assert gains["roll"]["kp_att"] == 4.0 and rate_max[2] == pytest.approx(math.radians(200.0))
+
+
+@pytest.mark.parametrize("key,value", [("tilt_error_std_rad", [0.01, -0.01]), ("tilt_error_std_rad", [0.01]),
+                                       ("tilt_error_std_rad", "small"), ("tilt_error_time_s", 0.0),
+                                       ("tilt_error_time_s", float("nan"))])
+def test_a_bad_tilt_error_is_one_line_naming_it(tmp_path, key, value):
+    data = _shipped("scenarios", "px4-sih-lissajous")
+    data["environment"]["imu"][key] = value
+    message = _error(load_scenario, _write(tmp_path, "tilt.yaml", data))
+    assert f"environment.imu.{key}" in message
