@@ -316,7 +316,7 @@ PX4_OWN_ON_SIH = {"x": 0.2355, "y": 0.3645, "z": 0.098}
 
 def test_the_emulator_predicts_px4s_own_controller_on_sih_within_30_percent(tmp_path):
     """Issue 11's parity for `--setpoint position`: the emulator's mean over three seeds per
-    axis within 30% + 0.01 m of real PX4 SIH's (measured 2026-12-21: x / y / z 0.231 / 0.282 /
+    axis within 30% + 0.01 m of real PX4 SIH's (measured 2026-12-21: x / y / z 0.229 / 0.298 /
     0.074 m over seeds 1-3)."""
     scenario = load_scenario("px4-sih-lissajous")
     flown = []

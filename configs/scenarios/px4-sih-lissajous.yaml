@@ -38,14 +38,14 @@ environment:
   # (its slow error below), the filtered gyro (vehicle_angular_velocity) 0.018-0.082
   # rad/s from SIH's truth (SIH adds 0.14, 0.07, 0.03 rad/s of gyro noise when armed).
   # EKF2's roll and pitch on SIH are off the truth slowly as well (SIH's body-y accelerometer is
-  # the noisiest, so roll most): over 39 real flights (vehicle_attitude against
-  # vehicle_attitude_groundtruth in their ULogs, above 2 m, 2026-12-15/21) 10.5-19.9 / 4.4-12.2
-  # mrad std about each flight's mean, medians 14.4 / 7.0, correlation times (to 1/e) 1.7-3.9 /
-  # 1.4-6.6 s, medians 2.4 / 2.7 (each flight's mean, up to 22 / 25 mrad, is not modelled).
+  # the noisiest, so roll most): over 52 real flights (vehicle_attitude against
+  # vehicle_attitude_groundtruth in their ULogs, above 2 m, 2026-12-15/21) 10.5-20.3 / 4.4-12.2
+  # mrad std about each flight's mean, medians 15.1 / 6.8, correlation times (to 1/e) 1.7-3.9 /
+  # 1.4-7.6 s, medians 2.5 / 2.7 (each flight's mean, up to 22 / 25 mrad, is not modelled).
   # PX4's attitude loop flies that attitude, and EKF2 integrates its accelerometer with it,
-  # which is why its velocity wanders (north 0.14-0.36 m/s rms, east 0.07-0.17).
+  # which is why its velocity wanders (north 0.14-0.36 m/s rms, east 0.07-0.22).
   imu: {rate_hz: 250, attitude_noise_std_rad: 0.0003, gyro_noise_std_rad_s: 0.05,
-        tilt_error_std_rad: [0.014, 0.007], tilt_error_time_s: 2.5}
+        tilt_error_std_rad: [0.015, 0.007], tilt_error_time_s: 2.5}
 vehicle: px4-sih-quadx
 plant_overrides: {}
 # PX4's LOCAL_POSITION_NED is EKF2's output, predicted to now (no delay to compensate), and
