@@ -23,6 +23,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+TUNE_GOAL = ("tune", "--controller", "ladrc-cism", "--population", "30", "--iterations", "100")  # issue 13's command
 
 # (figure's key, what it is, its goal, the command that measures it)
 ROWS = (
@@ -30,8 +31,8 @@ ROWS = (
     ("controller_step_us", "ladrc-cism controller step, one vehicle [us]", "< 20", "bench_sim"),
     ("batch_n30_numba_m_steps_s", "batch closed loop, N=30 [M vehicle-steps/s]", ">= 3", "bench_sim"),
     ("batch_n1024_numba_m_steps_s", "batch closed loop, N=1024 [M vehicle-steps/s]", ">= 8", "bench_sim"),
-    ("tune_command_wall_s", "`offboard tune --controller ladrc-cism --population 30 --iterations 100`, "
-                            "both loops, start included [s]", "< 12", "the command"),
+    ("tune_command_wall_s", f"`offboard {' '.join(TUNE_GOAL)}`, both loops, start included [s]", "< 12",
+     "the command"),
     ("tune_in_process_wall_s", "the same tune in one process, imports done [s]", "", "bench_tune"),
     ("sweep_speedup", "`offboard sweep` defaults, --workers 2 over --workers 1 (sweep.csv identical)",
      ">= 1.7", "bench_parallel"),
@@ -65,9 +66,7 @@ def main():
         bench("bench_sim", *repeats)
         if not args.quick:
             bench("bench_tune")
-            figures["tune_command_wall_s"] = run(["-m", "offboard.cli", "tune", "--controller", "ladrc-cism",
-                                                  "--population", "30", "--iterations", "100",
-                                                  "--out", str(Path(tmp) / "tuned.yaml")])
+            figures["tune_command_wall_s"] = run(["-m", "offboard.cli", *TUNE_GOAL, "--out", str(Path(tmp) / "tuned.yaml")])
             bench("bench_parallel")
             figures["sweep_speedup"] = figures["sweep_workers1_wall_s"] / figures["sweep_workers2_wall_s"]
         bench("bench_sitl", *repeats)
