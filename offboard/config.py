@@ -399,12 +399,14 @@ class ImuConfig:
     """The attitude and body rates the autopilot's estimator gives. tilt_error_std_rad: the
     slow part of its roll and pitch error (estimate less truth; EKF2's, from its accelerometer),
     a first-order Gauss-Markov process of correlation time tilt_error_time_s; its estimate of
-    the position integrates the accelerometer with that attitude too."""
+    the position integrates the accelerometer with that attitude too. accel_noise_std_m_s2:
+    the white noise on the accelerometer's specific force (HIGHRES_IMU), per axis."""
     rate_hz: float
     attitude_noise_std_rad: float
     gyro_noise_std_rad_s: float
     tilt_error_std_rad: tuple = (0.0, 0.0)
     tilt_error_time_s: float = 2.5
+    accel_noise_std_m_s2: float = 0.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -593,6 +595,9 @@ def _tuning(r, path):
     return cfg
 
 
+ACCEL_CUTOFF_HZ = 0.6  # the accelerometer disturbance's low-pass: below the position loops' bandwidths
+
+
 @dataclasses.dataclass(frozen=True)
 class EstimatorConfig:
     """What the companion is told of its position measurements (the plant's truth is in
@@ -604,10 +609,16 @@ class EstimatorConfig:
     (false, the default with the emulator's EKF-like estimate). drag_known: the controllers
     cancel the drag the vehicle file states (ModelKnowledge.drag_per_mass), as where it is
     known, PX4's SIH; false (the default) leaves it to their observers and integrators, as
-    for the X450, whose drag is an estimate (configs/vehicles/x450.yaml)."""
+    for the X450, whose drag is an estimate (configs/vehicles/x450.yaml). accel_aided: the
+    accelerometer (the autopilot's HIGHRES_IMU) tells the controllers how the disturbance
+    has changed since the late measurement's time, low-passed at accel_cutoff_hz, so that
+    their prediction to now does not hold it where it was (offboard.controllers); the default
+    where they fly on a raw, late GPS (an estimate's output is already predicted to now)."""
     position_delay_s: float
     velocity_aided: bool
     drag_known: bool = False
+    accel_aided: bool = False
+    accel_cutoff_hz: float = ACCEL_CUTOFF_HZ
 
 
 @dataclasses.dataclass(frozen=True)
@@ -686,7 +697,8 @@ def load_scenario(name_or_path):
                     attitude_noise_std_rad=i.number("attitude_noise_std_rad", default=0.002, lo=0.0),
                     gyro_noise_std_rad_s=i.number("gyro_noise_std_rad_s", default=0.005, lo=0.0),
                     tilt_error_std_rad=i.vector("tilt_error_std_rad", length=2, default=(0.0, 0.0), lo=0.0),
-                    tilt_error_time_s=i.positive("tilt_error_time_s", default=2.5))
+                    tilt_error_time_s=i.positive("tilt_error_time_s", default=2.5),
+                    accel_noise_std_m_s2=i.number("accel_noise_std_m_s2", default=0.0, lo=0.0))
     i.done()
     ld = env.sub("lumped_disturbance", {})
     lumped = LumpedDisturbanceConfig(accel_std_m_s2=ld.number("accel_std_m_s2", default=0.0, lo=0.0),
@@ -715,7 +727,9 @@ def load_scenario(name_or_path):
     known_delay_s = 0.0 if position_estimate.type == "ekf" else gps.delay_s  # an EKF's output is predicted to now
     estimator = EstimatorConfig(position_delay_s=e.number("position_delay_s", default=known_delay_s, lo=0.0, hi=2.0),
                                 velocity_aided=e.flag("velocity_aided", default=position_estimate.type == "gps"),
-                                drag_known=e.flag("drag_known", default=False))
+                                drag_known=e.flag("drag_known", default=False),
+                                accel_aided=e.flag("accel_aided", default=position_estimate.type == "gps"),
+                                accel_cutoff_hz=e.positive("accel_cutoff_hz", default=ACCEL_CUTOFF_HZ))
     e.done()
     attitude_loop = r.text("attitude_loop", default="controller", choices=ATTITUDE_LOOPS)
     r.done()

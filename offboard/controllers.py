@@ -15,8 +15,10 @@ may be arrays too (one gain set per vehicle, as the tuner needs). At reset the c
 picks its math functions once for that kind of value (offboard.ops.math_for) and hands them
 to its laws as `m`.
 """
+import math
+
 from offboard import laws, ops
-from offboard.config import ATTITUDE_AXES, POSITION_AXES
+from offboard.config import ACCEL_CUTOFF_HZ, ATTITUDE_AXES, POSITION_AXES
 from offboard.prediction import AccelerationHistory
 
 YAW = 2
@@ -115,9 +117,11 @@ class LadrcPosition:
             self._gains_dt = dt_s
         return self._gains
 
-    def command(self, pos, vel, ref, dt_meas_s, delayed, horizon_s, now):
+    def command(self, pos, vel, ref, dt_meas_s, delayed, horizon_s, now, change=None):
         """delayed, now: the history's increments (dv, dp) over the last measurement
-        interval dt_meas_s and over the horizon from this measurement's time to now."""
+        interval dt_meas_s and over the horizon from this measurement's time to now; change:
+        the accelerometer's disturbance change over that horizon (AccelerationHistory.change),
+        or None."""
         z, b0, wc, r = self.z, self.b0, self.omega_c, ref.pos
         rd, rdd = (ref.vel, ref.acc) if self.feedforward else (_ZERO3, _ZERO3)
         gains = self._gains_for(dt_meas_s)
@@ -143,6 +147,11 @@ class LadrcPosition:
             zn[0] = advance(z[0], horizon_s, nv[0], np_[0], b0[0], f[0])
             zn[1] = advance(z[1], horizon_s, nv[1], np_[1], b0[1], f[1])
             zn[2] = advance(z[2], horizon_s, nv[2], np_[2], b0[2], f[2])
+            if change is not None:  # the disturbance is not held where it was at the measurement
+                cp, cv, cd = change
+                zn[0] = (zn[0][0] + cp[0], zn[0][1] + cv[0], zn[0][2] + cd[0])
+                zn[1] = (zn[1][0] + cp[1], zn[1][1] + cv[1], zn[1][2] + cd[1])
+                zn[2] = (zn[2][0] + cp[2], zn[2][1] + cv[2], zn[2][2] + cd[2])
         else:
             zn[0], zn[1], zn[2] = z
         f = _drag_at((zn[0][1], zn[1][1], zn[2][1]), c)
@@ -194,7 +203,7 @@ class PidPosition:
         self.accel_est = [zero, zero, zero]
         self.excess = [zero, zero, zero]
 
-    def command(self, pos, vel, ref, dt_meas_s, delayed, horizon_s, now):
+    def command(self, pos, vel, ref, dt_meas_s, delayed, horizon_s, now, change=None):
         if dt_meas_s != self._alpha_dt:
             self.d_alpha = 1.0 - self.m.exp(-2.0 * 3.141592653589793 * self.d_cutoff_hz * dt_meas_s)
             self._alpha_dt = dt_meas_s
@@ -202,6 +211,10 @@ class PidPosition:
             (dv, dp), d, advance = now, self.disturbance(), laws.leso_advance
             f = _drag_at(vel, self.drag_per_mass)
             pos, vel = zip(*(advance((pos[i], vel[i], d[i]), horizon_s, dv[i], dp[i], 1.0, f[i])[:2] for i in range(3)))
+        rise = _ZERO3
+        if horizon_s and change is not None:  # as the LESO's: the disturbance moved since the measurement
+            cp, cv, rise = change
+            pos, vel = tuple(p + c for p, c in zip(pos, cp)), tuple(v + c for v, c in zip(vel, cv))
         f = _drag_at(vel, self.drag_per_mass)
         acc = []
         for i in range(3):
@@ -213,7 +226,7 @@ class PidPosition:
             out, self.integral[i] = laws.pid_command(
                 self.integral[i], vel_sp - vel[i], -self.accel_est[i], g["kp_vel"], g["ki_vel"], g["kd_vel"],
                 dt_meas_s, self.excess[i], 2.0 / g["kp_vel"])
-            acc.append(out + ff_acc - f[i])
+            acc.append(out + ff_acc - f[i] - rise[i])
         self._commanded = acc
         return acc
 
@@ -406,7 +419,8 @@ class CascadeController:
     """
 
     def __init__(self, cfg, vehicle, position_dt_s, attitude_dt_s, measurement_delay_s=0.0, attitude_aided=True,
-                 velocity_aided=False, attitude_loop="controller", drag_known=False):
+                 velocity_aided=False, attitude_loop="controller", drag_known=False, accel_aided=False,
+                 accel_cutoff_hz=ACCEL_CUTOFF_HZ):
         """attitude_loop: who flies the position loop's attitude target: "controller", the
         controller's own attitude law (as `fly --setpoint torque` does), or "autopilot", its
         autopilot's attitude P and rate PID at the vehicle's parameters
@@ -428,6 +442,8 @@ class CascadeController:
         # link's round trip, measured in flight by `fly` (TIMESYNC); 0 in one process
         self.actuation_delay_s = 0.0
         self.attitude_aided = attitude_aided
+        self.accel_aided = accel_aided
+        self.accel_cutoff_hz = accel_cutoff_hz
         self.adapt_thrust = True            # fly turns it off on the ground (the ground is no disturbance)
         ff = cfg.reference_feedforward
         drag = self.model.drag_per_mass
@@ -466,6 +482,7 @@ class CascadeController:
         self._position_target = AttitudeTarget(att[0], att[1], att[2], self.target.thrust_n)
         self.accel_demand = (zero, zero, zero)  # the position law's last output [m/s^2]
         self.history = None                     # started at the first position sample
+        self.disturbance_history = None         # accel_aided: started at the first accelerometer sample after it
         self.t_s = None
 
     def update_position(self, pos, vel, ref, t_s=None):
@@ -490,7 +507,10 @@ class CascadeController:
         hist = self.history
         delayed = hist.increments(tau - dt, tau)
         now = hist.increments(tau, t_acts) if horizon else None
-        ax, ay, az = self.accel_demand = self.position.command(pos, vel, ref, dt, delayed, horizon, now)
+        change = None
+        if horizon and self.disturbance_history is not None:
+            change = self.disturbance_history.change(tau, t_acts)
+        ax, ay, az = self.accel_demand = self.position.command(pos, vel, ref, dt, delayed, horizon, now, change)
         if self.adapt_thrust:
             self._refine_thrust_scale(dt)
         mass = m.mass_kg * self.thrust_scale
@@ -517,6 +537,34 @@ class CascadeController:
         s = mm.clip(s, THRUST_SCALE_BOUNDS[0], THRUST_SCALE_BOUNDS[1])
         # a non-finite estimate (a diverged batch member) leaves the scale where it was
         self.thrust_scale = mm.where(mm.finite(s), s, self.thrust_scale)
+
+    def observe_specific_force(self, f, att, t_s):
+        """An accelerometer sample of time t_s (accel_aided): f the specific force [m/s^2],
+        FLU body axes, att the attitude measured with it. What the commanded thrust leaves
+        unexplained, d = R(att) (f - T / (m s) e3) (world, m/s^2: wind, a wrong mass or thrust
+        gain, drag), is low-passed (accel_cutoff_hz: the motors' lag and the sensor's noise
+        stay out) and kept, so that the position loop's prediction from a late measurement
+        to now moves its disturbance estimate, and the state, by how d changed meanwhile.
+        The attitude's error turns only d, not the thrust; a sample with a non-finite value
+        leaves the filter where it was."""
+        if not self.accel_aided or self.history is None:
+            return
+        mm = self.m
+        per_mass = self.target.thrust_n / (self.model.mass_kg * self.thrust_scale)
+        d = laws.body_to_world(att[0], att[1], att[2], f[0], f[1], f[2] - per_mass, mm)
+        if self.disturbance_history is None:
+            d = tuple(mm.where(mm.finite(v), v, 0.0) for v in d)
+            self.disturbance_history = AccelerationHistory(t_s, d)
+            self._disturbance, self._disturbance_t_s = d, t_s
+            return
+        dt = t_s - self._disturbance_t_s
+        if not dt > 0.0:  # a duplicate or an older sample
+            return
+        alpha = 1.0 - math.exp(-2.0 * math.pi * self.accel_cutoff_hz * dt)
+        lp = self._disturbance
+        lp = tuple(mm.where(mm.finite(v), p + alpha * (v - p), p) for p, v in zip(lp, d))
+        self._disturbance, self._disturbance_t_s = lp, t_s
+        self.disturbance_history.record(t_s, lp)
 
     def observe_attitude(self, att, t_s):
         """An attitude sample of time t_s: from then on the applied acceleration is what the
@@ -560,13 +608,15 @@ class CascadeController:
 
 
 def make_controller(cfg, vehicle, position_dt_s, attitude_dt_s, measurement_delay_s=0.0, attitude_aided=True,
-                    velocity_aided=False, attitude_loop="controller", drag_known=False):
+                    velocity_aided=False, attitude_loop="controller", drag_known=False, accel_aided=False,
+                    accel_cutoff_hz=ACCEL_CUTOFF_HZ):
     return CascadeController(cfg, vehicle, position_dt_s, attitude_dt_s, measurement_delay_s, attitude_aided,
-                             velocity_aided, attitude_loop, drag_known)
+                             velocity_aided, attitude_loop, drag_known, accel_aided, accel_cutoff_hz)
 
 
 def controller_for(cfg, scenario, position_dt_s, attitude_dt_s, attitude_loop="controller"):
     """make_controller for a scenario's vehicle, told what its estimator section says."""
     e = scenario.estimator
     return make_controller(cfg, scenario.vehicle, position_dt_s, attitude_dt_s, e.position_delay_s,
-                           velocity_aided=e.velocity_aided, attitude_loop=attitude_loop, drag_known=e.drag_known)
+                           velocity_aided=e.velocity_aided, attitude_loop=attitude_loop, drag_known=e.drag_known,
+                           accel_aided=e.accel_aided, accel_cutoff_hz=e.accel_cutoff_hz)

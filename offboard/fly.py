@@ -73,6 +73,8 @@ class Telemetry:
         self.att_target = None            # the autopilot's own attitude target (roll, pitch, yaw ENU/FLU)
         self.att_target_thrust_norm = None
         self.att_target_time_ms = None
+        self.specific_force = None          # the accelerometer's (HIGHRES_IMU), FLU [m/s^2]
+        self.specific_force_time_ms = None
         self.main_mode = self.sub_mode = None
         self.armed = False
         self.heartbeat_wall = None
@@ -105,6 +107,12 @@ class Telemetry:
                 rx_wall = getattr(msg, "rx_wall", None)
                 self.rx_wall = self.clock() if rx_wall is None else rx_wall
                 return "attitude"
+        elif kind == "HIGHRES_IMU" and msg.get_srcComponent() == 1:
+            values = (msg.xacc, msg.yacc, msg.zacc)
+            if all(map(math.isfinite, values)):
+                self.specific_force = frames.frd_to_flu(*values)
+                self.specific_force_time_ms = msg.time_usec / 1000.0  # since boot, as PX4 stamps it
+                return "accel"
         elif kind == "ATTITUDE_TARGET" and msg.get_srcComponent() == 1:
             values = (*msg.q, msg.thrust)
             if not msg.type_mask & px4.ATT_ATTITUDE_IGNORE and all(map(math.isfinite, values)):
@@ -163,6 +171,9 @@ class AutopilotCascade:
         pass
 
     def observe_attitude(self, att, t_s):
+        pass
+
+    def observe_specific_force(self, f, att, t_s):
         pass
 
     def internals(self):
@@ -277,7 +288,7 @@ class Flight:
     def prepare(self):
         link, tel = self.link, self.tel
         link.wait_autopilot(10.0, on_message=tel.update)
-        for name, rate in stream_rates(self.args.setpoint).items():
+        for name, rate in stream_rates(self.args.setpoint, self.scenario.estimator.accel_aided).items():
             link.set_message_rate(name, rate, on_message=tel.update)
         result = link.command(mav.MAV_CMD_REQUEST_MESSAGE, (mav.MAVLINK_MSG_ID_HOME_POSITION,), on_message=tel.update)
         if result != mav.MAV_RESULT_ACCEPTED:
@@ -378,6 +389,8 @@ class Flight:
                 raise Aborted("stopped by a signal: landing", land=True)
             if kind == "position":
                 self.on_position(now)
+            elif kind == "accel":  # the accelerometer: how the disturbance moved (estimator.accel_aided)
+                self.ctrl.observe_specific_force(tel.specific_force, tel.att, tel.specific_force_time_ms / 1000.0)
             elif kind == "timesync":  # the link's delay, into the prediction horizon
                 self.ctrl.actuation_delay_s = min(statistics.median(tel.link_delays_s), LINK_DELAY_MAX_S)
             elif kind == "attitude":

@@ -247,6 +247,19 @@ def thrust_direction(roll, pitch, yaw, m=ops):
     return (cr * sp * cy + sr * sy, cr * sp * sy - sr * cy, cr * cp)
 
 
+def body_to_world(roll, pitch, yaw, x, y, z, m=ops):
+    """A FLU body vector in the ENU world: R(roll, pitch, yaw) (x, y, z), R = Rz Ry Rx of
+    eq. (3) (thrust_direction is its third column). m: the math functions."""
+    cr, sr = m.cos(roll), m.sin(roll)
+    cp, sp = m.cos(pitch), m.sin(pitch)
+    cy, sy = m.cos(yaw), m.sin(yaw)
+    # the body vector turned by roll, then by pitch (x', z'), then by yaw
+    y1 = cr * y - sr * z
+    z1 = sr * y + cr * z
+    x2 = cp * x + sp * z1
+    return (cy * x2 - sy * y1, sy * x2 + cy * y1, -sp * x + cp * z1)
+
+
 def euler_rates_from_body_rates(roll, pitch, p, q, r, m=ops):
     """ZYX Euler angle rates from FLU body rates (exact kinematics; pitch away from +-90 deg)."""
     sr, cr = m.sin(roll), m.cos(roll)

@@ -33,15 +33,18 @@ def setpoint_rate_hz(setpoint):
     return POSITION_RATE_HZ if setpoint in POSITION_RATE_SETPOINTS else ATTITUDE_RATE_HZ
 
 
-def stream_rates(setpoint):
+def stream_rates(setpoint, accel_aided=False):
     """The telemetry streams the flight asks for [Hz]: position at the position loop's rate,
     attitude at the attitude loop's (rates, torque) or for the log and the position-loss
     clock (attitude, position); in `position`, the autopilot's attitude target too (the log's
-    attitude reference: its own cascade makes it). `offboard check` measures these."""
+    attitude reference: its own cascade makes it); the accelerometer (HIGHRES_IMU) where the
+    scenario's estimator is accel_aided. `offboard check` measures these."""
     rates = {"LOCAL_POSITION_NED": POSITION_RATE_HZ, "EXTENDED_SYS_STATE": 5.0, "GPS_RAW_INT": 5.0,
              "ATTITUDE": setpoint_rate_hz(setpoint)}
     if setpoint == "position":
         rates["ATTITUDE_TARGET"] = POSITION_RATE_HZ
+    if accel_aided:
+        rates["HIGHRES_IMU"] = POSITION_RATE_HZ
     return rates
 
 

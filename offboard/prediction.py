@@ -89,6 +89,25 @@ class AccelerationHistory:
         return k, (a1[0] + s * a[0], a1[1] + s * a[1], a1[2] + s * a[2]), (
             a2[0] + s * a1[0] + half_s2 * a[0], a2[1] + s * a1[1] + half_s2 * a[1], a2[2] + s * a1[2] + half_s2 * a[2])
 
+    def value_at(self, t_s):
+        """The acceleration that applies at t_s (before the first record: the first's)."""
+        times = self.times
+        if t_s >= times[-1]:
+            return self.acc[-1]
+        return self.acc[max(bisect_right(times, t_s, lo=self.first) - 1, self.first)]
+
+    def change(self, t0_s, t1_s):
+        """(dp, dv, da) per axis over [t0, t1] of the history's change since t0, a(t) - a(t0):
+        its double and single integrals and its value at t1. What a slowly measured signal
+        (offboard.controllers' accelerometer disturbance) adds to a prediction that held it
+        at its value of t0."""
+        a0, a1 = self.value_at(t0_s), self.value_at(t1_s)
+        dv, dp = self.increments(t0_s, t1_s)
+        h = t1_s - t0_s
+        half_h2 = 0.5 * h * h
+        return (tuple(p - half_h2 * a for p, a in zip(dp, a0)), tuple(v - h * a for v, a in zip(dv, a0)),
+                tuple(b - a for b, a in zip(a1, a0)))
+
     def increments(self, t0_s, t1_s):
         """(dv, dp) per axis over [t0, t1]: v(t1) = v(t0) + dv, p(t1) = p(t0) + h v(t0) + dp,
         for the history's acceleration alone. Queries move forward: records before t0 are

@@ -142,6 +142,8 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
                 acting = in_flight.popleft()[1]
                 ctrl.set_target(acting)
             att, rate = imu.sample(x)
+            if ctrl.accel_aided:
+                ctrl.observe_specific_force(imu.specific_force(x), att, plant.t_s)
             torque = ctrl.update_attitude(att, rate, plant.t_s)
             if log_effort:
                 torque_sq = torque_sq + (torque[0] * torque[0] + torque[1] * torque[1] + torque[2] * torque[2]) * attitude_dt_s

@@ -10,10 +10,12 @@ from collections import deque
 import numpy as np
 
 from offboard import ops
+from offboard.laws import GRAVITY_M_S2
 from sitl_plant import physics
 from sitl_plant.estimate import FusedPosition
 
-STREAM_IDS = {"turbulence": 1, "gusts": 2, "gps": 3, "imu": 4, "lumped": 5, "accel": 6, "tilt": 7}
+STREAM_IDS = {"turbulence": 1, "gusts": 2, "gps": 3, "imu": 4, "lumped": 5, "accel": 6, "tilt": 7,
+              "specific_force": 8}
 
 
 class NormalStream:
@@ -204,12 +206,16 @@ def _truth(x):
 
 class Imu:
     """Attitude (ZYX Euler, as the autopilot's estimator reports it) and FLU body rates,
-    with white noise, at the IMU rate, undelayed."""
+    with white noise, at the IMU rate, undelayed; and the accelerometer's specific force."""
 
-    def __init__(self, cfg, plant_dt_s, seeds):
+    def __init__(self, cfg, plant_dt_s, seeds, like=0.0):
         self.cfg = cfg
         self.period_steps = int(round(1.0 / (cfg.rate_hz * plant_dt_s)))
+        self.period_s = self.period_steps * plant_dt_s
         self.noise = NormalStream(seeds, "imu", 6)
+        zero = _zeros_like(like)
+        self.prev_vel = (zero, zero, zero)  # the velocity at the last specific_force, at rest before
+        self.accel_noise = NormalStream(seeds, "specific_force", 3) if cfg.accel_noise_std_m_s2 > 0.0 else None
         # the slow tilt error (ImuConfig.tilt_error_std_rad), started in its stationary spread
         self.tilt_error = (0.0, 0.0)
         self.tilt_noise = None
@@ -233,6 +239,20 @@ class Imu:
             roll, pitch = roll + self.tilt_error[0], pitch + self.tilt_error[1]
         return ((roll + sa * n[0], pitch + sa * n[1], ops.wrap_pi(yaw + sa * n[2])),
                 (x[physics.WX] + sg * n[3], x[physics.WY] + sg * n[4], x[physics.WZ] + sg * n[5]))
+
+    def specific_force(self, x):
+        """The accelerometer at an IMU step: the specific force [m/s^2] in FLU body axes,
+        (v - v_prev) / T + g e3 turned into the body (a delta-velocity IMU: the mean over its
+        period T), plus white noise of accel_noise_std_m_s2. At rest and level, (0, 0, g)."""
+        dt = self.period_s
+        vel = (x[physics.VX] + 0.0, x[physics.VY] + 0.0, x[physics.VZ] + 0.0)  # copies of a batch's rows
+        v0 = self.prev_vel
+        self.prev_vel = vel
+        f = physics.world_to_body(x, (vel[0] - v0[0]) / dt, (vel[1] - v0[1]) / dt, (vel[2] - v0[2]) / dt + GRAVITY_M_S2)
+        if self.accel_noise is None:
+            return f
+        n, s = self.accel_noise.next(), self.cfg.accel_noise_std_m_s2
+        return (f[0] + s * n[0], f[1] + s * n[1], f[2] + s * n[2])
 
 
 class Plant:
@@ -262,7 +282,7 @@ class Plant:
         self.wind = Wind(scenario.wind, max(altitude_m, scenario.trajectory.center_m[2]), wind_dt, seeds, like)
         self.lumped = LumpedDisturbance(scenario.lumped, wind_dt, seeds, like)
         self.gps = Gps(scenario.gps, dt_s, seeds, initial_state)
-        self.imu = Imu(scenario.imu, dt_s, seeds)
+        self.imu = Imu(scenario.imu, dt_s, seeds, like)
         self.gps.record(0, self.x)
         est = scenario.position_estimate
         truth = _truth(initial_state)

@@ -337,6 +337,15 @@ def hover_state(x_m, y_m, z_m, yaw_rad, vehicle, n=None):
     return np.asfortranarray([np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in values])
 
 
+def world_to_body(x, vx, vy, vz):
+    """An ENU world vector in the FLU body of the state: R(q)^T v (elementwise: floats or a
+    batch's arrays)."""
+    qw, qx, qy, qz = x[QW], x[QX], x[QY], x[QZ]
+    return ((1.0 - 2.0 * (qy * qy + qz * qz)) * vx + 2.0 * (qx * qy + qw * qz) * vy + 2.0 * (qx * qz - qw * qy) * vz,
+            2.0 * (qx * qy - qw * qz) * vx + (1.0 - 2.0 * (qx * qx + qz * qz)) * vy + 2.0 * (qy * qz + qw * qx) * vz,
+            2.0 * (qx * qz + qw * qy) * vx + 2.0 * (qy * qz - qw * qx) * vy + (1.0 - 2.0 * (qx * qx + qy * qy)) * vz)
+
+
 def euler_from_state(x):
     """ZYX (roll, pitch, yaw) of the state's quaternion."""
     qw, qx, qy, qz = x[QW], x[QX], x[QY], x[QZ]

@@ -105,7 +105,6 @@ class Emulator:
         self.gps_pos, self.gps_vel = self.est_pos, self.est_vel   # the last GPS sample (GPS_RAW_INT)
         self.att = (0.0, 0.0, 0.0)
         self.rate = (0.0, 0.0, 0.0)
-        self.prev_vel = (0.0, 0.0, 0.0)
         self.specific_force_frd = (0.0, 0.0, -9.80665)
         self.protocol = Protocol(self, encoder, baud=baud, signing=self.signing, transport_errors=link_errors)
         self.stop = False
@@ -141,7 +140,7 @@ class Emulator:
             fresh = SAMPLE_STREAMS["gps"] if self.gps_valid and not fused else ("GPS_RAW_INT",)
         if p.imu_due():
             self.att, self.rate = p.imu.sample(p.x)
-            self._update_specific_force()
+            self.specific_force_frd = frames.flu_to_frd(*p.imu.specific_force(p.x))
             a.on_imu(t, self.att, self.rate)
             fresh = fresh + SAMPLE_STREAMS["imu"]
             if fused and self.gps_valid:  # the estimate moves on with the IMU: its streams at their own rate
@@ -156,16 +155,6 @@ class Emulator:
             thrust_fraction = sum(w * w for w in a.motor_cmd) * a.model.thrust_coeff / a.thrust_max_n
             self.battery.step(0.01, thrust_fraction, a.armed)
 
-    def _update_specific_force(self):
-        x = self.plant.x
-        dt = self.plant.imu.period_steps * PLANT_DT_S
-        vx, vy, vz = vel = (x[physics.VX], x[physics.VY], x[physics.VZ])
-        vx0, vy0, vz0 = self.prev_vel
-        self.prev_vel = vel
-        q = (x[physics.QW], x[physics.QX], x[physics.QY], x[physics.QZ])
-        f_world = ((vx - vx0) / dt, (vy - vy0) / dt, (vz - vz0) / dt + 9.80665)
-        f_body = frames.quat_rotate(frames.quat_conjugate(q), f_world)
-        self.specific_force_frd = frames.flu_to_frd(*f_body)
 
     def run(self, clock=time.monotonic, sleep=time.sleep):
         """Until stop is set (SIGINT/SIGTERM): real time x speed, against the transport.

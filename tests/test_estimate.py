@@ -13,6 +13,8 @@ from pymavlink.dialects.v20 import common as mav  # noqa: E402
 
 from offboard.config import CONFIG_ROOT, ConfigError, PositionEstimateConfig, load_controller, load_scenario  # noqa: E402
 from offboard.sim import simulate  # noqa: E402
+from sitl_plant import physics  # noqa: E402
+from sitl_plant.environment import Imu  # noqa: E402
 from sitl_plant.estimate import FusedPosition  # noqa: E402
 from sitl_plant.server import Emulator  # noqa: E402
 
@@ -202,3 +204,23 @@ def test_the_tilt_error_flies_the_same_in_a_batch_as_alone():
         for name in ("x", "y", "roll", "pitch", "x_true"):
             assert np.allclose(batch.columns[name][:, k], alone.columns[name], rtol=0.0, atol=1e-12), name
     assert not np.allclose(batch.columns["roll"][:, 0], batch.columns["roll"][:, 1])  # each its own error
+
+
+def test_the_accelerometer_reads_the_mean_specific_force_of_its_period_in_body_axes():
+    """Imu.specific_force: (v - v_prev) / T + g e3 turned into the body (as the emulator's
+    HIGHRES_IMU has it): g up the body z in a level hover; a known acceleration in the world
+    turned by the attitude; noise only where the scenario sets some, from its own stream."""
+    scenario = load_scenario("paper-lissajous")
+    exact = dataclasses.replace(scenario.imu, accel_noise_std_m_s2=0.0)
+    imu = Imu(exact, 0.001, 1)
+    model = physics.vehicle_model(scenario.vehicle)
+    x = physics.hover_state(0.0, 0.0, 5.0, 0.4, model)
+    assert imu.specific_force(x) == pytest.approx((0.0, 0.0, 9.80665), abs=1e-12)
+    x[physics.VX] += 1.0 * imu.period_s   # 1 m/s^2 east over one period, yawed 0.4 rad
+    f = imu.specific_force(x)
+    assert f == pytest.approx((math.cos(0.4), -math.sin(0.4), 9.80665), abs=1e-9)
+    noisy = Imu(dataclasses.replace(exact, accel_noise_std_m_s2=0.5), 0.001, 1)
+    x = physics.hover_state(0.0, 0.0, 5.0, 0.0, model)
+    samples = np.array([noisy.specific_force(x) for _ in range(2000)])
+    assert samples.std(axis=0) == pytest.approx([0.5, 0.5, 0.5], rel=0.1)
+    assert noisy.sample(x) == Imu(exact, 0.001, 1).sample(x)  # its own stream: the rest draw the same

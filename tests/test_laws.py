@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 
 from offboard import laws
+from offboard.config import load_vehicle
+from sitl_plant import physics
 
 G = laws.GRAVITY_M_S2
 
@@ -683,3 +685,18 @@ def test_a_controller_picks_its_math_for_its_values():
     c.reset((z, z, z + 9.5), (z, z, z), (z, z, z))
     assert c.m is ops.ARRAY and c.attitude.m is ops.ARRAY
     assert ops.math_for([1.0, 2, np.float64(3.0)]) is ops.FLOAT and ops.math_for([1.0, z]) is ops.ARRAY
+
+
+def test_body_to_world_is_eq3s_rotation():
+    """Its third column is thrust_direction's, it keeps lengths, and its transpose undoes it
+    (the plant's world_to_body with the same attitude as a quaternion)."""
+    roll, pitch, yaw = 0.3, -0.2, 1.1
+    assert laws.body_to_world(roll, pitch, yaw, 0.0, 0.0, 1.0) == pytest.approx(laws.thrust_direction(roll, pitch, yaw))
+    v = (0.3, -1.2, 2.0)
+    w = laws.body_to_world(roll, pitch, yaw, *v)
+    assert math.fsum(c * c for c in w) == pytest.approx(math.fsum(c * c for c in v))
+    x = physics.hover_state(0.0, 0.0, 0.0, 0.0, physics.vehicle_model(load_vehicle("x450")))
+    cr, sr, cp, sp, cy, sy = (f(a / 2) for a in (roll, pitch, yaw) for f in (math.cos, math.sin))
+    x[physics.QW:physics.QZ + 1] = (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+                                    cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
+    assert physics.world_to_body(x, *w) == pytest.approx(v, abs=1e-12)

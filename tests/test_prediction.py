@@ -13,6 +13,7 @@ from offboard.controllers import CascadeController, Reference, make_controller
 from offboard.metrics import axis_metrics
 from offboard.prediction import PRUNE_RECORDS, AccelerationHistory
 from offboard.sim import simulate
+from offboard.sweep import cell_scenario, score_cell
 
 
 def _double_integrator(p, v, segments):
@@ -184,3 +185,76 @@ def test_sim_refines_the_hover_thrust_as_fly_does(mass_scale):
     assert result.internals["thrust_scale"][-1] == pytest.approx(mass_scale, rel=0.02)
     m = axis_metrics({k: v[len(v) // 2:] for k, v in result.columns.items()}, truth=True)
     assert all(m[a]["e_mse"] < 0.05 for a in "xyz"), m
+
+
+def test_history_change_is_what_a_signal_adds_beyond_its_value_at_the_start():
+    """change(t0, t1): the double and single integrals of a(t) - a(t0), and a(t1) - a(t0),
+    for a piecewise-constant signal (the accelerometer's disturbance, offboard.controllers)."""
+    hist = AccelerationHistory(0.0, (1.0, 0.0, -1.0))
+    hist.record(0.2, (3.0, 0.5, -1.0))
+    hist.record(0.3, (2.0, -0.5, 0.0))
+    cp, cv, cd = hist.change(0.1, 0.4)
+    for axis, accs in enumerate(((1.0, 3.0, 2.0), (0.0, 0.5, -0.5), (-1.0, -1.0, 0.0))):
+        rise = [a - accs[0] for a in accs]
+        p, v = _double_integrator(0.0, 0.0, list(zip(rise, (0.1, 0.1, 0.1))))
+        assert cp[axis] == pytest.approx(p, abs=1e-12)
+        assert cv[axis] == pytest.approx(v, abs=1e-12)
+        assert cd[axis] == pytest.approx(accs[-1] - accs[0], abs=1e-12)
+    assert hist.value_at(-5.0) == (1.0, 0.0, -1.0)  # before the first record: the first's
+    assert hist.value_at(9.0) == (2.0, -0.5, 0.0)
+
+
+def _accel_aided(scenario, noise_m_s2=0.5, aided=True):
+    return dataclasses.replace(scenario, estimator=dataclasses.replace(scenario.estimator, accel_aided=aided),
+                               imu=dataclasses.replace(scenario.imu, accel_noise_std_m_s2=noise_m_s2))
+
+
+def test_the_accelerometer_moves_the_disturbance_over_a_late_gps():
+    """estimator.accel_aided: with the GPS 0.3 s late in 7 m/s gusts (the goal sweep's worst
+    cell: a plant 0.7 of the model's mass, GPS 10 Hz), the prediction to now no longer holds
+    the disturbance where it was 0.3 s ago. Measured, seeds 1-3, accelerometer noise 1 m/s^2:
+    ladrc-cism's 3D true e_mse 0.249 -> 0.169 m; PID 0.369 -> 0.370 (its integrators, not its
+    prediction, are what it lacks there). The default where the companion flies on a raw GPS."""
+    worst = cell_scenario(load_scenario("paper-lissajous"), 7.0, 0.7, 0.3, 10.0)
+    cfg = load_controller("ladrc-cism")
+    assert worst.estimator.accel_aided  # the default on a raw GPS
+    plain = simulate(_accel_aided(worst, aided=False), cfg, seeds=[1, 2, 3], log_internals=False)
+    aided = simulate(_accel_aided(worst, 1.0), cfg, seeds=[1, 2, 3], log_internals=False)
+    (e_plain, *_), (e_aided, *_) = score_cell(plain, 2.0), score_cell(aided, 2.0)
+    assert e_aided < 0.8 * e_plain, (e_aided, e_plain)
+
+
+def test_pid_is_given_the_accelerometer_too():
+    """The same information for every controller: PID's prediction and command move with it."""
+    scenario = _accel_aided(dataclasses.replace(load_scenario("paper-lissajous"),
+                                                gps=dataclasses.replace(load_scenario("paper-lissajous").gps, delay_s=0.2)))
+    cfg = load_controller("pid")
+    aided = simulate(scenario, cfg, duration_s=5.0)
+    plain = simulate(_accel_aided(scenario, aided=False), cfg, duration_s=5.0)
+    assert not np.array_equal(aided.columns["roll_ref"], plain.columns["roll_ref"])
+    assert np.max(np.abs(aided.columns["x_true"] - plain.columns["x_true"])) < 0.1
+
+
+def test_an_accelerometer_batch_flies_each_vehicle_as_alone():
+    scenario = _accel_aided(load_scenario("paper-lissajous"))
+    cfg = load_controller("ladrc-cism")
+    batch = simulate(scenario, cfg, seeds=[1, 2], duration_s=3.0)
+    for k, seed in enumerate((1, 2)):
+        alone = simulate(scenario, cfg, seeds=seed, duration_s=3.0)
+        for name in ("x_true", "y_true", "z_true", "roll_ref", "thrust_n"):
+            np.testing.assert_allclose(batch.columns[name][:, k], alone.columns[name], rtol=0, atol=1e-12)
+
+
+def test_a_non_finite_accelerometer_sample_is_ignored():
+    x450 = load_scenario("paper-lissajous").vehicle
+    ctrl = make_controller(load_controller("ladrc-cism"), x450, 0.02, 0.004, accel_aided=True)
+    ctrl.reset((0.0, 0.0, 5.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    ref = Reference((0.0, 0.0, 5.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0)
+    ctrl.update_position((0.0, 0.0, 5.0), (0.0, 0.0, 0.0), ref, 0.0)
+    g = laws.GRAVITY_M_S2
+    ctrl.observe_specific_force((0.0, 0.0, g), (0.0, 0.0, 0.0), 0.004)
+    ctrl.observe_specific_force((float("nan"), 0.0, float("inf")), (0.0, 0.0, 0.0), 0.008)
+    ctrl.observe_specific_force((0.0, 0.0, g), (0.0, 0.0, 0.0), 0.008)  # a duplicate time: ignored
+    target = ctrl.update_position((0.0, 0.0, 5.0), (0.0, 0.0, 0.0), ref, 0.02)
+    assert all(math.isfinite(v) for v in (target.roll, target.pitch, target.thrust_n))
+    assert ctrl.disturbance_history.value_at(0.02) == pytest.approx((0.0, 0.0, 0.0), abs=1e-9)

@@ -12,6 +12,7 @@ trajectory:
 environment:
   wind: {mean_m_s: [0, 0, 0], gust_max_m_s: 3.5, turbulence: dryden, seed: 1}
   gps: {rate_hz: 50, noise_std_m: 0.02, delay_s: 0.1}
+  imu: {accel_noise_std_m_s2: 0.5}   # HIGHRES_IMU after PX4's 30 Hz low-pass on a 450 frame: an assumption, no X450 log here
 vehicle: x450
 plant_overrides: {}
 tuning:            # `offboard tune --robust`: the tracking cost's risk over draws of what a real X450 may differ in
