@@ -612,8 +612,10 @@ class EstimatorConfig:
     for the X450, whose drag is an estimate (configs/vehicles/x450.yaml). accel_aided: the
     accelerometer (the autopilot's HIGHRES_IMU) tells the controllers how the disturbance
     has changed since the late measurement's time, low-passed at accel_cutoff_hz, so that
-    their prediction to now does not hold it where it was (offboard.controllers); the default
-    where they fly on a raw, late GPS (an estimate's output is already predicted to now)."""
+    their prediction to now does not hold it where it was (offboard.controllers). Off by
+    default: it helps only over a raw, late GPS (an estimate's output is already predicted
+    to now), and there only with the delay stated no longer than it is (a delay told 0.1 s
+    too long shook the attitude loop; docs/robustness.md)."""
     position_delay_s: float
     velocity_aided: bool
     drag_known: bool = False
@@ -728,7 +730,7 @@ def load_scenario(name_or_path):
     estimator = EstimatorConfig(position_delay_s=e.number("position_delay_s", default=known_delay_s, lo=0.0, hi=2.0),
                                 velocity_aided=e.flag("velocity_aided", default=position_estimate.type == "gps"),
                                 drag_known=e.flag("drag_known", default=False),
-                                accel_aided=e.flag("accel_aided", default=position_estimate.type == "gps"),
+                                accel_aided=e.flag("accel_aided", default=False),
                                 accel_cutoff_hz=e.positive("accel_cutoff_hz", default=ACCEL_CUTOFF_HZ))
     e.done()
     attitude_loop = r.text("attitude_loop", default="controller", choices=ATTITUDE_LOOPS)

@@ -13,6 +13,7 @@ from offboard.controllers import Reference
 
 POSITION_RATE_HZ = 50.0    # the position loop runs on each LOCAL_POSITION_NED
 ATTITUDE_RATE_HZ = 250.0   # the attitude loop (rates, torque) runs on each ATTITUDE
+ACCEL_RATE_HZ = 50.0       # HIGHRES_IMU, where the accelerometer aids the prediction (PX4's onboard default)
 
 PHASES = ("takeoff", "settle", "track", "return", "land")
 SETTLED_M = 0.1            # settled: within this of the start point ...
@@ -44,7 +45,7 @@ def stream_rates(setpoint, accel_aided=False):
     if setpoint == "position":
         rates["ATTITUDE_TARGET"] = POSITION_RATE_HZ
     if accel_aided:
-        rates["HIGHRES_IMU"] = POSITION_RATE_HZ
+        rates["HIGHRES_IMU"] = ACCEL_RATE_HZ
     return rates
 
 

@@ -11,6 +11,7 @@ import numpy as np
 
 from offboard.config import PLANT_RATE_HZ
 from offboard.controllers import AttitudeTarget, Reference, controller_for
+from offboard.mission import ACCEL_RATE_HZ
 from offboard.trajectory import Trajectory
 from sitl_plant import physics
 from sitl_plant.environment import Plant
@@ -104,6 +105,7 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
         hover = ctrl.target
         stepped = AttitudeTarget(*attitude_step_rad, hover.thrust_n)
     attitude_dt_s = imu.period_steps * PLANT_DT_S
+    accel_period_steps = imu.period_steps * max(1, int(round(scenario.imu.rate_hz / ACCEL_RATE_HZ)))
     torque_sq = accel_sq = 0.0 * like
     for i in range(steps + 1):
         if plant.gps_due():
@@ -142,8 +144,8 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
                 acting = in_flight.popleft()[1]
                 ctrl.set_target(acting)
             att, rate = imu.sample(x)
-            if ctrl.accel_aided:
-                ctrl.observe_specific_force(imu.specific_force(x), att, plant.t_s)
+            if ctrl.accel_aided and i % accel_period_steps == 0:  # at HIGHRES_IMU's rate, as `fly` has it
+                ctrl.observe_specific_force(imu.specific_force(x, accel_period_steps * PLANT_DT_S), att, plant.t_s)
             torque = ctrl.update_attitude(att, rate, plant.t_s)
             if log_effort:
                 torque_sq = torque_sq + (torque[0] * torque[0] + torque[1] * torque[1] + torque[2] * torque[2]) * attitude_dt_s

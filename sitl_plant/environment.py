@@ -240,11 +240,12 @@ class Imu:
         return ((roll + sa * n[0], pitch + sa * n[1], ops.wrap_pi(yaw + sa * n[2])),
                 (x[physics.WX] + sg * n[3], x[physics.WY] + sg * n[4], x[physics.WZ] + sg * n[5]))
 
-    def specific_force(self, x):
-        """The accelerometer at an IMU step: the specific force [m/s^2] in FLU body axes,
-        (v - v_prev) / T + g e3 turned into the body (a delta-velocity IMU: the mean over its
-        period T), plus white noise of accel_noise_std_m_s2. At rest and level, (0, 0, g)."""
-        dt = self.period_s
+    def specific_force(self, x, dt_s=None):
+        """The accelerometer: the mean specific force [m/s^2] in FLU body axes over the dt_s
+        since the last call (None: one IMU period), (v - v_prev) / dt + g e3 turned into the
+        body (a delta-velocity IMU), plus white noise of accel_noise_std_m_s2. At rest and
+        level, (0, 0, g)."""
+        dt = self.period_s if dt_s is None else dt_s
         vel = (x[physics.VX] + 0.0, x[physics.VY] + 0.0, x[physics.VZ] + 0.0)  # copies of a batch's rows
         v0 = self.prev_vel
         self.prev_vel = vel

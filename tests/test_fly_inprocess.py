@@ -19,6 +19,7 @@ from conftest import ROOT
 from inprocess import InProcessEmulator, fly_in_process
 from offboard import metrics, px4
 from offboard.config import load_controller, load_scenario
+from offboard.controllers import CascadeController
 from offboard.fly import LOG_COLUMNS
 from offboard.link import Link
 from offboard.logfile import read_csv_log
@@ -329,3 +330,27 @@ def test_the_emulator_predicts_px4s_own_controller_on_sih_within_30_percent(tmp_
     for axis, real in PX4_OWN_ON_SIH.items():
         mean = float(np.mean([m[axis]["e_mse"] for m in flown]))
         assert abs(mean - real) <= 0.3 * real + 0.01, (axis, mean, real)
+
+
+def test_fly_feeds_the_accelerometer_to_the_prediction(tmp_path, monkeypatch):
+    """Where the scenario says estimator.accel_aided, `fly` asks for HIGHRES_IMU (50 Hz) and
+    each sample reaches the controller: about one per 20 ms, and in the settled hover it
+    reads g up the body z; the disturbance history it keeps starts."""
+    seen = []
+    observe = CascadeController.observe_specific_force
+
+    def spy(self, f, att, t_s):
+        seen.append((t_s, f))
+        observe(self, f, att, t_s)
+        if self.disturbance_history is not None:
+            seen[-1] += (self,)
+
+    monkeypatch.setattr(CascadeController, "observe_specific_force", spy)
+    scenario = scenario_file(tmp_path, "short", "duration_s: 20", "duration_s: 4")
+    scenario.write_text(scenario.read_text() + "estimator: {accel_aided: true}\n")
+    assert fly_in_process(scenario=scenario, log=tmp_path / "f.csv")[0] == 0
+    times = np.array([t for t, *_ in seen])
+    assert len(times) > 200 and np.median(np.diff(times)) == pytest.approx(0.02, abs=0.002)
+    kept = [entry for entry in seen if len(entry) == 3]
+    assert kept, "the controller never kept an accelerometer sample"
+    assert np.median([f[2] for _, f, _ in kept]) == pytest.approx(9.81, abs=0.3)

@@ -214,10 +214,10 @@ def test_the_accelerometer_moves_the_disturbance_over_a_late_gps():
     cell: a plant 0.7 of the model's mass, GPS 10 Hz), the prediction to now no longer holds
     the disturbance where it was 0.3 s ago. Measured, seeds 1-3, accelerometer noise 1 m/s^2:
     ladrc-cism's 3D true e_mse 0.249 -> 0.169 m; PID 0.369 -> 0.370 (its integrators, not its
-    prediction, are what it lacks there). The default where the companion flies on a raw GPS."""
+    prediction, are what it lacks there)."""
     worst = cell_scenario(load_scenario("paper-lissajous"), 7.0, 0.7, 0.3, 10.0)
     cfg = load_controller("ladrc-cism")
-    assert worst.estimator.accel_aided  # the default on a raw GPS
+    assert not worst.estimator.accel_aided  # off unless the scenario says so
     plain = simulate(_accel_aided(worst, aided=False), cfg, seeds=[1, 2, 3], log_internals=False)
     aided = simulate(_accel_aided(worst, 1.0), cfg, seeds=[1, 2, 3], log_internals=False)
     (e_plain, *_), (e_aided, *_) = score_cell(plain, 2.0), score_cell(aided, 2.0)

@@ -45,6 +45,8 @@ CASES = (
     ("GPS 0.1 s late, told 0 (not told)", "paper-lissajous", {"gps_delay_s": 0.1, "delay_error_s": -0.1}, None, None),
     ("GPS 0.25 s late, told 0.1 s", "paper-lissajous", {"gps_delay_s": 0.25, "delay_error_s": -0.15}, None, None),
     ("GPS 0.1 s late, told 0.25 s", "paper-lissajous", {"gps_delay_s": 0.1, "delay_error_s": 0.15}, None, None),
+    ("GPS 0.2 s late, told 0.3 s", "paper-lissajous", {"gps_delay_s": 0.2, "delay_error_s": 0.1}, None, None),
+    ("GPS 0.3 s late, told 0.4 s", "paper-lissajous", {"gps_delay_s": 0.3, "delay_error_s": 0.1}, None, None),
     ("behind PX4's attitude loop, MC_ROLL_P 4", "paper-lissajous",
      {"attitude_loop": "autopilot", "autopilot_attitude_p": 4.0}, None, None),
     ("behind MC_ROLL_P 3, GPS 0.2 s told 0.15 s", "paper-lissajous",
