@@ -76,13 +76,16 @@ class AccelerationHistory:
         self.a2[j] = (a2[0] + h * a1[0] + half_h2 * a[0], a2[1] + h * a1[1] + half_h2 * a[1],
                       a2[2] + h * a1[2] + half_h2 * a[2])
 
-    def _integrals_at(self, t_s):
-        """(A1, A2) at t_s, inside the segment that holds it (before the first: the first)."""
+    def _segment(self, t_s):
+        """The record whose segment holds t_s (before the first: the first)."""
         times = self.times
         if t_s >= times[-1]:  # "now" lies past the last record: no search
-            k = len(times) - 1
-        else:
-            k = max(bisect_right(times, t_s, lo=self.first) - 1, self.first)
+            return len(times) - 1
+        return max(bisect_right(times, t_s, lo=self.first) - 1, self.first)
+
+    def _integrals_at(self, t_s):
+        """(A1, A2) at t_s, inside the segment that holds it (before the first: the first)."""
+        k = self._segment(t_s)
         s = t_s - self.times[k]
         a, a1, a2 = self.acc[k], self.a1[k], self.a2[k]
         half_s2 = 0.5 * s * s
@@ -91,10 +94,7 @@ class AccelerationHistory:
 
     def value_at(self, t_s):
         """The acceleration that applies at t_s (before the first record: the first's)."""
-        times = self.times
-        if t_s >= times[-1]:
-            return self.acc[-1]
-        return self.acc[max(bisect_right(times, t_s, lo=self.first) - 1, self.first)]
+        return self.acc[self._segment(t_s)]
 
     def change(self, t0_s, t1_s):
         """(dp, dv, da) per axis over [t0, t1] of the history's change since t0, a(t) - a(t0):

@@ -2,7 +2,7 @@
 """The shipped gains on plants, sensors and trajectories at the edges of the tuning ranges
 and beyond them: where does each controller still fly, and does its attitude loop shake?
 
-    python tools/stress_compare.py [--controllers ladrc-cism pid ladrc] [--seeds 1-3] [--workers N]
+    python tools/stress_compare.py [--controllers ladrc-cism pid ladrc] [--seeds 1-3] [--workers N] [--accel-aided]
 
 Each case is paper-lissajous (or the scenario it names) with some of the quantities of
 `tuning.robust.ranges` set (offboard.tuning.drawn_scenario, as a draw of `tune --robust` is
@@ -70,18 +70,21 @@ CASES = (
 )
 
 
-def case_scenario(case):
+def case_scenario(case, accel_aided=False):
     _, name, values, rate, trajectory = case
     base = load_scenario(name)
+    if accel_aided:
+        base = dataclasses.replace(base, estimator=dataclasses.replace(base.estimator, accel_aided=True))
     trajectory = dataclasses.replace(base.trajectory, **trajectory) if trajectory else base.trajectory
     return drawn_scenario(base, values, rate, trajectory)
 
 
-def fly_case(case, controller, seeds):
+def fly_case(case, controller, seeds, accel_aided=False):
     """(3D true e_mse mean, worst e_max, broken, worst attitude e_mse) of one controller on
     one case over the seeds, flown as one batch (a pool's task)."""
     with np.errstate(all="ignore"):
-        result = simulate(case_scenario(case), load_controller(controller), seeds=list(seeds), log_internals=False)
+        result = simulate(case_scenario(case, accel_aided), load_controller(controller), seeds=list(seeds),
+                          log_internals=False)
     mean, _, worst, broken = score_cell(result, 2.0)
     attitude = max(float(np.max(e)) for e in metrics.true_attitude_errors(result.columns).values())
     return mean, worst, broken, attitude
@@ -92,9 +95,11 @@ def main():
     ap.add_argument("--controllers", nargs="+", default=list(CONTROLLER_NAMES), help="names or YAML paths")
     ap.add_argument("--seeds", default="1-3")
     ap.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
+    ap.add_argument("--accel-aided", action="store_true",
+                    help="every case with the scenario's estimator.accel_aided on (the accelerometer in the prediction)")
     args = ap.parse_args()
     seeds = seed_range(args.seeds)
-    jobs = [(case, c, seeds) for case in CASES for c in args.controllers]
+    jobs = [(case, c, seeds, args.accel_aided) for case in CASES for c in args.controllers]
     print(f"flight seeds {args.seeds}; per controller: 3D true e_mse [m] / worst e_max [m] / worst attitude e_mse "
           f"[rad], B: broken")
     print("| case | " + " | ".join(args.controllers) + " |")
