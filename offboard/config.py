@@ -343,6 +343,7 @@ def apply_overrides(vehicle, overrides, path):
 # ----------------------------------------------------------------------------- scenario
 
 PLANT_RATE_HZ = 1000.0
+ACCEL_RATE_HZ = 50.0  # HIGHRES_IMU where the accelerometer aids the prediction (PX4's onboard default); sim samples it so
 TRAJECTORY_TYPES = ("lissajous", "circle", "figure8", "step", "hover")
 
 

@@ -9,11 +9,11 @@ for these streams and runs its loops on them) and `offboard check` (which measur
 """
 import math
 
+from offboard.config import ACCEL_RATE_HZ
 from offboard.controllers import Reference
 
 POSITION_RATE_HZ = 50.0    # the position loop runs on each LOCAL_POSITION_NED
 ATTITUDE_RATE_HZ = 250.0   # the attitude loop (rates, torque) runs on each ATTITUDE
-ACCEL_RATE_HZ = 50.0       # HIGHRES_IMU, where the accelerometer aids the prediction (PX4's onboard default)
 
 PHASES = ("takeoff", "settle", "track", "return", "land")
 SETTLED_M = 0.1            # settled: within this of the start point ...

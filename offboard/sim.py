@@ -9,9 +9,8 @@ import collections
 
 import numpy as np
 
-from offboard.config import PLANT_RATE_HZ
+from offboard.config import ACCEL_RATE_HZ, PLANT_RATE_HZ
 from offboard.controllers import AttitudeTarget, Reference, controller_for
-from offboard.mission import ACCEL_RATE_HZ
 from offboard.trajectory import Trajectory
 from sitl_plant import physics
 from sitl_plant.environment import Plant
