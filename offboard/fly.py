@@ -390,7 +390,9 @@ class Flight:
             if kind == "position":
                 self.on_position(now)
             elif kind == "accel":  # the accelerometer: how the disturbance moved (estimator.accel_aided)
-                self.ctrl.observe_specific_force(tel.specific_force, tel.att, tel.specific_force_time_ms / 1000.0)
+                # on the autopilot's boot clock, as ATTITUDE is (a UNIX-epoch stamp is not used)
+                if tel.att_time_ms is not None and abs(tel.specific_force_time_ms - tel.att_time_ms) < 500.0:
+                    self.ctrl.observe_specific_force(tel.specific_force, tel.att, tel.specific_force_time_ms / 1000.0)
             elif kind == "timesync":  # the link's delay, into the prediction horizon
                 self.ctrl.actuation_delay_s = min(statistics.median(tel.link_delays_s), LINK_DELAY_MAX_S)
             elif kind == "attitude":
