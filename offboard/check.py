@@ -19,6 +19,7 @@ import time
 from dataclasses import dataclass, field
 
 from offboard import px4
+from offboard.config import load_scenario
 from offboard.link import LinkError, mav
 from offboard.mission import POSITION_RATE_SETPOINTS, setpoint_rate_hz, stream_rates
 
@@ -28,6 +29,7 @@ POSITION_MIN_HZ = 45.0                  # the position loop runs at 50 Hz
 ATTITUDE_MIN_HZ = {"attitude": 20.0, "position": 20.0,  # logging and the position-loss clock only
                    "rates": 225.0, "torque": 225.0}  # the attitude loop runs on it (250 Hz)
 ATTITUDE_TARGET_MIN_HZ = 20.0           # position: the log's attitude reference (a warning: flying needs it not)
+ACCEL_MIN_HZ = 45.0                     # HIGHRES_IMU, asked at 50 Hz where the scenario is accel_aided
 # the setpoint message of each interface, and the AUTOPILOT_VERSION capability that says it is taken
 SETPOINT_MESSAGES = {"attitude": ("SET_ATTITUDE_TARGET", px4.CAP_SET_ATTITUDE_TARGET),
                      "rates": ("SET_ATTITUDE_TARGET", px4.CAP_SET_ATTITUDE_TARGET),
@@ -64,6 +66,7 @@ class Line:
 class Facts:
     """What `collect` read and measured; `judge` needs nothing else."""
     setpoint: str
+    accel_aided: bool = False                      # the scenario's estimator: HIGHRES_IMU is needed
     autopilot: int = None
     sysid: int = None
     params: dict = field(default_factory=dict)     # name -> value, None if unreadable
@@ -268,6 +271,8 @@ def _stream_lines(f):
              "GPS_RAW_INT": (STATE_MIN_HZ, "GPS fix")}
     if f.setpoint == "position":
         needs["ATTITUDE_TARGET"] = (ATTITUDE_TARGET_MIN_HZ, "the log's attitude reference (the autopilot's own)")
+    if f.accel_aided:
+        needs["HIGHRES_IMU"] = (ACCEL_MIN_HZ, "the accelerometer aids the prediction (estimator.accel_aided)")
     cap_binding = _rate_cap_binding(f)
     for name, (minimum, why) in needs.items():
         hz = f.rates_hz.get(name, 0.0)
@@ -429,12 +434,12 @@ def _setpoint_size(link, setpoint):
     return len(msg.pack(m)) + (13 if m.signing.sign_outgoing else 0)
 
 
-def collect(link, setpoint, serial_baud=None):
-    f = Facts(setpoint=setpoint, serial_baud=serial_baud)
+def collect(link, setpoint, serial_baud=None, accel_aided=False):
+    f = Facts(setpoint=setpoint, serial_baud=serial_baud, accel_aided=accel_aided)
     observe = _Observer(f)
     hb = link.wait_autopilot(10.0, on_message=observe)
     f.autopilot, f.sysid = hb.autopilot, hb.get_srcSystem()
-    for name, rate in stream_rates(setpoint).items():
+    for name, rate in stream_rates(setpoint, accel_aided).items():
         try:
             link.set_message_rate(name, rate, on_message=observe)
         except LinkError:
@@ -513,10 +518,12 @@ def run_check(args):
     from offboard.link import DEFAULT_URL, Link
     from offboard.transport import serial_baud
     url = args.connect or DEFAULT_URL
+    # what the flight will ask of the link beyond the interface's streams (ConfigError: bad input)
+    accel_aided = args.scenario is not None and load_scenario(args.scenario).estimator.accel_aided
     link = Link(url, signing_key=args.signing_key)
     try:
         try:
-            facts = collect(link, args.setpoint, serial_baud=serial_baud(url))
+            facts = collect(link, args.setpoint, serial_baud=serial_baud(url), accel_aided=accel_aided)
         except LinkError as exc:
             print(f"offboard check: {url}: NO-GO: {exc}")
             return 1

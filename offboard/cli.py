@@ -70,6 +70,8 @@ def build_parser():
     c.add_argument("--setpoint", choices=SETPOINTS, default="attitude",
                    help="the interface to check for (rates and torque need ATTITUDE at 250 Hz)")
     c.add_argument("--signing-key", type=signing_key, metavar="HEX", help="MAVLink 2 signing key, 64 hex digits")
+    c.add_argument("--scenario", metavar="NAME|PATH",
+                   help="the scenario `fly` will fly: where its estimator is accel_aided, HIGHRES_IMU is needed too")
 
     r = sub.add_parser("report", help="e_max / e_mse of eq. (46) from flight logs (CSV, .tlog, .ulg); "
                        "two or more: a Table 3 comparison against the first")

@@ -14,6 +14,7 @@ import pytest
 
 from offboard import check, px4
 from offboard.check import GO, NO_GO, WARN, Facts, judge
+from offboard.config import CONFIG_ROOT
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
@@ -112,6 +113,15 @@ def test_stream_thresholds_depend_on_the_interface():
         assert [x.item for x in no_go(judge(good_facts(setpoint, rates_hz=slow_attitude)))] == ["ATTITUDE"]
     slow_position = dict(slow_attitude, LOCAL_POSITION_NED=44.0)
     assert [x.item for x in no_go(judge(good_facts("attitude", rates_hz=slow_position)))] == ["LOCAL_POSITION_NED"]
+
+
+def test_an_accelerometer_aided_flight_needs_highres_imu():
+    """Where the scenario's estimator is accel_aided (`check --scenario`), HIGHRES_IMU at 45 Hz
+    or more is needed; otherwise it is not judged."""
+    assert "HIGHRES_IMU" not in statuses(judge(good_facts()))
+    assert [x.item for x in no_go(judge(good_facts(accel_aided=True)))] == ["HIGHRES_IMU"]
+    with_imu = dict(good_facts().rates_hz, HIGHRES_IMU=50.0)
+    assert statuses(judge(good_facts(accel_aided=True, rates_hz=with_imu)))["HIGHRES_IMU"] == GO
 
 
 def test_a_rate_cap_that_thins_the_streams_is_named():
@@ -235,6 +245,18 @@ def test_sitl_defaults_pass(sitl, run_offboard):
         assert code == 0, out
         assert status_of(out, "LOCAL_POSITION_NED") == GO and status_of(out, "ATTITUDE") == GO
         assert "GO (" in out.splitlines()[-1]
+
+
+def test_sitl_check_asks_for_the_accelerometer_where_the_scenario_is_aided(sitl, run_offboard, tmp_path):
+    emu = sitl("--speed", SPEED)
+    scenario = tmp_path / "aided.yaml"
+    scenario.write_text((CONFIG_ROOT / "scenarios" / "paper-lissajous.yaml").read_text()
+                        + "estimator: {accel_aided: true}\n")
+    code, out = run_check(run_offboard, emu.port, "--scenario", str(scenario))
+    assert code == 0, out
+    assert status_of(out, "HIGHRES_IMU") == GO
+    code, out = run_check(run_offboard, emu.port, "--scenario", str(tmp_path / "missing.yaml"))
+    assert code == 2 and len(out.strip().splitlines()) == 1, out
 
 
 @pytest.mark.parametrize("name, value, kind, named", [
