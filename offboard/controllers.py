@@ -207,14 +207,14 @@ class PidPosition:
         if dt_meas_s != self._alpha_dt:
             self.d_alpha = 1.0 - self.m.exp(-2.0 * 3.141592653589793 * self.d_cutoff_hz * dt_meas_s)
             self._alpha_dt = dt_meas_s
+        rise = _ZERO3
         if horizon_s:  # the LESO's own prediction, the integrators' estimate as its disturbance
             (dv, dp), d, advance = now, self.disturbance(), laws.leso_advance
             f = _drag_at(vel, self.drag_per_mass)
             pos, vel = zip(*(advance((pos[i], vel[i], d[i]), horizon_s, dv[i], dp[i], 1.0, f[i])[:2] for i in range(3)))
-        rise = _ZERO3
-        if horizon_s and change is not None:  # as the LESO's: the disturbance moved since the measurement
-            cp, cv, rise = change
-            pos, vel = tuple(p + c for p, c in zip(pos, cp)), tuple(v + c for v, c in zip(vel, cv))
+            if change is not None:  # as the LESO's: the disturbance moved since the measurement
+                cp, cv, rise = change
+                pos, vel = tuple(p + c for p, c in zip(pos, cp)), tuple(v + c for v, c in zip(vel, cv))
         f = _drag_at(vel, self.drag_per_mass)
         acc = []
         for i in range(3):
@@ -552,19 +552,15 @@ class CascadeController:
         mm = self.m
         per_mass = self.target.thrust_n / (self.model.mass_kg * self.thrust_scale)
         d = laws.body_to_world(att[0], att[1], att[2], f[0], f[1], f[2] - per_mass, mm)
-        if self.disturbance_history is None:
-            d = tuple(mm.where(mm.finite(v), v, 0.0) for v in d)
-            self.disturbance_history = AccelerationHistory(t_s, d)
-            self._disturbance, self._disturbance_t_s = d, t_s
+        hist = self.disturbance_history
+        if hist is None:
+            self.disturbance_history = AccelerationHistory(t_s, tuple(mm.where(mm.finite(v), v, 0.0) for v in d))
             return
-        dt = t_s - self._disturbance_t_s
+        dt = t_s - hist.times[-1]  # the low-pass's state is the history's last record
         if not dt > 0.0:  # a duplicate or an older sample
             return
         alpha = 1.0 - math.exp(-2.0 * math.pi * self.accel_cutoff_hz * dt)
-        lp = self._disturbance
-        lp = tuple(mm.where(mm.finite(v), p + alpha * (v - p), p) for p, v in zip(lp, d))
-        self._disturbance, self._disturbance_t_s = lp, t_s
-        self.disturbance_history.record(t_s, lp)
+        hist.record(t_s, tuple(mm.where(mm.finite(v), p + alpha * (v - p), p) for p, v in zip(hist.acc[-1], d)))
 
     def observe_attitude(self, att, t_s):
         """An attitude sample of time t_s: from then on the applied acceleration is what the

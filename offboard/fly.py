@@ -109,7 +109,9 @@ class Telemetry:
                 return "attitude"
         elif kind == "HIGHRES_IMU" and msg.get_srcComponent() == 1:
             values = (msg.xacc, msg.yacc, msg.zacc)
-            if all(map(math.isfinite, values)):
+            # finite, and on the autopilot's boot clock as ATTITUDE is (not a UNIX-epoch stamp)
+            if all(map(math.isfinite, values)) and self.att_time_ms is not None \
+                    and abs(msg.time_usec / 1000.0 - self.att_time_ms) < 500.0:
                 self.specific_force = frames.frd_to_flu(*values)
                 self.specific_force_time_ms = msg.time_usec / 1000.0  # since boot, as PX4 stamps it
                 return "accel"
@@ -390,9 +392,7 @@ class Flight:
             if kind == "position":
                 self.on_position(now)
             elif kind == "accel":  # the accelerometer: how the disturbance moved (estimator.accel_aided)
-                # on the autopilot's boot clock, as ATTITUDE is (a UNIX-epoch stamp is not used)
-                if tel.att_time_ms is not None and abs(tel.specific_force_time_ms - tel.att_time_ms) < 500.0:
-                    self.ctrl.observe_specific_force(tel.specific_force, tel.att, tel.specific_force_time_ms / 1000.0)
+                self.ctrl.observe_specific_force(tel.specific_force, tel.att, tel.specific_force_time_ms / 1000.0)
             elif kind == "timesync":  # the link's delay, into the prediction horizon
                 self.ctrl.actuation_delay_s = min(statistics.median(tel.link_delays_s), LINK_DELAY_MAX_S)
             elif kind == "attitude":

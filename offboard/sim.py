@@ -105,6 +105,7 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
         stepped = AttitudeTarget(*attitude_step_rad, hover.thrust_n)
     attitude_dt_s = imu.period_steps * PLANT_DT_S
     accel_period_steps = imu.period_steps * max(1, int(round(scenario.imu.rate_hz / ACCEL_RATE_HZ)))
+    accel_period_s = accel_period_steps * PLANT_DT_S
     torque_sq = accel_sq = 0.0 * like
     for i in range(steps + 1):
         if plant.gps_due():
@@ -144,7 +145,7 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
                 ctrl.set_target(acting)
             att, rate = imu.sample(x)
             if ctrl.accel_aided and i % accel_period_steps == 0:  # at HIGHRES_IMU's rate, as `fly` has it
-                ctrl.observe_specific_force(imu.specific_force(x, accel_period_steps * PLANT_DT_S), att, plant.t_s)
+                ctrl.observe_specific_force(imu.specific_force(x, accel_period_s), att, plant.t_s)
             torque = ctrl.update_attitude(att, rate, plant.t_s)
             if log_effort:
                 torque_sq = torque_sq + (torque[0] * torque[0] + torque[1] * torque[1] + torque[2] * torque[2]) * attitude_dt_s

@@ -155,7 +155,6 @@ class Emulator:
             thrust_fraction = sum(w * w for w in a.motor_cmd) * a.model.thrust_coeff / a.thrust_max_n
             self.battery.step(0.01, thrust_fraction, a.armed)
 
-
     def run(self, clock=time.monotonic, sleep=time.sleep):
         """Until stop is set (SIGINT/SIGTERM): real time x speed, against the transport.
         clock and sleep: the wall clock and how to wait on it (a test drives its own)."""
