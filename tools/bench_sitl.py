@@ -113,7 +113,7 @@ def key(fn):
 
 PHYSICS = (physics.RigidBodyStepper.step, physics.ground_contact)
 PLANT = (environment.Plant.advance, environment.Plant.gps_sample, environment.Imu.sample,
-         server.Emulator._update_specific_force)
+         environment.Imu.specific_force)
 AUTOPILOT = (autopilot.Autopilot.on_imu, autopilot.Autopilot.on_gps, autopilot.Autopilot.tick, server.Battery.step)
 STREAMS = (protocol.Protocol.send_due_streams, protocol.Protocol.update_rate_mult, protocol.Protocol.announce)
 SOCKET_OUT = (transport.FaultyLink.write, transport.FaultyLink.flush)
