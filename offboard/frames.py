@@ -135,7 +135,8 @@ def quat_normalize(q: Quat) -> Quat:
     w, x, y, z = float(w), float(x), float(y), float(z)  # unpacked, not a generator: the emulator's hot path
     n = math.sqrt(w * w + x * x + y * y + z * z)
     if not math.isfinite(n) or n == 0.0:
-        raise ValueError(f"quat_normalize: invalid quaternion {q!r} (norm {n})")
+        # a constant message: numba compiles this helper for the emulator's attitude loop
+        raise ValueError("quat_normalize: invalid quaternion (zero or non-finite norm)")
     return (w / n, x / n, y / n, z / n)
 
 

@@ -72,14 +72,15 @@ def position_loop_config(params):
 
 
 class Autopilot:
-    def __init__(self, vehicle_cfg, params, gps_dt_s, imu_dt_s, gps_delay_s=0.0):
+    def __init__(self, vehicle_cfg, params, gps_dt_s, imu_dt_s, gps_delay_s=0.0, compiled=False):
         self.model = physics.vehicle_model(vehicle_cfg)
         self.params = params
         self.gps_dt_s, self.imu_dt_s = gps_dt_s, imu_dt_s
         # PX4's EKF2 fuses the GPS at its delay and predicts to now for its own controllers:
         # the onboard cascade compensates the same known delay (EKF2_GPS_DELAY)
         self.ctrl = make_controller(position_loop_config(params), vehicle_cfg, gps_dt_s, imu_dt_s, gps_delay_s)
-        self.attitude_rate = multicopter.AttitudeRateControl(multicopter.AttitudeRateGains(params), imu_dt_s)
+        self.attitude_rate = multicopter.AttitudeRateControl(multicopter.AttitudeRateGains(params), imu_dt_s,
+                                                             compiled=compiled)
         self.thrust_max_n = vehicle_cfg.thrust_max_n
         self.weight_n = vehicle_cfg.hover_thrust_n
         self.torque_max = vehicle_cfg.torque_max_nm  # the torque of one normalized unit (PX4's allocation)

@@ -91,31 +91,90 @@ def attitude_rate_setpoint(q, q_sp, gain, yaw_weight, yaw_rate_ff, rate_max):
     return min(max(rx, -lx), lx), min(max(ry, -ly), ly), min(max(rz, -lz), lz)
 
 
-def rate_torque(rate_sp, rate, rate_dot, integral, g):
+def rate_torque(rate_sp, rate, rate_dot, integral, p, d, ff):
     """RateControl::update's output: normalized torque per axis, from the (filtered) body rate
-    and its derivative, the integrator's state, and the gains g (K folded in)."""
-    return tuple(map(_axis_torque, rate_sp, rate, rate_dot, integral, g.p, g.d, g.ff))
+    and its derivative, the integrator's state, and the gains p, d, ff (K folded in)."""
+    return (_axis_torque(rate_sp[0], rate[0], rate_dot[0], integral[0], p[0], d[0], ff[0]),
+            _axis_torque(rate_sp[1], rate[1], rate_dot[1], integral[1], p[1], d[1], ff[1]),
+            _axis_torque(rate_sp[2], rate[2], rate_dot[2], integral[2], p[2], d[2], ff[2]))
 
 
 def _axis_torque(rate_sp, rate, rate_dot, integral, p, d, ff):
     return p * (rate_sp - rate) + integral - d * rate_dot + ff * rate_sp
 
 
-def rate_integral(integral, rate_error, saturated, g, dt_s):
+def rate_integral(integral, rate_error, saturated, i_gain, int_lim, dt_s):
     """RateControl::updateIntegral: integrate K I e with the error cut where the allocation
     saturates (saturated[i]: +1 above, -1 below, 0 neither) and the gain reduced for large
     errors, clamped to the integrator limit."""
-    out = []
-    for i in range(3):
-        e = rate_error[i]
-        if saturated[i] > 0:
-            e = min(e, 0.0)
-        elif saturated[i] < 0:
-            e = max(e, 0.0)
-        i_factor = max(0.0, 1.0 - (e / I_FACTOR_RATE_RAD_S) ** 2)
-        value = integral[i] + i_factor * g.i[i] * e * dt_s
-        out.append(min(max(value, -g.int_lim[i]), g.int_lim[i]) if math.isfinite(value) else integral[i])
-    return tuple(out)
+    return (_axis_integral(integral[0], rate_error[0], saturated[0], i_gain[0], int_lim[0], dt_s),
+            _axis_integral(integral[1], rate_error[1], saturated[1], i_gain[1], int_lim[1], dt_s),
+            _axis_integral(integral[2], rate_error[2], saturated[2], i_gain[2], int_lim[2], dt_s))
+
+
+def _axis_integral(integral, e, saturated, i_gain, int_lim, dt_s):
+    if saturated > 0:
+        e = min(e, 0.0)
+    elif saturated < 0:
+        e = max(e, 0.0)
+    i_factor = max(0.0, 1.0 - (e / I_FACTOR_RATE_RAD_S) ** 2)
+    value = integral + i_factor * i_gain * e * dt_s
+    return min(max(value, -int_lim), int_lim) if math.isfinite(value) else integral
+
+
+def rate_control(rate_sp, gyro, landed, state, saturated, terms, dt_s):
+    """One IMU sample of VehicleAngularVelocity's filters and RateControl::update: (normalized
+    torque (roll, pitch, yaw), the next state). state: (the gyro filters' (d1, d2) per axis,
+    the filtered rate, its filtered derivative, the integrator, the low-passed yaw torque);
+    terms: (p, i, d, ff, int_lim, gyro filter coefficients, derivative filter gain, yaw torque
+    filter gain), as AttitudeRateControl forms them from the gains."""
+    p, i_gain, d, ff, int_lim, lpf, rate_dot_alpha, yaw_torque_alpha = terms
+    (sx, sy, sz), (px, py, pz), (dx, dy, dz), integral, yaw_torque = state
+    x, sx = lowpass2p_apply(gyro[0], sx, lpf)
+    y, sy = lowpass2p_apply(gyro[1], sy, lpf)
+    z, sz = lowpass2p_apply(gyro[2], sz, lpf)
+    a = rate_dot_alpha
+    rate_dot = (dx + a * ((x - px) / dt_s - dx), dy + a * ((y - py) / dt_s - dy), dz + a * ((z - pz) / dt_s - dz))
+    rate = (x, y, z)
+    tx, ty, tz = rate_torque(rate_sp, rate, rate_dot, integral, p, d, ff)
+    if not landed:
+        error = (rate_sp[0] - x, rate_sp[1] - y, rate_sp[2] - z)
+        integral = rate_integral(integral, error, saturated, i_gain, int_lim, dt_s)
+    yaw_torque += yaw_torque_alpha * (tz - yaw_torque)
+    return (tx, ty, yaw_torque), ((sx, sy, sz), rate, rate_dot, integral, yaw_torque)
+
+
+def _compiled_laws():
+    """attitude_rate_setpoint and rate_control as numba compiles them from this source (the
+    same floats to the last bit, tests/test_multicopter.py), or None without numba: at
+    --speed 50 the emulator's 250 Hz attitude and rate loops were a third of its step in
+    Python. Their callees are registered as jitable, as sitl_plant.physics does it. numba's
+    on-disk cache is invalidated by a change to this file only, not to offboard/frames.py's
+    quaternion helpers; the parity test fails if a stale cache ever flies."""
+    try:
+        import numba
+        from numba.extending import register_jitable
+    except ImportError:
+        return None
+    for fn in (frames.quat_multiply, frames.quat_conjugate, frames.quat_normalize, frames.quat_rotate,
+               frames.quat_from_two_vectors, frames.euler_to_quat, lowpass2p_apply, _axis_torque, rate_torque,
+               _axis_integral, rate_integral, attitude_rate_setpoint):
+        register_jitable(fn)
+    return (numba.njit(cache=True)(_rate_setpoint_from_euler), numba.njit(cache=True)(rate_control))
+
+
+def _rate_setpoint_from_euler(att, q_sp, gain, yaw_weight, yaw_rate_ff, rate_max):
+    return attitude_rate_setpoint(frames.euler_to_quat(att[0], att[1], att[2]), q_sp, gain, yaw_weight,
+                                  yaw_rate_ff, rate_max)
+
+
+_COMPILED = []
+
+
+def _compiled():
+    if not _COMPILED:
+        _COMPILED.append(_compiled_laws())
+    return _COMPILED[0]
 
 
 # ----------------------------------------------------------------------------- gains and state
@@ -144,10 +203,14 @@ ATTITUDE_RATE_PARAMS = frozenset(name for name in CASCADE_PARAMS if name.startsw
 
 
 class AttitudeRateControl:
-    """PX4's attitude P and rate PID with their gyro filters, at the IMU's interval dt_s."""
+    """PX4's attitude P and rate PID with their gyro filters, at the IMU's interval dt_s.
+    compiled: with numba installed, the laws as it compiles them (the same floats); else, or
+    False, the source as is."""
 
-    def __init__(self, gains, dt_s):
+    def __init__(self, gains, dt_s, compiled=False):
         self.dt_s = dt_s
+        laws = _compiled() if compiled else None
+        self._rate_setpoint_from_euler, self._rate_control = laws or (_rate_setpoint_from_euler, rate_control)
         self.set_gains(gains)
         self.reset()
 
@@ -155,8 +218,9 @@ class AttitudeRateControl:
         self.g = gains
         sample_hz = 1.0 / self.dt_s
         self.gyro_lpf = lowpass2p_coefficients(sample_hz, gains.gyro_cutoff_hz)
-        self.rate_dot_alpha = alpha_filter_gain(self.dt_s, gains.gyro_rate_cutoff_hz)
-        self.yaw_torque_alpha = alpha_filter_gain(self.dt_s, gains.yaw_torque_cutoff_hz)
+        self._rate_terms = (gains.p, gains.i, gains.d, gains.ff, gains.int_lim, self.gyro_lpf,
+                            alpha_filter_gain(self.dt_s, gains.gyro_rate_cutoff_hz),
+                            alpha_filter_gain(self.dt_s, gains.yaw_torque_cutoff_hz))
 
     def reset(self):
         """Integrators at zero, filters started again at the next sample (as on arming)."""
@@ -172,35 +236,20 @@ class AttitudeRateControl:
         g = self.g
         if target_att != self._target_att:  # the target changes at the position or setpoint rate, not the IMU's
             self._target_att, self._target_q = target_att, frames.euler_to_quat(*target_att)
-        return attitude_rate_setpoint(frames.euler_to_quat(*att), self._target_q, g.att_p,
-                                      g.yaw_weight, yaw_rate_ff, g.rate_max)
-
-    def filter_gyro(self, gyro):
-        """The gyro through IMU_GYRO_CUTOFF, its derivative through IMU_DGYRO_CUTOFF."""
-        c = self.gyro_lpf
-        if self.gyro_state is None:
-            self.gyro_state = [lowpass2p_state_at(w, c) for w in gyro]
-            self.rate = tuple(gyro)
-        state = self.gyro_state
-        (x, state[0]), (y, state[1]), (z, state[2]) = (lowpass2p_apply(gyro[0], state[0], c),
-                                                       lowpass2p_apply(gyro[1], state[1], c),
-                                                       lowpass2p_apply(gyro[2], state[2], c))
-        a, dt_s = self.rate_dot_alpha, self.dt_s
-        (dx, dy, dz), (px, py, pz) = self.rate_dot, self.rate
-        self.rate_dot = (dx + a * ((x - px) / dt_s - dx), dy + a * ((y - py) / dt_s - dy), dz + a * ((z - pz) / dt_s - dz))
-        self.rate = (x, y, z)
+        return self._rate_setpoint_from_euler(att, self._target_q, g.att_p, g.yaw_weight, float(yaw_rate_ff),
+                                              g.rate_max)
 
     def torque(self, rate_sp, gyro, landed):
         """Normalized torque (roll, pitch, yaw) towards rate_sp from the raw gyro [rad/s]."""
-        self.filter_gyro(gyro)
-        g = self.g
-        tx, ty, tz = rate_torque(rate_sp, self.rate, self.rate_dot, self.integral, g)
-        if not landed:
-            rate = self.rate
-            error = (rate_sp[0] - rate[0], rate_sp[1] - rate[1], rate_sp[2] - rate[2])
-            self.integral = rate_integral(self.integral, error, self.saturated, g, self.dt_s)
-        self.yaw_torque += self.yaw_torque_alpha * (tz - self.yaw_torque)
-        return tx, ty, self.yaw_torque
+        if self.gyro_state is None:  # the filters start at the first sample
+            c = self.gyro_lpf
+            self.gyro_state = tuple(lowpass2p_state_at(w, c) for w in gyro)
+            self.rate = tuple(gyro)
+        torque, state = self._rate_control(rate_sp, gyro, bool(landed), (self.gyro_state, self.rate, self.rate_dot,
+                                                                          self.integral, self.yaw_torque),
+                                           self.saturated, self._rate_terms, self.dt_s)
+        self.gyro_state, self.rate, self.rate_dot, self.integral, self.yaw_torque = state
+        return torque
 
     def allocated(self, unallocated):
         """What the mixer could not give (demanded less allocated, normalized): the integrator

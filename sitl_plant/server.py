@@ -79,7 +79,7 @@ class Emulator:
         # compensate its known delay (as EKF2_GPS_DELAY)
         fused = self.plant.estimate is not None
         self.ap = Autopilot(scenario.vehicle, self.params, gps_dt, imu_dt,
-                            gps_delay_s=0.0 if fused else scenario.gps.delay_s)
+                            gps_delay_s=0.0 if fused else scenario.gps.delay_s, compiled=compiled)
         self.params.values["SIM_LOSS_PCT"] = float(loss_pct)
         self.params.values["SIM_LATENCY_MS"] = float(latency_ms)
         self.signing = signing_key is not None

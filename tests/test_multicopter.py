@@ -136,8 +136,38 @@ def test_the_rates_interfaces_time_constants_ask_px4s_rate_loop_for_the_demanded
     rate_sp = tuple(w + t * a for w, t, a in zip(rate, tau, demand))
     # the rate loop's P alone acts (no integral yet, no rate derivative, no feedforward by default)
     no_d = (0.0, 0.0, 0.0)
-    torque_norm = multicopter.rate_torque(rate_sp, rate, no_d, (0.0, 0.0, 0.0), gains)
+    torque_norm = multicopter.rate_torque(rate_sp, rate, no_d, (0.0, 0.0, 0.0), gains.p, gains.d, gains.ff)
     delivered = tuple(n * unit / i for n, unit, i in zip(torque_norm, vehicle.torque_max_nm, vehicle.inertia_kg_m2))
     assert delivered == pytest.approx(demand, rel=1e-12)
     # the yaw loop is an order slower than roll and pitch (PX4's MC_YAWRATE_P on a small yaw moment)
     assert tau[2] > 5.0 * tau[0] and tau[0] == tau[1]
+
+
+def test_the_compiled_loops_fly_the_same_floats_as_the_source():
+    """With numba, the emulator at --speed > 1 flies the attitude and rate loops as numba
+    compiles them from this source: the same rate setpoints and torques to the last bit, over
+    attitudes, targets, gyros and saturations that exercise every branch (the integrator's
+    cut and clamp, landed, the yaw feedforward, a target opposite the attitude)."""
+    pytest.importorskip("numba")
+    import random
+    rng = random.Random(7)
+    gains = multicopter.AttitudeRateGains({**PX4_DEFAULTS, "MC_RR_INT_LIM": 0.05})
+    source = multicopter.AttitudeRateControl(gains, IMU_DT_S, compiled=False)
+    compiled = multicopter.AttitudeRateControl(gains, IMU_DT_S, compiled=True)
+    assert compiled._rate_control is not multicopter.rate_control  # numba's, not the source
+    clamped = False
+    for k in range(3000):
+        att = tuple(rng.uniform(-1.0, 1.0) for _ in range(3))
+        target = (math.pi, 0.0, 0.0) if k % 500 == 0 else tuple(rng.uniform(-1.2, 1.2) for _ in range(3))
+        yaw_ff = rng.choice((0.0, rng.uniform(-2.0, 2.0)))
+        gyro = tuple(rng.gauss(0.0, 2.0) for _ in range(3))
+        landed = k % 97 < 5
+        saturation = tuple(rng.choice((-0.2, 0.0, 0.0, 0.3)) for _ in range(3))
+        outs = []
+        for c in (source, compiled):
+            rate_sp = c.rate_setpoint(att, target, yaw_ff)
+            outs.append((rate_sp, c.torque(rate_sp, gyro, landed), c.integral, c.rate, c.rate_dot))
+            c.allocated(saturation)
+        assert outs[0] == outs[1], k
+        clamped = clamped or abs(source.integral[0]) == 0.05
+    assert clamped  # the roll integrator reached its limit on the way
