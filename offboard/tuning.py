@@ -183,14 +183,24 @@ def stage_steps(scenario, stage):
     return scenario.trajectory.amplitude_m
 
 
+# The least batch worth a pool's task: a batch's cost is mostly the per-step Python of its
+# loop, which a smaller batch pays as well, so a population of the paper's 30 split in two
+# ran slower than in one process (docs/speed.md, 2026-12-23)
+MIN_CHUNK_VEHICLES = 64
+
+
 def stage_cost(space, scenario, vectors, stage, pool=None, done=None):
     """Mean eq. (45) over the scenario's tuning seeds of each candidate (vectors (P, D)),
-    flown as 5 s step responses: one batch in this process (pool None), or split into one
-    chunk per slot of the pool (offboard.parallel), each chunk a batch; the same costs
+    flown as 5 s step responses: one batch in this process (pool None, or too few flights
+    for chunks of MIN_CHUNK_VEHICLES), or split into chunks of at least that many flights,
+    one per slot of the pool at most (offboard.parallel), each chunk a batch; the same costs
     either way. done((start, stop), costs of those candidates) as each chunk finishes."""
     vectors = np.atleast_2d(vectors)
-    pool = pool or parallel.InProcess()
-    chunks = parallel.split(len(vectors), pool.slots)
+    flights = len(vectors) * len(scenario.tuning.seeds)
+    parts = min(pool.slots, flights // MIN_CHUNK_VEHICLES) if pool else 1
+    if parts <= 1:
+        pool, parts = parallel.InProcess(), 1
+    chunks = parallel.split(len(vectors), parts)
     parts = pool.map(stage_batch, [(space, scenario, vectors[a:b], stage) for a, b in chunks],
                      done and (lambda i, part: done(chunks[i], part)))
     return np.concatenate(parts)

@@ -95,6 +95,33 @@ def test_a_population_split_into_chunks_costs_each_candidate_as_one_batch_on_eve
         assert np.array_equal(np.concatenate(parts), whole)
 
 
+class _CountingPool(parallel.InProcess):
+    """Runs its tasks in this process as a pool of `slots` would split them, and counts them."""
+
+    def __init__(self, slots):
+        self.slots, self.tasks = slots, 0
+
+    def map(self, fn, tasks, done=None):
+        tasks = list(tasks)
+        self.tasks += len(tasks)
+        return super().map(fn, tasks, done)
+
+
+def test_a_population_too_small_to_split_is_flown_in_this_process(monkeypatch):
+    """Chunks below MIN_CHUNK_VEHICLES flights cost nearly what the whole batch does: the
+    stage's population stays one batch here, whatever the pool; the same costs either way."""
+    scenario = _step_scenario()
+    space = tuning.GainSpace(load_controller("pid"))
+    x = space.encode(load_controller("pid")) + np.random.default_rng(3).normal(0.0, 0.3, (6, space.size))
+    pool = _CountingPool(slots=3)
+    small = tuning.stage_cost(space, scenario, x, "attitude", pool)
+    assert pool.tasks == 0  # 6 flights < 64: not handed to the pool
+    monkeypatch.setattr(tuning, "MIN_CHUNK_VEHICLES", 2)
+    split = tuning.stage_cost(space, scenario, x, "attitude", pool)
+    assert pool.tasks == 3  # chunks of 2 flights, one per slot
+    assert np.array_equal(split, small)
+
+
 def test_the_pool_keeps_the_order_of_the_tasks_and_reports_each():
     seen = []
     with parallel.open_pool(workers=1) as pool:
@@ -189,7 +216,8 @@ def _pools(cluster):
 
 
 @pytest.mark.slow
-def test_tune_tune_robust_and_sweep_are_identical_on_every_pool(cluster):
+def test_tune_tune_robust_and_sweep_are_identical_on_every_pool(cluster, monkeypatch):
+    monkeypatch.setattr(tuning, "MIN_CHUNK_VEHICLES", 1)  # split even these few candidates across the pool
     start = load_controller("pid")
     step, robust = _step_scenario(), _robust_scenario()
     calm = dataclasses.replace(load_scenario("paper-lissajous-calm"), duration_s=2.0)
