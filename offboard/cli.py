@@ -24,7 +24,8 @@ def add_pool_arguments(parser):
     """--workers N | --scheduler ADDRESS: where `tune` and `sweep` fly their batches."""
     g = parser.add_mutually_exclusive_group()
     g.add_argument("--workers", type=positive_int, metavar="N",
-                   help="local processes to fly on (default: all cores, os.cpu_count(); 1: this process alone); "
+                   help="local processes to fly on (default: all cores, os.cpu_count(); 1: this process alone; "
+                        "a tuning stage splits its population only into chunks of 64 flights or more); "
                         "the results are the same for any N")
     g.add_argument("--scheduler", metavar="ADDRESS",
                    help="fly on a Dask cluster instead: its scheduler, tcp://host:port (`dask scheduler`, "
