@@ -611,12 +611,12 @@ class EstimatorConfig:
     cancel the drag the vehicle file states (ModelKnowledge.drag_per_mass), as where it is
     known, PX4's SIH; false (the default) leaves it to their observers and integrators, as
     for the X450, whose drag is an estimate (configs/vehicles/x450.yaml). accel_aided: the
-    accelerometer (the autopilot's HIGHRES_IMU) tells the controllers how the disturbance
-    has changed since the late measurement's time, low-passed at accel_cutoff_hz, so that
-    their prediction to now does not hold it where it was (offboard.controllers). Off by
-    default: it helps only over a raw, late GPS (an estimate's output is already predicted
-    to now), and there only with the delay stated no longer than it is (a delay told 0.1 s
-    too long shook the attitude loop; docs/robustness.md)."""
+    accelerometer (the autopilot's HIGHRES_IMU) tells the controllers how the horizontal
+    disturbance has changed since the late measurement's time, low-passed at
+    accel_cutoff_hz, so that their prediction to now does not hold it where it was
+    (offboard.controllers). Off by default: it helps only over a raw, late GPS (an
+    estimate's output is already predicted to now), the gains were tuned without it, and
+    some cases fly worse with it (docs/robustness.md)."""
     position_delay_s: float
     velocity_aided: bool
     drag_known: bool = False

@@ -212,16 +212,29 @@ def _accel_aided(scenario, noise_m_s2=0.5, aided=True):
 def test_the_accelerometer_moves_the_disturbance_over_a_late_gps():
     """estimator.accel_aided: with the GPS 0.3 s late in 7 m/s gusts (the goal sweep's worst
     cell: a plant 0.7 of the model's mass, GPS 10 Hz), the prediction to now no longer holds
-    the disturbance where it was 0.3 s ago. Measured, seeds 1-3, accelerometer noise 1 m/s^2:
-    ladrc-cism's 3D true e_mse 0.249 -> 0.169 m; PID 0.369 -> 0.370 (its integrators, not its
-    prediction, are what it lacks there)."""
+    the disturbance where it was 0.3 s ago (horizontally: the gusts'). Measured, seeds 1-3,
+    accelerometer noise 1 m/s^2: ladrc-cism's 3D true e_mse 0.249 -> 0.209 m."""
     worst = cell_scenario(load_scenario("paper-lissajous"), 7.0, 0.7, 0.3, 10.0)
     cfg = load_controller("ladrc-cism")
     assert not worst.estimator.accel_aided  # off unless the scenario says so
     plain = simulate(_accel_aided(worst, aided=False), cfg, seeds=[1, 2, 3], log_internals=False)
     aided = simulate(_accel_aided(worst, 1.0), cfg, seeds=[1, 2, 3], log_internals=False)
     (e_plain, *_), (e_aided, *_) = score_cell(plain, 2.0), score_cell(aided, 2.0)
-    assert e_aided < 0.8 * e_plain, (e_aided, e_plain)
+    assert e_aided < 0.9 * e_plain, (e_aided, e_plain)
+
+
+def test_the_accelerometer_does_not_shake_the_loops_when_the_delay_is_told_too_long():
+    """A GPS 0.2 s late told 0.3 s: aided in all three axes, ladrc-cism flew 0.49 m with its
+    attitude in a limit cycle (the unaided 0.08 m); the vertical channel did that, and is
+    left out. Seeds 1-3, 3D true e_mse."""
+    base = load_scenario("paper-lissajous")
+    late = dataclasses.replace(base, gps=dataclasses.replace(base.gps, delay_s=0.2),
+                               estimator=dataclasses.replace(base.estimator, position_delay_s=0.3))
+    cfg = load_controller("ladrc-cism")
+    plain = simulate(_accel_aided(late, aided=False), cfg, seeds=[1, 2, 3], log_internals=False)
+    aided = simulate(_accel_aided(late), cfg, seeds=[1, 2, 3], log_internals=False)
+    (e_plain, *_), (e_aided, *_) = score_cell(plain, 2.0), score_cell(aided, 2.0)
+    assert e_aided < 1.3 * e_plain, (e_aided, e_plain)
 
 
 def test_pid_is_given_the_accelerometer_too():
