@@ -303,9 +303,16 @@ def _rate_cap_binding(f):
     return bool(cap and f.bytes_in_b_s is not None and f.bytes_in_b_s >= RATE_CAP_BINDING * cap)
 
 
+def _loop_rates_hz(f):
+    """The streams the loops fly on, with the least rate [Hz] each needs."""
+    needs = [("LOCAL_POSITION_NED", POSITION_MIN_HZ), ("ATTITUDE", ATTITUDE_MIN_HZ[f.setpoint])]
+    if f.accel_aided:
+        needs.append(("HIGHRES_IMU", ACCEL_MIN_HZ))
+    return needs
+
+
 def _streams_short(f):
-    return any(f.rates_hz.get(n, 0.0) < m for n, m in
-               (("LOCAL_POSITION_NED", POSITION_MIN_HZ), ("ATTITUDE", ATTITUDE_MIN_HZ[f.setpoint])))
+    return any(f.rates_hz.get(n, 0.0) < m for n, m in _loop_rates_hz(f))
 
 
 def _budget_lines(f):
@@ -321,8 +328,7 @@ def _budget_lines(f):
             use = f.bytes_in_b_s / cap if f.bytes_in_b_s is not None else 0.0
             value = f"{rate} B/s" if rate else f"0 (= baud/20 = {cap:.0f} B/s)"
             if _rate_cap_binding(f) and _streams_short(f):
-                want = f.bytes_in_b_s * max(POSITION_MIN_HZ / max(f.rates_hz.get("LOCAL_POSITION_NED", 0.0), 1.0),
-                                            ATTITUDE_MIN_HZ[f.setpoint] / max(f.rates_hz.get("ATTITUDE", 0.0), 1.0))
+                want = f.bytes_in_b_s * max(m / max(f.rates_hz.get(n, 0.0), 1.0) for n, m in _loop_rates_hz(f))
                 out.append(Line(NO_GO, "MAV_1_RATE", value, f"streams in {rate_in}, {use:.0%} of it: PX4 slows every "
                                 "stream to fit, below what the loop needs",
                                 f"set MAV_1_RATE 0 (half the baud) or at least {math.ceil(want * 1.2 / 1000)}000"))

@@ -134,6 +134,21 @@ def test_a_rate_cap_that_thins_the_streams_is_named():
     assert "at least" in bad["MAV_1_RATE"].fix
 
 
+def test_a_rate_cap_that_thins_only_the_accelerometer_is_named_with_what_it_needs():
+    """accel_aided: HIGHRES_IMU is a stream the loop flies on, so the cap's line asks for the
+    budget that brings it to 45 Hz (here 3000 B/s x 45 / 15, with the 20% margin)."""
+    rates = {"LOCAL_POSITION_NED": 50.0, "ATTITUDE": 50.0, "EXTENDED_SYS_STATE": 5.0, "GPS_RAW_INT": 5.0,
+             "HIGHRES_IMU": 15.0}
+    f = good_facts(params=dict(DEFAULTS, MAV_1_RATE=3000), bytes_in_b_s=2950.0, rates_hz=rates, accel_aided=True)
+    bad = {x.item: x for x in no_go(judge(f))}
+    assert set(bad) == {"MAV_1_RATE", "HIGHRES_IMU"}
+    assert "at least 11000" in bad["MAV_1_RATE"].fix
+    assert "MAV_1_RATE" in bad["HIGHRES_IMU"].fix
+    unaided = {x.item: x.status for x in judge(good_facts(params=dict(DEFAULTS, MAV_1_RATE=3000), bytes_in_b_s=2950.0,
+                                                          rates_hz=rates))}
+    assert unaided["MAV_1_RATE"] == WARN  # near the limit, but thinning nothing the loop needs
+
+
 def test_serial_line_budget():
     f = good_facts("torque", serial_baud=921600, bytes_in_b_s=21000.0, setpoint_bytes=55)
     line = next(x for x in judge(f) if x.item == "serial line")
