@@ -160,7 +160,14 @@ def _compiled_laws():
                frames.quat_from_two_vectors, frames.euler_to_quat, lowpass2p_apply, _axis_torque, rate_torque,
                _axis_integral, rate_integral, attitude_rate_setpoint):
         register_jitable(fn)
-    return (numba.njit(cache=True)(_rate_setpoint_from_euler), numba.njit(cache=True)(rate_control))
+    setpoint, control = numba.njit(cache=True)(_rate_setpoint_from_euler), numba.njit(cache=True)(rate_control)
+    # compiled (or loaded from numba's cache, 0.2 s) here, at the emulator's start, not in
+    # its loop at the first armed sample (2 s uncached); the types are those flown (floats)
+    zero, unit_q, no_filter = (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0), _PASS
+    setpoint(zero, unit_q, zero, 1.0, 0.0, zero)
+    control(zero, zero, False, (((0.0, 0.0),) * 3, zero, zero, zero, 0.0), (0, 0, 0),
+            (zero, zero, zero, zero, zero, no_filter, 1.0, 1.0), 0.004)
+    return setpoint, control
 
 
 def _rate_setpoint_from_euler(att, q_sp, gain, yaw_weight, yaw_rate_ff, rate_max):
@@ -186,14 +193,15 @@ class AttitudeRateGains:
                  "yaw_torque_cutoff_hz", "gyro_cutoff_hz", "gyro_rate_cutoff_hz")
 
     def __init__(self, params):
-        k = [params[f"MC_{a}RATE_K"] for a in AXES]
-        self.att_p = tuple(params[f"MC_{a}_P"] for a in AXES)
-        self.yaw_weight = params["MC_YAW_WEIGHT"]
+        # floats, whatever the YAML wrote: the compiled loops are typed by them
+        k = [float(params[f"MC_{a}RATE_K"]) for a in AXES]
+        self.att_p = tuple(float(params[f"MC_{a}_P"]) for a in AXES)
+        self.yaw_weight = float(params["MC_YAW_WEIGHT"])
         self.rate_max = tuple(math.radians(params[f"MC_{a}RATE_MAX"]) for a in AXES)
         self.p, self.i, self.d = (tuple(k[n] * params[f"MC_{a}RATE_{term}"] for n, a in enumerate(AXES))
                                   for term in ("P", "I", "D"))
-        self.ff = tuple(params[f"MC_{a}RATE_FF"] for a in AXES)
-        self.int_lim = tuple(params[name] for name in INT_LIM_PARAMS)
+        self.ff = tuple(float(params[f"MC_{a}RATE_FF"]) for a in AXES)
+        self.int_lim = tuple(float(params[name]) for name in INT_LIM_PARAMS)
         self.yaw_torque_cutoff_hz = params["MC_YAW_TQ_CUTOFF"]
         self.gyro_cutoff_hz = params["IMU_GYRO_CUTOFF"]
         self.gyro_rate_cutoff_hz = params["IMU_DGYRO_CUTOFF"]
