@@ -616,7 +616,7 @@ class EstimatorConfig:
     accel_cutoff_hz, so that their prediction to now does not hold it where it was
     (offboard.controllers). Off by default: it helps only over a raw, late GPS (an
     estimate's output is already predicted to now), the gains were tuned without it, and
-    some cases fly worse with it (docs/robustness.md)."""
+    the held-out draws fly a little worse with it (docs/robustness.md)."""
     position_delay_s: float
     velocity_aided: bool
     drag_known: bool = False

@@ -540,21 +540,21 @@ class CascadeController:
 
     def observe_specific_force(self, f, att, t_s):
         """An accelerometer sample of time t_s (accel_aided): f the specific force [m/s^2],
-        FLU body axes, att the attitude measured with it. What the commanded thrust leaves
-        unexplained, d = R(att) (f - T / (m s) e3) (world, m/s^2: wind, drag), horizontal
-        only, is low-passed (accel_cutoff_hz: the motors' lag and the sensor's noise stay
-        out) and kept, so that the position loop's prediction from a late measurement to now
-        moves its disturbance estimate, and the state, by how d changed meanwhile.
-        The attitude's error turns only d, not the thrust; a sample with a non-finite value
-        leaves the filter where it was."""
+        FLU body axes, att the attitude measured with it. Its part across the thrust axis,
+        turned into the world, horizontally, d = (R(att) (f_x, f_y, 0))_xy (m/s^2: wind,
+        drag), is low-passed (accel_cutoff_hz: the sensor's noise stays out) and kept, so
+        that the position loop's prediction from a late measurement to now moves its
+        disturbance estimate, and the state, by how d changed meanwhile. A sample with a
+        non-finite value leaves the filter where it was."""
         if not self.accel_aided or self.history is None:
             return
         mm = self.m
-        per_mass = self.target.thrust_n / (self.model.mass_kg * self.thrust_scale)
-        dx, dy, _ = laws.body_to_world(att[0], att[1], att[2], f[0], f[1], f[2] - per_mass, mm)
-        # the vertical is left out: with the delay told too long, its change fed the altitude
-        # loop into a limit cycle (docs/robustness.md), and the thrust-scale refinement above
-        # already follows a wrong mass or thrust gain there
+        # Along body z the specific force is the thrust, known only as well as the mass, the
+        # thrust gain and the motors' lag are: the thrust-scale refinement follows those. Its
+        # residual here shook the altitude loop where the delay was told too long, and, tilted
+        # into the horizontal, fed the tilt back on a plant lighter than its model
+        # (docs/robustness.md): only what the body's x and y feel is kept, and not vertically.
+        dx, dy, _ = laws.body_to_world(att[0], att[1], att[2], f[0], f[1], 0.0 * f[2], mm)
         d = (dx, dy, 0.0 * dx)
         hist = self.disturbance_history
         if hist is None:

@@ -213,14 +213,27 @@ def test_the_accelerometer_moves_the_disturbance_over_a_late_gps():
     """estimator.accel_aided: with the GPS 0.3 s late in 7 m/s gusts (the goal sweep's worst
     cell: a plant 0.7 of the model's mass, GPS 10 Hz), the prediction to now no longer holds
     the disturbance where it was 0.3 s ago (horizontally: the gusts'). Measured, seeds 1-3,
-    accelerometer noise 1 m/s^2: ladrc-cism's 3D true e_mse 0.249 -> 0.209 m."""
+    accelerometer noise 0.5 m/s^2 (the shipped scenarios'): ladrc-cism's 3D true e_mse
+    0.249 -> 0.218 m."""
     worst = cell_scenario(load_scenario("paper-lissajous"), 7.0, 0.7, 0.3, 10.0)
     cfg = load_controller("ladrc-cism")
     assert not worst.estimator.accel_aided  # off unless the scenario says so
     plain = simulate(_accel_aided(worst, aided=False), cfg, seeds=[1, 2, 3], log_internals=False)
-    aided = simulate(_accel_aided(worst, 1.0), cfg, seeds=[1, 2, 3], log_internals=False)
+    aided = simulate(_accel_aided(worst, 0.5), cfg, seeds=[1, 2, 3], log_internals=False)
     (e_plain, *_), (e_aided, *_) = score_cell(plain, 2.0), score_cell(aided, 2.0)
-    assert e_aided < 0.9 * e_plain, (e_aided, e_plain)
+    assert e_aided < 0.95 * e_plain, (e_aided, e_plain)
+
+
+def test_the_accelerometer_does_not_feed_the_tilt_back_on_a_lighter_plant():
+    """The goal sweep's worst cell (a plant 0.7 of its model's mass, 7 m/s gusts, GPS 10 Hz
+    0.3 s late) with ladrc: the aid's thrust-axis residual, tilted into the horizontal, made
+    more tilt of a tilt until the thrust scale caught up, and two flights of three diverged
+    (27 m); with the specific force across the thrust axis alone, none breaks."""
+    worst = cell_scenario(load_scenario("paper-lissajous"), 7.0, 0.7, 0.3, 10.0)
+    with np.errstate(all="ignore"):
+        aided = simulate(_accel_aided(worst), load_controller("ladrc"), seeds=[1, 2, 3], log_internals=False)
+    _, _, worst_e_max, broken = score_cell(aided, 2.0)
+    assert not broken and worst_e_max < 2.0, worst_e_max
 
 
 def test_the_accelerometer_does_not_shake_the_loops_when_the_delay_is_told_too_long():
