@@ -197,13 +197,13 @@ def stage_cost(space, scenario, vectors, stage, pool=None, done=None):
     either way. done((start, stop), costs of those candidates) as each chunk finishes."""
     vectors = np.atleast_2d(vectors)
     flights = len(vectors) * len(scenario.tuning.seeds)
-    parts = min(pool.slots, flights // MIN_CHUNK_VEHICLES) if pool else 1
-    if parts <= 1:
-        pool, parts = parallel.InProcess(), 1
-    chunks = parallel.split(len(vectors), parts)
-    parts = pool.map(stage_batch, [(space, scenario, vectors[a:b], stage) for a, b in chunks],
+    n_chunks = min(pool.slots, flights // MIN_CHUNK_VEHICLES) if pool else 1
+    if n_chunks <= 1:
+        pool, n_chunks = parallel.InProcess(), 1
+    chunks = parallel.split(len(vectors), n_chunks)
+    costs = pool.map(stage_batch, [(space, scenario, vectors[a:b], stage) for a, b in chunks],
                      done and (lambda i, part: done(chunks[i], part)))
-    return np.concatenate(parts)
+    return np.concatenate(costs)
 
 
 def stage_batch(space, scenario, vectors, stage):

@@ -19,6 +19,7 @@ PositionControl as the `pid` law has it (offboard.controllers.PidPosition).
 Frames: ENU world, FLU body (the emulator's). PX4 computes in NED/FRD; every step here is a
 rotation between attitudes or an error in the body frame, so it reads the same in either.
 """
+import functools
 import math
 
 from offboard import frames
@@ -144,6 +145,7 @@ def rate_control(rate_sp, gyro, landed, state, saturated, terms, dt_s):
     return (tx, ty, yaw_torque), ((sx, sy, sz), rate, rate_dot, integral, yaw_torque)
 
 
+@functools.lru_cache(maxsize=None)
 def _compiled_laws():
     """attitude_rate_setpoint and rate_control as numba compiles them from this source (the
     same floats to the last bit, tests/test_multicopter.py), or None without numba: at
@@ -173,15 +175,6 @@ def _compiled_laws():
 def _rate_setpoint_from_euler(att, q_sp, gain, yaw_weight, yaw_rate_ff, rate_max):
     return attitude_rate_setpoint(frames.euler_to_quat(att[0], att[1], att[2]), q_sp, gain, yaw_weight,
                                   yaw_rate_ff, rate_max)
-
-
-_COMPILED = []
-
-
-def _compiled():
-    if not _COMPILED:
-        _COMPILED.append(_compiled_laws())
-    return _COMPILED[0]
 
 
 # ----------------------------------------------------------------------------- gains and state
@@ -217,7 +210,7 @@ class AttitudeRateControl:
 
     def __init__(self, gains, dt_s, compiled=False):
         self.dt_s = dt_s
-        laws = _compiled() if compiled else None
+        laws = _compiled_laws() if compiled else None
         self._rate_setpoint_from_euler, self._rate_control = laws or (_rate_setpoint_from_euler, rate_control)
         self.set_gains(gains)
         self.reset()
