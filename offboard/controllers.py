@@ -54,6 +54,13 @@ def _drag_at(velocities, drag_per_mass):
     return tuple(drag(v, *c) for v, c in zip(velocities, drag_per_mass))
 
 
+def _drag_at_estimates(states, drag_per_mass):
+    """_drag_at the velocities of three observers' states (z1, z2, z3)."""
+    if drag_per_mass is None:
+        return _ZERO3
+    return _drag_at((states[0][1], states[1][1], states[2][1]), drag_per_mass)
+
+
 class Reference:
     """Position-loop reference: position, velocity, acceleration (ENU) and yaw."""
     __slots__ = ("pos", "vel", "acc", "yaw")
@@ -130,7 +137,7 @@ class LadrcPosition:
         zn = self.z_now
         # eq. (13): predict to this measurement's time and correct there (three channels written
         # out: this runs on every position sample); f: the stated drag at the velocity estimate
-        f = _drag_at((z[0][1], z[1][1], z[2][1]), c)
+        f = _drag_at_estimates(z, c)
         z0, z1, z2 = (advance(z[0], dt_meas_s, dv[0], dp[0], b0[0], f[0]),
                       advance(z[1], dt_meas_s, dv[1], dp[1], b0[1], f[1]),
                       advance(z[2], dt_meas_s, dv[2], dp[2], b0[2], f[2]))
@@ -143,7 +150,7 @@ class LadrcPosition:
             z[0], z[1], z[2] = correct(z0, pos[0], gains[0]), correct(z1, pos[1], gains[1]), correct(z2, pos[2], gains[2])
         if horizon_s:  # then on to when the command acts
             (nv, np_) = now
-            f = _drag_at((z[0][1], z[1][1], z[2][1]), c)
+            f = _drag_at_estimates(z, c)
             zn[0] = advance(z[0], horizon_s, nv[0], np_[0], b0[0], f[0])
             zn[1] = advance(z[1], horizon_s, nv[1], np_[1], b0[1], f[1])
             zn[2] = advance(z[2], horizon_s, nv[2], np_[2], b0[2], f[2])
@@ -154,7 +161,7 @@ class LadrcPosition:
                 zn[2] = (zn[2][0] + cp[2], zn[2][1] + cv[2], zn[2][2] + cd[2])
         else:
             zn[0], zn[1], zn[2] = z
-        f = _drag_at((zn[0][1], zn[1][1], zn[2][1]), c)
+        f = _drag_at_estimates(zn, c)
         return (command(zn[0], r[0], rd[0], rdd[0], wc[0], b0[0], f[0]),
                 command(zn[1], r[1], rd[1], rdd[1], wc[1], b0[1], f[1]),
                 command(zn[2], r[2], rd[2], rdd[2], wc[2], b0[2], f[2]))
@@ -165,6 +172,9 @@ class LadrcPosition:
     def disturbance(self):
         """The observers' lumped disturbance estimates [m/s^2] per axis (ENU)."""
         return (self.z[0][2], self.z[1][2], self.z[2][2])
+
+    def vertical_disturbance(self):
+        return self.z[2][2]
 
     def internals(self):
         out = {}
@@ -236,6 +246,9 @@ class PidPosition:
     def disturbance(self):
         """What the integrators cancel [m/s^2] per axis (ENU): minus their contribution."""
         return tuple(-g["ki_vel"] * i for g, i in zip(self.gains, self.integral))
+
+    def vertical_disturbance(self):
+        return -self.gains[2]["ki_vel"] * self.integral[2]
 
     def internals(self):
         return {f"pid_{a}_integral": v for a, v in zip(POSITION_AXES, self.integral)}
@@ -505,8 +518,10 @@ class CascadeController:
         t_acts = t_s + self.actuation_delay_s  # when the command made now reaches the vehicle
         horizon = t_acts - tau
         hist = self.history
-        delayed = hist.increments(tau - dt, tau)
-        now = hist.increments(tau, t_acts) if horizon else None
+        if horizon:
+            delayed, now = hist.increments_on(tau - dt, tau, t_acts)
+        else:
+            delayed, now = hist.increments(tau - dt, tau), None
         change = None
         if horizon and self.disturbance_history is not None:
             change = self.disturbance_history.change(tau, t_acts)
@@ -530,7 +545,7 @@ class CascadeController:
         right, vertically and, as the whole thrust vector scales, horizontally. Low-passed
         (THRUST_SCALE_TAU_S) so that the observer sees only a slow change, and bounded."""
         mm = self.m
-        d = self.position.disturbance()[2]
+        d = self.position.vertical_disturbance()
         s = self.thrust_scale
         goal = s / mm.maximum(1.0 + d / laws.GRAVITY_M_S2, 0.2)
         s = s + min(dt_s / THRUST_SCALE_TAU_S, 1.0) * (goal - s)

@@ -49,15 +49,16 @@ class AccelerationHistory:
         if t_s < times[self.first]:
             return
         k = bisect_right(times, t_s) - 1
-        if times[k] == t_s:
-            self.acc[k] = tuple(acc)
-        else:
+        if times[k] != t_s:
             k += 1
             times.insert(k, t_s)
             self.acc.insert(k, tuple(acc))
             self.a1.insert(k, None)
             self.a2.insert(k, None)
-        for j in range(max(k, 1), len(times)):  # the integrals after it (a few pending records)
+        else:  # replaced: its own integrals end at its time, only those after it change
+            self.acc[k] = tuple(acc)
+            k += 1
+        for j in range(max(k, 1), len(times)):  # the integrals from k on (a few pending records)
             self._integrate(j)
 
     def _append(self, t_s, acc):
@@ -81,16 +82,19 @@ class AccelerationHistory:
         times = self.times
         if t_s >= times[-1]:  # "now" lies past the last record: no search
             return len(times) - 1
-        return max(bisect_right(times, t_s, lo=self.first) - 1, self.first)
+        k = bisect_right(times, t_s, self.first) - 1
+        return k if k > self.first else self.first
 
     def _integrals_at(self, t_s):
         """(A1, A2) at t_s, inside the segment that holds it (before the first: the first)."""
         k = self._segment(t_s)
         s = t_s - self.times[k]
-        a, a1, a2 = self.acc[k], self.a1[k], self.a2[k]
+        ax, ay, az = self.acc[k]
+        v1x, v1y, v1z = self.a1[k]
+        v2x, v2y, v2z = self.a2[k]
         half_s2 = 0.5 * s * s
-        return k, (a1[0] + s * a[0], a1[1] + s * a[1], a1[2] + s * a[2]), (
-            a2[0] + s * a1[0] + half_s2 * a[0], a2[1] + s * a1[1] + half_s2 * a[1], a2[2] + s * a1[2] + half_s2 * a[2])
+        return k, (v1x + s * ax, v1y + s * ay, v1z + s * az), (
+            v2x + s * v1x + half_s2 * ax, v2y + s * v1y + half_s2 * ay, v2z + s * v1z + half_s2 * az)
 
     def value_at(self, t_s):
         """The acceleration that applies at t_s (before the first record: the first's)."""
@@ -114,11 +118,28 @@ class AccelerationHistory:
         released."""
         k0, a1_0, a2_0 = self._integrals_at(t0_s)
         _, a1_1, a2_1 = self._integrals_at(t1_s)
-        h = t1_s - t0_s
+        self._release(k0)
+        return _span(t1_s - t0_s, a1_0, a2_0, a1_1, a2_1)
+
+    def increments_on(self, t0_s, t1_s, t2_s):
+        """increments(t0, t1) and increments(t1, t2), t1 looked up once (the position loop's
+        two spans: the last measurement interval, and from the measurement to now)."""
+        k0, a1_0, a2_0 = self._integrals_at(t0_s)
+        _, a1_1, a2_1 = self._integrals_at(t1_s)
+        _, a1_2, a2_2 = self._integrals_at(t2_s)
+        self._release(k0)
+        return _span(t1_s - t0_s, a1_0, a2_0, a1_1, a2_1), _span(t2_s - t1_s, a1_1, a2_1, a1_2, a2_2)
+
+    def _release(self, k0):
+        """Queries move forward: records before k0 are no longer needed."""
         self.first = k0
         if k0 > PRUNE_RECORDS:
             for seq in (self.times, self.acc, self.a1, self.a2):
                 del seq[:k0]
             self.first = 0
-        return ((a1_1[0] - a1_0[0], a1_1[1] - a1_0[1], a1_1[2] - a1_0[2]),
-                (a2_1[0] - a2_0[0] - h * a1_0[0], a2_1[1] - a2_0[1] - h * a1_0[1], a2_1[2] - a2_0[2] - h * a1_0[2]))
+
+
+def _span(h, a1_0, a2_0, a1_1, a2_1):
+    """(dv, dp) over a span of h from the integrals at its ends."""
+    return ((a1_1[0] - a1_0[0], a1_1[1] - a1_0[1], a1_1[2] - a1_0[2]),
+            (a2_1[0] - a2_0[0] - h * a1_0[0], a2_1[1] - a2_0[1] - h * a1_0[1], a2_1[2] - a2_0[2] - h * a1_0[2]))

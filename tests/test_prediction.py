@@ -43,6 +43,20 @@ def test_history_increments_are_the_exact_double_integral():
     assert dv2[0] == pytest.approx(0.1 * 1.0 + 0.1 * 3.0 - 0.05 + 0.1 * 2.0, abs=1e-12)
 
 
+def test_history_two_spans_at_once_are_the_two_spans():
+    """increments_on(t0, t1, t2), the position loop's query, gives exactly what two
+    increments calls give, across records, a replaced one and past the last."""
+    def filled():
+        hist = AccelerationHistory(0.0, (1.0, -2.0, 0.5))
+        for t, a in ((0.1, (0.3, 0.2, -0.1)), (0.25, (-1.0, 0.4, 2.0)), (0.25, (-0.5, 0.4, 2.0)), (0.3, (2.0, 0.0, 1.0))):
+            hist.record(t, a)
+        return hist
+    one, two = filled(), filled()
+    both = one.increments_on(0.05, 0.27, 0.42)
+    assert both == (two.increments(0.05, 0.27), two.increments(0.27, 0.42))
+    assert both[1] != both[0]  # the spans differ, so the check could fail
+
+
 def test_history_prunes_what_no_query_reaches_and_stays_exact():
     hist = AccelerationHistory(0.0, (0.0, 0.0, 0.0))
     for k in range(1, 3 * PRUNE_RECORDS):
