@@ -58,7 +58,9 @@ def _drag_at_estimates(states, drag_per_mass):
     """_drag_at the velocities of three observers' states (z1, z2, z3)."""
     if drag_per_mass is None:
         return _ZERO3
-    return _drag_at((states[0][1], states[1][1], states[2][1]), drag_per_mass)
+    drag, c = laws.drag_acceleration, drag_per_mass  # written out: numba compiles it (offboard.compiled)
+    return (drag(states[0][1], c[0][0], c[0][1]), drag(states[1][1], c[1][0], c[1][1]),
+            drag(states[2][1], c[2][0], c[2][1]))
 
 
 class Reference:
@@ -78,6 +80,47 @@ class AttitudeTarget:
 
 
 # ----------------------------------------------------------------------------- position laws
+
+def ladrc_position_command(z, pos, vel, r, rd, rdd, dt_meas_s, delayed, horizon_s, now, change, gains, b0, wc,
+                           velocity_aided, drag_per_mass):
+    """LadrcPosition's step, pure: the three observers' states z advanced over the last
+    measurement interval with the history's increments `delayed` and corrected with this
+    sample (pos, vel), then advanced over horizon_s with `now` (and the accelerometer's
+    `change`, or None) to when the command acts, where the law acts on them towards the
+    reference (r, rd, rdd per axis). gains: the observers' for dt_meas_s. Returns
+    (acceleration demand, z, z_now), per axis."""
+    advance, command, c = laws.leso_advance, laws.ladrc_command, drag_per_mass
+    dv, dp = delayed
+    # eq. (13): predict to this measurement's time and correct there (three channels written
+    # out: this runs on every position sample); f: the stated drag at the velocity estimate
+    f = _drag_at_estimates(z, c)
+    z0, z1, z2 = (advance(z[0], dt_meas_s, dv[0], dp[0], b0[0], f[0]),
+                  advance(z[1], dt_meas_s, dv[1], dp[1], b0[1], f[1]),
+                  advance(z[2], dt_meas_s, dv[2], dp[2], b0[2], f[2]))
+    if velocity_aided:
+        correct = laws.leso_correct_velocity_aided
+        z = (correct(z0, pos[0], vel[0], gains[0]), correct(z1, pos[1], vel[1], gains[1]),
+             correct(z2, pos[2], vel[2], gains[2]))
+    else:
+        correct = laws.leso_correct_with
+        z = correct(z0, pos[0], gains[0]), correct(z1, pos[1], gains[1]), correct(z2, pos[2], gains[2])
+    if horizon_s:  # then on to when the command acts
+        nv, np_ = now
+        f = _drag_at_estimates(z, c)
+        zn = (advance(z[0], horizon_s, nv[0], np_[0], b0[0], f[0]), advance(z[1], horizon_s, nv[1], np_[1], b0[1], f[1]),
+              advance(z[2], horizon_s, nv[2], np_[2], b0[2], f[2]))
+        if change is not None:  # the disturbance is not held where it was at the measurement
+            cp, cv, cd = change
+            zn = ((zn[0][0] + cp[0], zn[0][1] + cv[0], zn[0][2] + cd[0]),
+                  (zn[1][0] + cp[1], zn[1][1] + cv[1], zn[1][2] + cd[1]),
+                  (zn[2][0] + cp[2], zn[2][1] + cv[2], zn[2][2] + cd[2]))
+    else:
+        zn = z
+    f = _drag_at_estimates(zn, c)
+    return (command(zn[0], r[0], rd[0], rdd[0], wc[0], b0[0], f[0]),
+            command(zn[1], r[1], rd[1], rdd[1], wc[1], b0[1], f[1]),
+            command(zn[2], r[2], rd[2], rdd[2], wc[2], b0[2], f[2])), z, zn
+
 
 class LadrcPosition:
     """Three LESO + LADRC channels (x, y, z), output: desired acceleration (m/s^2) per axis.
@@ -113,8 +156,7 @@ class LadrcPosition:
         self._gains_dt = None
 
     def reset(self, pos, vel, acc_applied):
-        self.z = [laws.leso_initial_state(pos[i], vel[i], acc_applied[i], self.b0[i]) for i in range(3)]
-        self.z_now = list(self.z)
+        self.z = self.z_now = tuple(laws.leso_initial_state(pos[i], vel[i], acc_applied[i], self.b0[i]) for i in range(3))
 
     def _gains_for(self, dt_s):
         if dt_s != self._gains_dt:  # the interval rarely changes: form the gains once per value
@@ -129,42 +171,11 @@ class LadrcPosition:
         interval dt_meas_s and over the horizon from this measurement's time to now; change:
         the accelerometer's disturbance change over that horizon (AccelerationHistory.change),
         or None."""
-        z, b0, wc, r = self.z, self.b0, self.omega_c, ref.pos
         rd, rdd = (ref.vel, ref.acc) if self.feedforward else (_ZERO3, _ZERO3)
-        gains = self._gains_for(dt_meas_s)
-        advance, command, c = laws.leso_advance, laws.ladrc_command, self.drag_per_mass
-        dv, dp = delayed
-        zn = self.z_now
-        # eq. (13): predict to this measurement's time and correct there (three channels written
-        # out: this runs on every position sample); f: the stated drag at the velocity estimate
-        f = _drag_at_estimates(z, c)
-        z0, z1, z2 = (advance(z[0], dt_meas_s, dv[0], dp[0], b0[0], f[0]),
-                      advance(z[1], dt_meas_s, dv[1], dp[1], b0[1], f[1]),
-                      advance(z[2], dt_meas_s, dv[2], dp[2], b0[2], f[2]))
-        if self.velocity_aided:
-            correct = laws.leso_correct_velocity_aided
-            z[0], z[1], z[2] = (correct(z0, pos[0], vel[0], gains[0]), correct(z1, pos[1], vel[1], gains[1]),
-                                correct(z2, pos[2], vel[2], gains[2]))
-        else:
-            correct = laws.leso_correct_with
-            z[0], z[1], z[2] = correct(z0, pos[0], gains[0]), correct(z1, pos[1], gains[1]), correct(z2, pos[2], gains[2])
-        if horizon_s:  # then on to when the command acts
-            (nv, np_) = now
-            f = _drag_at_estimates(z, c)
-            zn[0] = advance(z[0], horizon_s, nv[0], np_[0], b0[0], f[0])
-            zn[1] = advance(z[1], horizon_s, nv[1], np_[1], b0[1], f[1])
-            zn[2] = advance(z[2], horizon_s, nv[2], np_[2], b0[2], f[2])
-            if change is not None:  # the disturbance is not held where it was at the measurement
-                cp, cv, cd = change
-                zn[0] = (zn[0][0] + cp[0], zn[0][1] + cv[0], zn[0][2] + cd[0])
-                zn[1] = (zn[1][0] + cp[1], zn[1][1] + cv[1], zn[1][2] + cd[1])
-                zn[2] = (zn[2][0] + cp[2], zn[2][1] + cv[2], zn[2][2] + cd[2])
-        else:
-            zn[0], zn[1], zn[2] = z
-        f = _drag_at_estimates(zn, c)
-        return (command(zn[0], r[0], rd[0], rdd[0], wc[0], b0[0], f[0]),
-                command(zn[1], r[1], rd[1], rdd[1], wc[1], b0[1], f[1]),
-                command(zn[2], r[2], rd[2], rdd[2], wc[2], b0[2], f[2]))
+        accel, self.z, self.z_now = ladrc_position_command(
+            self.z, pos, vel, ref.pos, rd, rdd, dt_meas_s, delayed, horizon_s, now, change,
+            self._gains_for(dt_meas_s), self.b0, self.omega_c, self.velocity_aided, self.drag_per_mass)
+        return accel
 
     def applied(self, acc_applied):
         pass  # the history keeps what was applied
@@ -264,27 +275,35 @@ def _errors(att, rate, target, m):
     return e, e_dot
 
 
+def cism_attitude_command(sigma, att, rate, roll_ref, pitch_ref, yaw_ref, coeffs, m):
+    """CISM on the three Euler angles towards the references [rad] (reference rates 0, as
+    _errors): (angular acceleration demand, sigma next, surface s), per axis. Pure, so that
+    offboard.compiled flies it compiled from this source."""
+    e0, e1, e2 = att[0] - roll_ref, att[1] - pitch_ref, m.wrap_pi(att[2] - yaw_ref)
+    d0, d1, d2 = laws.euler_rates_from_body_rates(att[0], att[1], rate[0], rate[1], rate[2], m)
+    ax, s0, q0 = laws.cism_command(sigma[0], e0, d0, 0.0, coeffs[0], m)
+    ay, s1, q1 = laws.cism_command(sigma[1], e1, d1, 0.0, coeffs[1], m)
+    az, s2, q2 = laws.cism_command(sigma[2], e2, d2, 0.0, coeffs[2], m)
+    return (ax, ay, az), (s0, s1, s2), (q0, q1, q2)
+
+
 class CismAttitude:
     m = ops
 
     def __init__(self, gains, dt_s):
-        self.coeffs = [laws.CismCoefficients(g["k0"], g["k1"], g["k"], g["mu"], dt_s)
+        self.coeffs = [laws.cism_coefficients(g["k0"], g["k1"], g["k"], g["mu"], dt_s)
                        for g in (gains[a] for a in ATTITUDE_AXES)]
         self.sigma = self.surface = None
 
     def reset(self, like):
         zero = 0.0 * like
-        self.sigma = [zero, zero, zero]
-        self.surface = [zero, zero, zero]
+        self.sigma = (zero, zero, zero)
+        self.surface = (zero, zero, zero)
 
     def command(self, att, rate, target):
-        m = self.m
-        e, e_dot = _errors(att, rate, target, m)
-        sigma, surface, c, law = self.sigma, self.surface, self.coeffs, laws.cism_command
-        ax, sigma[0], surface[0] = law(sigma[0], e[0], e_dot[0], 0.0, c[0], m)
-        ay, sigma[1], surface[1] = law(sigma[1], e[1], e_dot[1], 0.0, c[1], m)
-        az, sigma[2], surface[2] = law(sigma[2], e[2], e_dot[2], 0.0, c[2], m)
-        return ax, ay, az
+        accel, self.sigma, self.surface = cism_attitude_command(
+            self.sigma, att, rate, target.roll, target.pitch, target.yaw, self.coeffs, self.m)
+        return accel
 
     def applied(self, accel_applied):
         pass  # the conditional integrator needs no knowledge of saturation
@@ -412,6 +431,24 @@ class PidAttitude:
 POSITION_DT_MIN_S, POSITION_DT_MAX_S = 0.002, 0.5
 THRUST_SCALE_TAU_S = 2.0          # the hover-thrust refinement is slow beside the observers
 THRUST_SCALE_BOUNDS = (0.5, 2.0)  # a plant from half to twice the model's thrust per unit
+
+
+def refined_thrust_scale(scale, vertical_disturbance, dt_s, m):
+    """CascadeController._refine_thrust_scale's step, pure: the scale after dt_s with this
+    vertical disturbance estimate [m/s^2]."""
+    goal = scale / m.maximum(1.0 + vertical_disturbance / laws.GRAVITY_M_S2, 0.2)
+    s = scale + min(dt_s / THRUST_SCALE_TAU_S, 1.0) * (goal - scale)
+    s = m.clip(s, THRUST_SCALE_BOUNDS[0], THRUST_SCALE_BOUNDS[1])
+    # a non-finite estimate (a diverged batch member) leaves the scale where it was
+    return m.where(m.finite(s), s, scale)
+
+
+def thrust_along(att, thrust_n, mass_kg, m):
+    """The acceleration [m/s^2] ENU that thrust_n makes along the body z axis of attitude
+    att on mass_kg (gravity included): what observe_attitude records as applied."""
+    bx, by, bz = laws.thrust_direction(att[0], att[1], att[2], m)
+    a = thrust_n / mass_kg
+    return (a * bx, a * by, a * bz - laws.GRAVITY_M_S2)
 
 
 class CascadeController:
@@ -544,14 +581,7 @@ class CascadeController:
         hover (r: true over assumed thrust per unit), then s / (1 + d / g) = 1 / r makes it
         right, vertically and, as the whole thrust vector scales, horizontally. Low-passed
         (THRUST_SCALE_TAU_S) so that the observer sees only a slow change, and bounded."""
-        mm = self.m
-        d = self.position.vertical_disturbance()
-        s = self.thrust_scale
-        goal = s / mm.maximum(1.0 + d / laws.GRAVITY_M_S2, 0.2)
-        s = s + min(dt_s / THRUST_SCALE_TAU_S, 1.0) * (goal - s)
-        s = mm.clip(s, THRUST_SCALE_BOUNDS[0], THRUST_SCALE_BOUNDS[1])
-        # a non-finite estimate (a diverged batch member) leaves the scale where it was
-        self.thrust_scale = mm.where(mm.finite(s), s, self.thrust_scale)
+        self.thrust_scale = refined_thrust_scale(self.thrust_scale, self.position.vertical_disturbance(), dt_s, self.m)
 
     def observe_specific_force(self, f, att, t_s):
         """An accelerometer sample of time t_s (accel_aided): f the specific force [m/s^2],
@@ -587,9 +617,7 @@ class CascadeController:
         command stands until then)."""
         if self.history is None or not self.attitude_aided:
             return
-        bx, by, bz = laws.thrust_direction(att[0], att[1], att[2], self.m)
-        a = self.target.thrust_n / (self.model.mass_kg * self.thrust_scale)
-        self.history.record(t_s, (a * bx, a * by, a * bz - laws.GRAVITY_M_S2))
+        self.history.record(t_s, thrust_along(att, self.target.thrust_n, self.model.mass_kg * self.thrust_scale, self.m))
 
     def update_attitude(self, att, rate, t_s=None):
         """Attitude loop towards the last target (from update_position or set_target); t_s:
@@ -607,19 +635,25 @@ class CascadeController:
         return self._torque(self.attitude.rate_command(rate_sp, rate))
 
     def _torque(self, accel):
-        ax, ay, az = accel
-        lx, ly, lz = self.ang_accel_max
-        clip = self.m.clip
-        limited = (clip(ax, -lx, lx), clip(ay, -ly, ly), clip(az, -lz, lz))
+        limited, torque = limited_torque(accel, self.ang_accel_max, self.model.inertia_kg_m2, self.m)
         self.attitude.applied(limited)
-        ix, iy, iz = self.model.inertia_kg_m2
-        return (ix * limited[0], iy * limited[1], iz * limited[2])
+        return torque
 
     def internals(self):
         out = self.position.internals()
         out.update(self.attitude.internals() if self.attitude is not None else {})
         out["thrust_scale"] = self.thrust_scale
         return out
+
+
+def limited_torque(accel, ang_accel_max, inertia_kg_m2, m):
+    """An angular acceleration demand [rad/s^2] within +-ang_accel_max per axis, and the
+    torque [N m] it takes at the model's inertia: (limited, torque)."""
+    ax, ay, az = accel
+    lx, ly, lz = ang_accel_max
+    limited = (m.clip(ax, -lx, lx), m.clip(ay, -ly, ly), m.clip(az, -lz, lz))
+    ix, iy, iz = inertia_kg_m2
+    return limited, (ix * limited[0], iy * limited[1], iz * limited[2])
 
 
 def make_controller(cfg, vehicle, position_dt_s, attitude_dt_s, measurement_delay_s=0.0, attitude_aided=True,

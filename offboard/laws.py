@@ -8,6 +8,8 @@ Hybrid Controllers"; errata are marked where the code differs from the print.
 Frames: ENU world (z up), FLU body, ZYX Euler angles (the paper's model). Positive pitch
 tilts thrust towards +x, positive roll towards -y at zero yaw.
 """
+from typing import NamedTuple
+
 from offboard import ops
 
 GRAVITY_M_S2 = 9.80665
@@ -133,20 +135,30 @@ def drag_acceleration(v, linear_per_mass, quadratic_per_mass):
 # CISM, conditional-integrator sliding mode, eqs. (30)-(33), (40)-(44)
 # --------------------------------------------------------------------------------------
 
-class CismCoefficients:
-    __slots__ = ("k0", "k1", "k", "mu", "decay", "gain", "k0_sq", "inv_mu", "sat_gain", "sigma_gain")
+class CismCoefficients(NamedTuple):
+    """One axis's CISM gains and the products cism_command uses (cism_coefficients forms
+    them). A named tuple: numba takes it as it is (offboard.compiled)."""
+    k0: float
+    k1: float
+    k: float
+    mu: float
+    decay: float
+    gain: float
+    k0_sq: float
+    inv_mu: float
+    sat_gain: float
+    sigma_gain: float
 
-    def __init__(self, k0, k1, k, mu, dt_s):
-        self.k0, self.k1, self.k, self.mu = k0, k1, k, mu
-        # eq. (31)/(42), sigma' = -k0 sigma + mu tanh(s/mu), integrated exactly over the
-        # step with tanh(s/mu) held: stable for any k0 T.
-        self.decay = ops.exp(-k0 * dt_s)
-        self.gain = (1.0 - self.decay) / k0
-        # products of gains, formed once (cism_command runs at the attitude rate)
-        self.k0_sq = k0 * k0
-        self.inv_mu = 1.0 / mu
-        self.sat_gain = k0 * mu + k      # k0 mu tanh(s/mu) + k tanh(s/mu), eqs. (44) and (33)
-        self.sigma_gain = self.gain * mu
+
+def cism_coefficients(k0, k1, k, mu, dt_s):
+    """CismCoefficients for gains k0, k1, k, mu and step dt_s (floats or arrays (N,))."""
+    # eq. (31)/(42), sigma' = -k0 sigma + mu tanh(s/mu), integrated exactly over the step
+    # with tanh(s/mu) held: stable for any k0 T
+    decay = ops.exp(-k0 * dt_s)
+    gain = (1.0 - decay) / k0
+    # products of gains, formed once (cism_command runs at the attitude rate);
+    # k0 mu tanh(s/mu) + k tanh(s/mu), eqs. (44) and (33)
+    return CismCoefficients(k0, k1, k, mu, decay, gain, k0 * k0, 1.0 / mu, k0 * mu + k, gain * mu)
 
 
 CISM_RHO = 1.5  # eq. (39)'s margin rho, the paper's value

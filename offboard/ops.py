@@ -20,13 +20,14 @@ import math
 
 import numpy as np
 
+from offboard import floatmath
+
 _ND = np.ndarray
 _sin, _cos, _tan, _tanh, _sqrt, _exp, _atan2, _asin = (math.sin, math.cos, math.tan, math.tanh, math.sqrt,
                                                        math.exp, math.atan2, math.asin)
 _nsin, _ncos, _ntan, _ntanh, _nsqrt, _nexp, _natan2, _nasin = (np.sin, np.cos, np.tan, np.tanh, np.sqrt,
                                                                np.exp, np.arctan2, np.arcsin)
 _nmax, _nmin, _nclip, _nwhere, _nfinite = np.maximum, np.minimum, np.clip, np.where, np.isfinite
-_TWO_PI = 2.0 * math.pi
 
 
 def is_batch(x):
@@ -95,9 +96,7 @@ def where(cond, a, b):
     return a if cond else b
 
 
-def wrap_pi(angle):
-    """Wrap an angle to [-pi, pi)."""
-    return (angle + math.pi) % _TWO_PI - math.pi
+wrap_pi = floatmath.wrap_pi  # arithmetic alone: floats and arrays alike
 
 
 def finite(x):
@@ -107,32 +106,18 @@ def finite(x):
 
 # ----------------------------------------------------------------------------- picked once
 
-def _clip_float(x, lo, hi):
-    return lo if x < lo else hi if x > hi else x
-
-
-def _minimum_float(a, b):
-    return a if a < b else b
-
-
-def _maximum_float(a, b):
-    return a if a > b else b
-
-
-def _where_float(cond, a, b):
-    return a if cond else b
-
-
 def _clip_array(x, lo, hi):
     return _nmin(_nmax(x, lo), hi)
 
 
-FLOAT = types.SimpleNamespace(sin=_sin, cos=_cos, tan=_tan, tanh=_tanh, sqrt=_sqrt, exp=_exp, atan2=_atan2,
-                              clip=_clip_float, minimum=_minimum_float, maximum=_maximum_float,
-                              where=_where_float, wrap_pi=wrap_pi, finite=math.isfinite)
+def _asin_clamped_array(x):
+    return _nasin(_nclip(x, -1.0, 1.0))
+
+
+FLOAT = floatmath  # the math module's functions themselves and float helpers: no dispatch
 ARRAY = types.SimpleNamespace(sin=_nsin, cos=_ncos, tan=_ntan, tanh=_ntanh, sqrt=_nsqrt, exp=_nexp, atan2=_natan2,
-                              clip=_clip_array, minimum=_nmin, maximum=_nmax,
-                              where=_nwhere, wrap_pi=wrap_pi, finite=_nfinite)
+                              clip=_clip_array, minimum=_nmin, maximum=_nmax, where=_nwhere, wrap_pi=wrap_pi,
+                              finite=_nfinite, asin_clamped=_asin_clamped_array)
 
 
 def math_for(values):

@@ -9,6 +9,7 @@ import collections
 
 import numpy as np
 
+from offboard import compiled as flights
 from offboard.config import ACCEL_RATE_HZ, PLANT_RATE_HZ
 from offboard.controllers import AttitudeTarget, Reference, controller_for
 from offboard.trajectory import Trajectory
@@ -45,7 +46,8 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
 
     seeds: None (the scenario's seed, one vehicle), an int (one vehicle), or a sequence of
     ints (a batch of len(seeds) vehicles). controller_cfg gains may hold arrays (N,).
-    compiled: step a batch's physics with numba when it is installed (same source).
+    compiled: with numba installed, fly a batch compiled (offboard.compiled, where it has
+    this flight; the same source), else step its physics compiled.
     attitude_step_rad: (roll, pitch, yaw): fly the attitude loop alone, towards these
     references from the trajectory's step_time_s on (level before), the collective thrust
     held at the model's hover thrust (the tuner's first stage, Section 5.1, and Fig. 5);
@@ -103,6 +105,12 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
         step_time_s = scenario.trajectory.step_time_s
         hover = ctrl.target
         stepped = AttitudeTarget(*attitude_step_rad, hover.thrust_n)
+    if compiled and flights.supported(ctrl, plant, attitude_step_rad, log_internals):
+        out, torque_sq, accel_sq = flights.fly(
+            plant, ctrl, traj, autopilot_mixer_model, steps, position_period,
+            *(((hover, stepped), step_time_s) if attitude_step_rad is not None else ()))
+        return SimResult(dict(zip((c for c in LOG_COLUMNS if c != "phase"), out)), {}, controller_cfg.name,
+                         scenario.name, seeds, {"torque_nm2_s": torque_sq, "accel_m2_s3": accel_sq} if log_effort else None)
     attitude_dt_s = imu.period_steps * PLANT_DT_S
     accel_period_steps = imu.period_steps * max(1, int(round(scenario.imu.rate_hz / ACCEL_RATE_HZ)))
     accel_period_s = accel_period_steps * PLANT_DT_S

@@ -31,23 +31,42 @@ class NormalStream:
         self.rngs = [np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(s), STREAM_IDS[stream]])))
                      for s in seed_list]
         self.width, self.uniform, self.block = width, uniform, block
-        self._rows, self._next = None, block
+        self._rows, self._size, self._next = [], 0, 0
 
-    def _draw(self, rng):
-        shape = (self.block, self.width)
+    def _draw(self, rng, rows):
+        shape = (rows, self.width)
         return rng.random(shape) if self.uniform else rng.standard_normal(shape)
 
+    def _refill(self, rows):
+        """The next `rows` draws of every generator, from which next() and take() read (a
+        generator's draws are one sequence however they are split into calls)."""
+        if self.batch:
+            # (N, rows, width): contiguous copies; a row is read as a (width, N) view
+            self._rows = np.stack([self._draw(r, rows) for r in self.rngs]).transpose(1, 2, 0)
+        else:
+            self._rows = self._draw(self.rngs[0], rows).tolist()
+        self._size, self._next = rows, 0
+
     def next(self):
-        if self._next >= self.block:
-            if self.batch:
-                # (N, block, width): contiguous copies; a row is read as a (width, N) view
-                self._rows = np.stack([self._draw(r) for r in self.rngs]).transpose(1, 2, 0)
-            else:
-                self._rows = self._draw(self.rngs[0]).tolist()
-            self._next = 0
+        if self._next >= self._size:
+            self._refill(self.block)
         row = self._rows[self._next]
         self._next += 1
         return row
+
+    def take(self, count):
+        """The next `count` draws at once, what `count` calls of next() return: an array
+        (count, width), or (count, width, N) for a batch. What is not drawn yet is drawn
+        in one call per generator."""
+        k = min(count, self._size - self._next)
+        drawn = np.asarray(self._rows[self._next:self._next + k], dtype=float)
+        self._next += k
+        if count == k:
+            return drawn
+        self._refill(count - k)
+        self._next = self._size
+        rest = np.asarray(self._rows, dtype=float)
+        return np.concatenate((drawn, rest)) if k else rest
 
 
 def _zeros_like(like):
@@ -93,6 +112,7 @@ class Wind:
         self.noise = NormalStream(seeds, "turbulence", 3) if self.turbulent else None
         self.gust_draws = NormalStream(seeds, "gusts", 4, uniform=True) if self.gust_max > 0.0 and cfg.gust_rate_hz > 0.0 else None
         self.value = (self.mean[0] + zero, self.mean[1] + zero, self.mean[2] + zero)
+        self.steady = self.noise is None and self.gust_draws is None  # then step() keeps the mean
 
     def step(self, t_s):
         """Advance to time t_s (one call per dt_s); returns (wx, wy, wz) [m/s] ENU."""
@@ -162,10 +182,14 @@ class LumpedDisturbance:
 
     def step(self):
         if self.active:
-            n = self.noise.next()
-            a, d = self.alpha, self.drive
-            self.value = (a * self.value[0] + d * n[0], a * self.value[1] + d * n[1], a * self.value[2] + d * n[2])
+            self.value = gauss_markov_step(self.value, self.noise.next(), self.alpha, self.drive)
         return self.value
+
+
+def gauss_markov_step(value, noise, alpha, drive):
+    """One step of the first-order Gauss-Markov process per axis, alpha v + drive n."""
+    return (alpha * value[0] + drive * noise[0], alpha * value[1] + drive * noise[1],
+            alpha * value[2] + drive * noise[2])
 
 
 class Gps:
@@ -195,6 +219,16 @@ class Gps:
         sp, sv = self.cfg.noise_std_m, self.cfg.velocity_noise_std_m_s
         return ((p[0] + sp * n[0], p[1] + sp * n[1], p[2] + sp * n[2]),
                 (p[3] + sv * n[3], p[4] + sv * n[4], p[5] + sv * n[5]))
+
+
+def imu_measurement(x, noise, tilt_error, attitude_std_rad, gyro_std_rad_s, m=ops):
+    """What the IMU reports of state x with these errors (Imu.next_errors): the attitude
+    off by the tilt error and white noise (yaw wrapped), the body rates by white noise."""
+    roll, pitch, yaw = physics.euler_from_state(x, m)
+    roll, pitch = roll + tilt_error[0], pitch + tilt_error[1]
+    n, sa, sg = noise, attitude_std_rad, gyro_std_rad_s
+    return ((roll + sa * n[0], pitch + sa * n[1], m.wrap_pi(yaw + sa * n[2])),
+            (x[physics.WX] + sg * n[3], x[physics.WY] + sg * n[4], x[physics.WZ] + sg * n[5]))
 
 
 def _truth(x):
@@ -229,16 +263,33 @@ class Imu:
             self.tilt_error = (std_roll * n[0], std_pitch * n[1])
 
     def sample(self, x):
-        roll, pitch, yaw = physics.euler_from_state(x)
+        """(attitude (roll, pitch, yaw) [rad], FLU body rates [rad/s]) measured now."""
+        noise, tilt_error = self.next_errors()
+        return imu_measurement(x, noise, tilt_error, self.cfg.attitude_noise_std_rad, self.cfg.gyro_noise_std_rad_s)
+
+    def errors_ahead(self, count):
+        """The next `count` samples' errors at once, as `count` calls of next_errors give them:
+        (noise (count, 6[, N]), tilt error (count, 2[, N]))."""
+        if self.tilt_noise is None:
+            noise = self.noise.take(count)
+            return noise, np.zeros((count, 2) + noise.shape[2:])
+        pairs = [self.next_errors() for _ in range(count)]
+        noise = np.stack([np.asarray(n, dtype=float) for n, _ in pairs])
+        tilt = np.empty((count, 2) + noise.shape[2:])
+        for k, (_, e) in enumerate(pairs):
+            tilt[k, 0], tilt[k, 1] = e
+        return noise, tilt
+
+    def next_errors(self):
+        """The next sample's white noise (6 standard normals) and slow tilt error (roll,
+        pitch) [rad]: they depend on nothing measured, so a compiled flight draws them
+        beforehand (offboard.compiled)."""
         n = self.noise.next()
-        sa, sg = self.cfg.attitude_noise_std_rad, self.cfg.gyro_noise_std_rad_s
         if self.tilt_noise is not None:
             w = self.tilt_noise.next()
             a, (d_roll, d_pitch), (e_roll, e_pitch) = self.tilt_decay, self.tilt_drive, self.tilt_error
             self.tilt_error = (a * e_roll + d_roll * w[0], a * e_pitch + d_pitch * w[1])
-            roll, pitch = roll + self.tilt_error[0], pitch + self.tilt_error[1]
-        return ((roll + sa * n[0], pitch + sa * n[1], ops.wrap_pi(yaw + sa * n[2])),
-                (x[physics.WX] + sg * n[3], x[physics.WY] + sg * n[4], x[physics.WZ] + sg * n[5]))
+        return n, self.tilt_error
 
     def specific_force(self, x, dt_s=None):
         """The accelerometer: the mean specific force [m/s^2] in FLU body axes over the dt_s

@@ -225,6 +225,17 @@ INPUT_SIZE = 14
 _jit_step = None  # physics_step as numba compiles it (rates registered as jitable), set once
 
 
+def jitable_step():
+    """physics_step registered as jitable for numba: compiled where a compiled function
+    calls it (the steps below, offboard.compiled's flights). Needs numba."""
+    global _jit_step
+    if _jit_step is None:
+        from numba.extending import register_jitable
+        register_jitable(_rigid_body_rates)
+        _jit_step = register_jitable(_make_physics_step(_rigid_body_rates))
+    return _jit_step
+
+
 def _compiled_steps():
     """The same physics_step source compiled by numba: (one vehicle's step, on float
     buffers; the batch's step, looped over its columns), or None without numba.
@@ -238,13 +249,9 @@ def _compiled_steps():
     """
     try:
         import numba
-        from numba.extending import register_jitable
     except ImportError:
         return None
-    global _jit_step
-    if _jit_step is None:
-        register_jitable(_rigid_body_rates)
-        _jit_step = register_jitable(_make_physics_step(_rigid_body_rates))
+    jitable_step()  # the module's _jit_step, which the steps read as a global
 
     @numba.njit(cache=True)
     def single_step(x, u, c, h):
@@ -346,18 +353,18 @@ def world_to_body(x, vx, vy, vz):
             2.0 * (qx * qz + qw * qy) * vx + 2.0 * (qy * qz - qw * qx) * vy + (1.0 - 2.0 * (qx * qx + qy * qy)) * vz)
 
 
-def euler_from_state(x):
-    """ZYX (roll, pitch, yaw) of the state's quaternion."""
+def euler_from_state(x, m=ops):
+    """ZYX (roll, pitch, yaw) of the state's quaternion. m: the math functions."""
     qw, qx, qy, qz = x[QW], x[QX], x[QY], x[QZ]
-    roll = ops.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
-    pitch = ops.asin_clamped(2.0 * (qw * qy - qz * qx))
-    return roll, pitch, yaw_from_state(x)
+    roll = m.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+    pitch = m.asin_clamped(2.0 * (qw * qy - qz * qx))
+    return roll, pitch, yaw_from_state(x, m)
 
 
-def yaw_from_state(x):
+def yaw_from_state(x, m=ops):
     """The ZYX yaw of the state's quaternion."""
     qw, qx, qy, qz = x[QW], x[QX], x[QY], x[QZ]
-    return ops.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    return m.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
 def ground_contact(x):

@@ -376,7 +376,7 @@ def test_cism_rejects_constant_disturbance_without_chattering():
     dt = 1.0 / 250.0
     d = 5.0
     k0, k1, k, mu = 1.5, 15.0, 60.0, 1.0     # the shipped roll gains
-    c = laws.CismCoefficients(k0, k1, k, mu, dt)
+    c = laws.cism_coefficients(k0, k1, k, mu, dt)
     es, accs, ss = _cism_loop(c, d, dt, 30.0)  # 30 s: sigma's slow mode exp(-k0 t) ~ 3e-20
     t = np.arange(len(es)) * dt
     assert abs(es[0]) == pytest.approx(0.3)
@@ -414,7 +414,7 @@ def test_cism_sliding_engages_on_a_disturbance_step(share, slides):
     dt = 1.0 / 250.0
     k0, k1, mu, bound = 15.08, 42.722, 8.4727, 75.0
     k = laws.cism_switching_gain(bound)
-    c = laws.CismCoefficients(k0, k1, k, mu, dt)
+    c = laws.cism_coefficients(k0, k1, k, mu, dt)
     d = share * bound
     angle = rate = sigma = 0.0
     ss, es = [], []
@@ -438,7 +438,7 @@ def test_cism_surface_dynamics_on_nominal_model():
     """d = 0: s' = -k tanh(s/mu) (eq. 34), checked over one tiny step with r'' != 0."""
     k0, k1, k, mu = 1.5, 15.0, 60.0, 0.8
     dt = 1e-7
-    c = laws.CismCoefficients(k0, k1, k, mu, dt)
+    c = laws.cism_coefficients(k0, k1, k, mu, dt)
     for sigma, e, e_dot, ref_ddot in [(0.1, 0.05, -0.3, 2.0), (-0.2, 0.3, 0.0, -1.0), (0.0, -0.01, 0.02, 0.0)]:
         acc, sigma1, s0 = laws.cism_command(sigma, e, e_dot, ref_ddot, c)
         assert s0 == pytest.approx(k0 * sigma + k1 * e + e_dot, abs=1e-15)
@@ -457,12 +457,12 @@ def test_cism_surface_dynamics_on_nominal_model():
 def test_cism_batch_equals_single():
     dt = 1.0 / 250.0
     k0 = np.array([1.0, 1.5, 3.0])
-    c = laws.CismCoefficients(k0, 15.0, 60.0, 1.0, dt)
+    c = laws.cism_coefficients(k0, 15.0, 60.0, 1.0, dt)
     sigma = np.zeros(3)
     e, e_dot = np.array([0.3, -0.2, 0.1]), np.array([0.0, 0.5, -1.0])
     acc, sig1, s = laws.cism_command(sigma + 0.05, e, e_dot, 0.5, c)
     for j in range(3):
-        cj = laws.CismCoefficients(float(k0[j]), 15.0, 60.0, 1.0, dt)
+        cj = laws.cism_coefficients(float(k0[j]), 15.0, 60.0, 1.0, dt)
         a_j, sig_j, s_j = laws.cism_command(0.05, float(e[j]), float(e_dot[j]), 0.5, cj)
         # math vs numpy exp/tanh may differ by an ulp
         assert acc[j] == pytest.approx(a_j, rel=1e-13, abs=1e-13)

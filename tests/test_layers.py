@@ -1,7 +1,7 @@
 """The layers, enforced: every module's imports of ours (at its top and inside its functions),
 read with `ast`, against what its layer may import.
 
-    core      offboard/ ops, frames, laws, controllers, prediction (the controllers' delay
+    core      offboard/ ops, floatmath (ops.FLOAT), frames, laws, controllers, prediction (the controllers' delay
               compensation), config, trajectory, metrics, arguments (CLI argument types), px4
               (PX4's codes on the wire), transport (the MAVLink transport: connection strings,
               non-blocking reads): imports nothing else of ours
@@ -25,9 +25,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("offboard", "sitl_plant")
 
-CORE = {"offboard", "offboard.ops", "offboard.frames", "offboard.laws", "offboard.controllers",
+CORE = {"offboard", "offboard.ops", "offboard.floatmath", "offboard.frames", "offboard.laws", "offboard.controllers",
         "offboard.prediction", "offboard.config", "offboard.trajectory", "offboard.metrics", "offboard.arguments", "offboard.px4", "offboard.transport"}
-BENCH = {"offboard.sim", "offboard.tuning", "offboard.margins", "offboard.sweep", "offboard.afoa", "offboard.figures",
+BENCH = {"offboard.sim", "offboard.compiled", "offboard.tuning", "offboard.margins", "offboard.sweep", "offboard.afoa", "offboard.figures",
          "offboard.parallel"}
 RUNTIME = {"offboard.link", "offboard.fly", "offboard.check", "offboard.display", "offboard.logs",
            "offboard.logfile", "offboard.mission"}
@@ -36,7 +36,7 @@ EMULATOR_PHYSICS = {"sitl_plant.physics", "sitl_plant.environment"}
 MISSION = "offboard.fly"
 # the control laws and what they are built on know nothing of MAVLink, sockets, files or clocks;
 # nor does the mission's state machine (runtime, but fed the autopilot's timestamps)
-PURE = {"offboard.ops", "offboard.frames", "offboard.laws", "offboard.controllers", "offboard.prediction",
+PURE = {"offboard.ops", "offboard.floatmath", "offboard.frames", "offboard.laws", "offboard.controllers", "offboard.prediction",
         "offboard.trajectory", "offboard.metrics", "offboard.px4", "offboard.mission"}
 IO_MODULES = {"pymavlink", "serial", "socket", "subprocess", "time", "os", "io", "pathlib", "yaml", "sys"}
 

@@ -1,0 +1,362 @@
+"""A batch's closed loop compiled: what offboard.sim.simulate flies, as numba compiles it
+from the same sources (the laws, the controller's pure steps, the plant's physics, the
+IMU's measurement, the mixer), one vehicle at a time over the whole flight, with none of
+numpy's per-step overhead on small arrays (a tuning population of 30).
+
+What it flies so far: the attitude loop alone towards a step (simulate's attitude_step_rad:
+the tuner's first stage, Section 5.1) with the CISM law, GPS raw (no estimator model), logs
+without the laws' internals. simulate falls back to the numpy batch for everything else
+(`supported` says which). What depends on nothing measured (wind, the lumped disturbance,
+the sensors' noise) is drawn beforehand by the plant's own classes, in the order a flight
+draws it, so a compiled flight draws exactly what the numpy batch and one vehicle on floats
+draw; tests/test_compiled.py holds the three paths equal.
+
+numba's on-disk cache is invalidated by a change to this file only, not to the sources it
+compiles (as sitl_plant.physics's step): the parity tests fail if a stale cache ever flies.
+"""
+import functools
+import importlib.util
+from typing import NamedTuple
+
+import numpy as np
+
+from offboard import controllers, floatmath, laws, prediction
+from sitl_plant import environment, physics
+
+N_COLUMNS = 26  # offboard.sim.LOG_COLUMNS but `phase`, in that order
+
+
+class Mixer(NamedTuple):
+    """The fields of physics.VehicleModel that physics.mix reads, as numba can take them."""
+    speed2_min: float
+    speed2_max: float
+    thrust_coeff: float
+    lever: float
+    moment_coeff: float
+
+
+def available():
+    return importlib.util.find_spec("numba") is not None
+
+
+def supported(ctrl, plant, attitude_step_rad, log_internals):
+    """Whether this flight has a compiled path (else simulate flies the numpy batch)."""
+    if not (plant.batch and not log_internals and plant.estimate is None and not plant.ground
+            and isinstance(ctrl.attitude, controllers.CismAttitude) and available()):
+        return False
+    # the position loop: the LADRC's, no link (no command on its way), no accelerometer aid
+    return attitude_step_rad is not None or (isinstance(ctrl.position, controllers.LadrcPosition)
+                                             and ctrl.actuation_delay_s == 0.0 and not ctrl.accel_aided)
+
+
+def fly(plant, ctrl, traj, mixer_model, steps, position_period, attitude_target=None, step_time_s=0.0):
+    """simulate's flight of this batch, compiled: (the logged columns (N_COLUMNS, rows, N),
+    the integrals of |torque|^2 dt and of |acceleration demand|^2 dt (N,)). plant, ctrl: as
+    simulate built and reset them. attitude_target: (hover, stepped) AttitudeTargets to fly
+    the attitude loop alone towards (stepped from step_time_s on), else None: the cascade."""
+    n, dt = plant.n, plant.dt_s
+    imu, gps = plant.imu, plant.gps
+    imu_noise, tilt = imu.errors_ahead(steps // imu.period_steps + 1)
+    gps_noise = gps.noise.take(steps // gps.period_steps + 1)
+    n_wind = steps // plant.WIND_PERIOD_STEPS + 1
+    wind0 = _per_vehicle(plant.wind.value, n)
+    wind = np.empty((n_wind, 3, n))
+    if plant.wind.steady:
+        wind[:] = wind0
+    else:
+        for k in range(n_wind):  # Plant.advance's calls, in its order
+            wind[k] = _per_vehicle(plant.wind.step(k * plant.WIND_PERIOD_STEPS * dt), n)
+    lumped = plant.lumped
+    lumped_noise = lumped.noise.take(n_wind) if lumped.active else np.zeros((n_wind, 3, n))
+    lumped_gains = (lumped.alpha, lumped.drive) if lumped.active else (0.0, 0.0)
+    fifo = np.array([np.array(p, dtype=float) for p in gps.fifo])  # (len, 6, N)
+    rows = steps // position_period + 1
+    refs = np.array([np.concatenate(traj.at(i * position_period * dt)) for i in range(rows)], dtype=float)
+    v = mixer_model
+    mixer = Mixer(float(v.speed2_min), float(v.speed2_max), float(v.thrust_coeff), float(v.lever), float(v.moment_coeff))
+    attitude_only = attitude_target is not None
+    hover, stepped = attitude_target if attitude_only else (ctrl.target, ctrl.target)
+    targets = np.array([_per_vehicle((t.roll, t.pitch, t.yaw, t.thrust_n), n) for t in (hover, stepped)])
+    cism = np.array([_per_vehicle(c, n) for c in ctrl.attitude.coeffs])
+    model = ctrl.model
+    limits = np.array([model.mass_kg, model.thrust_min_n, model.thrust_max_n, ctrl.tilt_max_rad, ctrl.tan_tilt_max,
+                       ctrl.measurement_delay_s, ctrl.position_dt_s, *ctrl.ang_accel_max, *model.inertia_kg_m2],
+                      dtype=float)
+    pos_law = ctrl.position
+    ladrc = np.zeros((3, 3, n)) if attitude_only else np.array(
+        [_per_vehicle(g, n) for g in (pos_law.omega_o, pos_law.omega_c, pos_law.b0)])
+    drag = None if attitude_only or pos_law.drag_per_mass is None else tuple(
+        (float(a), float(b)) for a, b in pos_law.drag_per_mass)
+    flags = (attitude_only, not attitude_only and pos_law.velocity_aided, not attitude_only and pos_law.feedforward,
+             ctrl.attitude_aided, ctrl.adapt_thrust)
+    cfg = imu.cfg
+    out = np.empty((N_COLUMNS, rows, n))  # a column's (rows, N) contiguous, as simulate's
+    effort = np.zeros((2, n))
+    _kernel()(np.array(plant.x, order="F"), np.array(plant.stepper.c, order="F"), mixer, cism, ladrc, drag, limits,
+              targets, float(traj.yaw_rad), flags, float(step_time_s), steps, dt, gps.period_steps, gps.delay_steps,
+              imu.period_steps, position_period, plant.WIND_PERIOD_STEPS, imu_noise, tilt,
+              float(cfg.attitude_noise_std_rad), float(cfg.gyro_noise_std_rad_s), gps_noise, float(gps.cfg.noise_std_m),
+              float(gps.cfg.velocity_noise_std_m_s), fifo, wind0, wind, lumped_noise,
+              (float(lumped_gains[0]), float(lumped_gains[1])), refs, out, effort)
+    return out, effort[0], effort[1]
+
+
+def _per_vehicle(values, n):
+    """Per-vehicle values (floats, or arrays (N,)) as an array (len(values), N)."""
+    out = np.empty((len(values), n))
+    for k, v in enumerate(values):
+        out[k] = v
+    return out
+
+
+_physics_step = None
+
+
+@functools.lru_cache(maxsize=None)
+def _kernel():
+    import numba
+    from numba.extending import register_jitable
+
+    for fn in (floatmath.clip, floatmath.minimum, floatmath.maximum, floatmath.where, floatmath.wrap_pi,
+               floatmath.asin_clamped, laws.cism_command, laws.euler_rates_from_body_rates, laws.leso_advance,
+               laws.leso_correct_with, laws.leso_correct_velocity_aided, laws.leso_gains, laws.leso_velocity_aided_gains,
+               laws.leso_initial_state, laws.ladrc_command, laws.drag_acceleration, laws.thrust_attitude_from_acceleration,
+               laws.roll_pitch_from_thrust_direction, laws.thrust_direction, controllers.cism_attitude_command,
+               controllers.limited_torque, controllers.ladrc_position_command, controllers._drag_at_estimates,
+               controllers.refined_thrust_scale, controllers.thrust_along, physics.mix, physics.euler_from_state,
+               physics.yaw_from_state, environment.imu_measurement, environment.gauss_markov_step, _row, _history_record, _history_integrate,
+               _history_integrals_at, _history_spans, _history_release):
+        register_jitable(fn)
+    global _physics_step
+    _physics_step = physics.jitable_step()  # a global of the kernel, read as numba compiles it
+    return numba.njit(cache=True)(_fly)
+
+
+# ----------------------------------------------------------------------------- the history
+# offboard.prediction.AccelerationHistory on arrays: times (cap,), acc, a1, a2 (cap, 3),
+# meta [count, first]; the same arithmetic in the same order, so the same bits.
+
+HISTORY_CAPACITY = prediction.PRUNE_RECORDS + 4096
+
+
+def _history_integrate(times, acc, a1, a2, j):
+    h = times[j] - times[j - 1]
+    half_h2 = 0.5 * h * h
+    for i in range(3):
+        a1[j, i] = a1[j - 1, i] + h * acc[j - 1, i]
+        a2[j, i] = a2[j - 1, i] + h * a1[j - 1, i] + half_h2 * acc[j - 1, i]
+
+
+def _history_record(times, acc, a1, a2, meta, t_s, ax, ay, az):
+    count, first = meta[0], meta[1]
+    if t_s > times[count - 1]:
+        k = count
+    elif t_s < times[first]:
+        return
+    else:
+        k = np.searchsorted(times[:count], t_s, side="right") - 1
+        if times[k] == t_s:  # replaced: its own integrals end at its time
+            acc[k, 0], acc[k, 1], acc[k, 2] = ax, ay, az
+            for j in range(max(k + 1, 1), count):
+                _history_integrate(times, acc, a1, a2, j)
+            return
+        k += 1
+    if count == times.shape[0]:
+        raise ValueError("the compiled flight's acceleration history is full")
+    for j in range(count, k, -1):  # make room at k (an append moves nothing)
+        times[j] = times[j - 1]
+        acc[j] = acc[j - 1]
+    times[k] = t_s
+    acc[k, 0], acc[k, 1], acc[k, 2] = ax, ay, az
+    meta[0] = count + 1
+    for j in range(max(k, 1), count + 1):
+        _history_integrate(times, acc, a1, a2, j)
+
+
+def _history_integrals_at(times, acc, a1, a2, meta, t_s):
+    count, first = meta[0], meta[1]
+    if t_s >= times[count - 1]:
+        k = count - 1
+    else:
+        k = np.searchsorted(times[first:count], t_s, side="right") - 1 + first
+        if k < first:
+            k = first
+    s = t_s - times[k]
+    half_s2 = 0.5 * s * s
+    return k, (a1[k, 0] + s * acc[k, 0], a1[k, 1] + s * acc[k, 1], a1[k, 2] + s * acc[k, 2]), (
+        a2[k, 0] + s * a1[k, 0] + half_s2 * acc[k, 0], a2[k, 1] + s * a1[k, 1] + half_s2 * acc[k, 1],
+        a2[k, 2] + s * a1[k, 2] + half_s2 * acc[k, 2])
+
+
+def _history_release(times, acc, a1, a2, meta, k0):
+    meta[1] = k0
+    if k0 > prediction.PRUNE_RECORDS:
+        count = meta[0]
+        times[:count - k0] = times[k0:count].copy()
+        acc[:count - k0] = acc[k0:count].copy()
+        a1[:count - k0] = a1[k0:count].copy()
+        a2[:count - k0] = a2[k0:count].copy()
+        meta[0], meta[1] = count - k0, 0
+
+
+def _history_spans(times, acc, a1, a2, meta, t0_s, t1_s, t2_s, both):
+    """increments(t0, t1) and, if both, increments(t1, t2) (else the first twice)."""
+    k0, p1, p2 = _history_integrals_at(times, acc, a1, a2, meta, t0_s)
+    _, q1, q2 = _history_integrals_at(times, acc, a1, a2, meta, t1_s)
+    h = t1_s - t0_s
+    first = ((q1[0] - p1[0], q1[1] - p1[1], q1[2] - p1[2]),
+             (q2[0] - p2[0] - h * p1[0], q2[1] - p2[1] - h * p1[1], q2[2] - p2[2] - h * p1[2]))
+    second = first
+    if both:
+        _, r1, r2 = _history_integrals_at(times, acc, a1, a2, meta, t2_s)
+        h = t2_s - t1_s
+        second = ((r1[0] - q1[0], r1[1] - q1[1], r1[2] - q1[2]),
+                  (r2[0] - q2[0] - h * q1[0], r2[1] - q2[1] - h * q1[1], r2[2] - q2[2] - h * q1[2]))
+    _history_release(times, acc, a1, a2, meta, k0)
+    return first, second
+
+
+# ----------------------------------------------------------------------------- the flight
+
+def _fly(X, C, mixer, cism, ladrc, drag, limits, targets, yaw_ref, flags, step_time_s, steps, dt, gps_period,
+         gps_delay, imu_period, position_period, wind_period, imu_noise, tilt, att_std, gyro_std, gps_noise, gps_std,
+         gps_vel_std, fifo0, wind0, wind, lumped_noise, lumped_gains, refs, out, effort):
+    m = floatmath
+    attitude_only, velocity_aided, feedforward, attitude_aided, adapt_thrust = flags
+    attitude_dt = imu_period * dt
+    mass, thrust_min, thrust_max, tilt_max, tan_tilt_max, delay, position_dt = (
+        limits[0], limits[1], limits[2], limits[3], limits[4], limits[5], limits[6])
+    amax = (limits[7], limits[8], limits[9])
+    inertia = (limits[10], limits[11], limits[12])
+    cap = fifo0.shape[0] + 2
+    zero3 = (0.0, 0.0, 0.0)
+    alpha, drive = lumped_gains
+    for v in range(X.shape[1]):
+        x = X[:, v].copy()
+        c = C[:, v].copy()
+        u = np.zeros(physics.INPUT_SIZE)
+        cc = (laws.CismCoefficients(*_row(cism[0], v)), laws.CismCoefficients(*_row(cism[1], v)),
+              laws.CismCoefficients(*_row(cism[2], v)))
+        omega_o = (ladrc[0, 0, v], ladrc[0, 1, v], ladrc[0, 2, v])
+        omega_c = (ladrc[1, 0, v], ladrc[1, 1, v], ladrc[1, 2, v])
+        b0 = (ladrc[2, 0, v], ladrc[2, 1, v], ladrc[2, 2, v])
+        ring = np.empty((cap, 6))
+        count = fifo0.shape[0]
+        for k in range(count):
+            ring[k] = fifo0[k, :, v]
+        head = 0
+        meas = np.zeros(6)
+        att = physics.euler_from_state(x, m)
+        sigma = zero3
+        z = (laws.leso_initial_state(x[physics.PX], 0.0, 0.0, b0[0]),
+             laws.leso_initial_state(x[physics.PY], 0.0, 0.0, b0[1]),
+             laws.leso_initial_state(x[physics.PZ], 0.0, 0.0, b0[2]))
+        gains = (zero3, zero3, zero3)
+        gains_dt = -1.0
+        scale = 1.0
+        times = np.empty(HISTORY_CAPACITY)
+        acc, a1, a2 = np.zeros((HISTORY_CAPACITY, 3)), np.zeros((HISTORY_CAPACITY, 3)), np.zeros((HISTORY_CAPACITY, 3))
+        meta = np.zeros(2, np.int64)
+        t_prev = 0.0
+        started = False
+        wx, wy, wz = wind0[0, v], wind0[1, v], wind0[2, v]
+        lx = ly = lz = 0.0
+        motor = (0.0, 0.0, 0.0, 0.0)
+        target = (targets[0, 0, v], targets[0, 1, v], targets[0, 2, v], targets[0, 3, v])
+        torque_sq = accel_sq = 0.0
+        row = n_gps = n_imu = 0
+        for i in range(steps + 1):
+            if i % gps_period == 0:
+                n = gps_noise[n_gps, :, v]
+                n_gps += 1
+                for j in range(3):
+                    meas[j] = ring[head, j] + gps_std * n[j]
+                    meas[3 + j] = ring[head, 3 + j] + gps_vel_std * n[3 + j]
+                head = (head + 1) % cap
+                count -= 1
+            if i % position_period == 0:
+                t = i * dt
+                ref = refs[row]
+                if attitude_only:
+                    if t >= step_time_s - 1e-9:
+                        target = (targets[1, 0, v], targets[1, 1, v], targets[1, 2, v], targets[1, 3, v])
+                else:  # CascadeController.update_position, with no link
+                    if not started:
+                        t_prev = t - position_dt
+                        times[0] = t_prev - delay
+                        meta[0], meta[1] = 1, 0
+                        started = True
+                    h = t - t_prev
+                    h = 0.002 if h < 0.002 else 0.5 if h > 0.5 else h
+                    t_prev = t
+                    tau = t - delay
+                    t_acts = t + 0.0
+                    horizon = t_acts - tau
+                    delayed, now = _history_spans(times, acc, a1, a2, meta, tau - h, tau, t_acts, horizon != 0.0)
+                    if h != gains_dt:
+                        if velocity_aided:
+                            gains = (laws.leso_velocity_aided_gains(omega_o[0], h, m),
+                                     laws.leso_velocity_aided_gains(omega_o[1], h, m),
+                                     laws.leso_velocity_aided_gains(omega_o[2], h, m))
+                        else:
+                            gains = (laws.leso_gains(omega_o[0], h, m), laws.leso_gains(omega_o[1], h, m),
+                                     laws.leso_gains(omega_o[2], h, m))
+                        gains_dt = h
+                    rd = (ref[3], ref[4], ref[5]) if feedforward else zero3
+                    rdd = (ref[6], ref[7], ref[8]) if feedforward else zero3
+                    demand, z, _ = controllers.ladrc_position_command(
+                        z, (meas[0], meas[1], meas[2]), (meas[3], meas[4], meas[5]), (ref[0], ref[1], ref[2]), rd, rdd,
+                        h, delayed, horizon, now, None, gains, b0, omega_c, velocity_aided, drag)
+                    accel_sq += (demand[0] * demand[0] + demand[1] * demand[1] + demand[2] * demand[2]) * (
+                        position_period * dt)
+                    if adapt_thrust:
+                        scale = controllers.refined_thrust_scale(scale, z[2][2], h, m)
+                    roll, pitch, thrust, axa, aya, aza = laws.thrust_attitude_from_acceleration(
+                        demand[0], demand[1], demand[2], yaw_ref, mass * scale, thrust_min, thrust_max, tilt_max,
+                        tan_tilt_max, m)
+                    _history_record(times, acc, a1, a2, meta, t_acts, axa, aya, aza)
+                    target = (roll, pitch, yaw_ref, thrust)
+                true_att = physics.euler_from_state(x, m)
+                values = (t, meas[0], meas[1], meas[2], meas[3], meas[4], meas[5], att[0], att[1], att[2],
+                          ref[0], ref[1], ref[2], target[0], target[1], target[2], target[3],
+                          x[physics.PX], x[physics.PY], x[physics.PZ], true_att[0], true_att[1], true_att[2],
+                          wx, wy, wz)
+                for k in range(N_COLUMNS):
+                    out[k, row, v] = values[k]
+                row += 1
+                if i == steps:
+                    break
+            if i % imu_period == 0:
+                att, rate = environment.imu_measurement(
+                    x, imu_noise[n_imu, :, v], (tilt[n_imu, 0, v], tilt[n_imu, 1, v]), att_std, gyro_std, m)
+                n_imu += 1
+                if started and attitude_aided:  # CascadeController.observe_attitude
+                    a = controllers.thrust_along(att, target[3], mass * scale, m)
+                    _history_record(times, acc, a1, a2, meta, i * dt, a[0], a[1], a[2])
+                accel, sigma, _ = controllers.cism_attitude_command(sigma, att, rate, target[0], target[1], target[2],
+                                                                    cc, m)
+                _, tq = controllers.limited_torque(accel, amax, inertia, m)
+                torque_sq += (tq[0] * tq[0] + tq[1] * tq[1] + tq[2] * tq[2]) * attitude_dt
+                motor = physics.mix(target[3], tq[0], tq[1], tq[2], mixer, m)
+            elif i == steps:
+                break
+            if i % wind_period == 0:
+                k = i // wind_period
+                wx, wy, wz = wind[k, 0, v], wind[k, 1, v], wind[k, 2, v]
+                lx, ly, lz = environment.gauss_markov_step(
+                    (lx, ly, lz), (lumped_noise[k, 0, v], lumped_noise[k, 1, v], lumped_noise[k, 2, v]), alpha, drive)
+            u[0], u[1], u[2], u[3] = motor
+            u[4], u[5], u[6] = wx, wy, wz
+            u[7], u[8], u[9] = lx, ly, lz
+            _physics_step(x, u, c, dt)
+            if (i + 1 + gps_delay) % gps_period == 0:  # Gps.record
+                tail = (head + count) % cap
+                ring[tail, 0], ring[tail, 1], ring[tail, 2] = x[physics.PX], x[physics.PY], x[physics.PZ]
+                ring[tail, 3], ring[tail, 4], ring[tail, 5] = x[physics.VX], x[physics.VY], x[physics.VZ]
+                count += 1
+        effort[0, v], effort[1, v] = torque_sq, accel_sq
+
+
+def _row(coeffs_axis, v):
+    return (coeffs_axis[0, v], coeffs_axis[1, v], coeffs_axis[2, v], coeffs_axis[3, v], coeffs_axis[4, v],
+            coeffs_axis[5, v], coeffs_axis[6, v], coeffs_axis[7, v], coeffs_axis[8, v], coeffs_axis[9, v])

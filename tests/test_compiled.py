@@ -1,0 +1,102 @@
+"""The compiled closed loop (offboard.compiled) flies what the float path and the numpy
+batch fly: the same laws, plant and draws, compiled from the same sources. What it does
+not fly yet goes to the numpy batch."""
+import dataclasses
+
+import numpy as np
+import pytest
+
+from offboard import compiled as flights
+from offboard.config import apply_overrides, load_controller, load_scenario
+from offboard.sim import simulate
+
+pytest.importorskip("numba")
+
+STEP_RAD = (0.6, -0.5, 0.4)
+
+
+@pytest.fixture
+def compiled_calls(monkeypatch):
+    """How many flights took the compiled path (so that a parity check cannot pass by both
+    sides flying numpy)."""
+    calls = []
+    fly = flights.fly
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return fly(*args, **kwargs)
+    monkeypatch.setattr(flights, "fly", counted)
+    return calls
+
+
+def _scenarios():
+    gusty = load_scenario("hover-gust")  # mean wind, Dryden turbulence and discrete gusts
+    step = load_scenario("paper-step")   # the lumped disturbance, the tuner's scenario
+    # a plant off its model (heavier, slower motors) whose IMU has a slow tilt error
+    imu = dataclasses.replace(step.imu, tilt_error_std_rad=(0.02, 0.01), tilt_error_time_s=1.5)
+    plant = apply_overrides(step.plant, {"mass_kg": step.vehicle.mass_kg * 1.2, "motor_time_constant_s": 0.06},
+                            step.path)
+    lissajous = load_scenario("paper-lissajous")
+    # the position loop told the drag, with no measurement delay (no prediction horizon)
+    told = dataclasses.replace(lissajous.estimator, drag_known=True, position_delay_s=0.0)
+    return {"hover-gust": gusty, "paper-step": step, "paper-lissajous": lissajous,
+            "off-model": dataclasses.replace(step, imu=imu, plant=plant,
+                                             gps=dataclasses.replace(step.gps, delay_s=0.2, rate_hz=10.0)),
+            "drag-told": dataclasses.replace(lissajous, estimator=told)}
+
+
+FLIGHTS = [(name, STEP_RAD) for name in ("hover-gust", "paper-step", "off-model")] + [
+    (name, None) for name in ("hover-gust", "paper-step", "paper-lissajous", "off-model", "drag-told")]
+
+
+@pytest.mark.parametrize("name, attitude_step_rad", FLIGHTS, ids=[f"{n}-{'attitude' if a else 'cascade'}" for n, a in FLIGHTS])
+def test_compiled_flights_fly_what_floats_and_numpy_fly(name, attitude_step_rad, compiled_calls):
+    """The attitude loop alone towards a step (the tuner's first stage), and the whole
+    cascade (its second stage, sweeps): off its model, at a 10 Hz GPS, told the drag."""
+    scenario = _scenarios()[name]
+    cfg = load_controller("ladrc-cism")
+    seeds = [5, 6, 7]
+    kw = dict(duration_s=2.5, log_internals=False, log_effort=True, attitude_step_rad=attitude_step_rad)
+    fast = simulate(scenario, cfg, seeds=seeds, **kw)
+    assert compiled_calls == [1]
+    batch = simulate(scenario, cfg, seeds=seeds, compiled=False, **kw)
+    assert len(compiled_calls) == 1
+    assert fast.columns.keys() == batch.columns.keys()
+    assert float(np.ptp(fast.columns["roll_true" if attitude_step_rad else "thrust_n"])) > 0.3  # it flew
+    for key, value in batch.columns.items():
+        # numpy's sin, atan2 are not libm's to the last bit: equal to 1e-12 of the value
+        np.testing.assert_allclose(fast.columns[key], value, rtol=1e-12, atol=1e-12, err_msg=key)
+    for key, value in batch.effort.items():
+        np.testing.assert_allclose(fast.effort[key], value, rtol=1e-12, err_msg=key)
+    for i, seed in enumerate(seeds):  # one vehicle on floats: the same libm, the same bits
+        one = simulate(scenario, cfg, seeds=seed, **kw)
+        for key, value in one.columns.items():
+            assert np.array_equal(fast.columns[key][:, i], value), key
+        for key, value in one.effort.items():
+            assert fast.effort[key][i] == value, key
+
+
+def test_what_has_no_compiled_path_flies_the_numpy_batch(compiled_calls):
+    scenario = load_scenario("paper-step")
+    kw = dict(seeds=[1, 2], duration_s=1.5, attitude_step_rad=STEP_RAD)
+    simulate(scenario, load_controller("ladrc-cism"), log_internals=True, **kw)  # internals: not compiled
+    simulate(scenario, load_controller("ladrc"), log_internals=False, **kw)      # not CISM, yet
+    simulate(scenario, load_controller("pid"), log_internals=False, seeds=[1, 2], duration_s=1.5)  # nor PID
+    linked = dataclasses.replace(scenario, link_latency_s=0.02)
+    simulate(linked, load_controller("ladrc-cism"), log_internals=False, seeds=[1, 2], duration_s=1.5)  # a link
+    simulate(scenario, load_controller("ladrc-cism"), seeds=1, duration_s=1.5, attitude_step_rad=STEP_RAD,
+             log_internals=False)                                                # one vehicle: floats
+    assert compiled_calls == []
+
+
+@pytest.mark.parametrize("seeds", [7, [7, 8, 9]], ids=["one", "batch"])
+def test_a_stream_taken_at_once_draws_what_it_draws_one_by_one(seeds):
+    """NormalStream.take (the compiled flight's draws) continues the one sequence that next()
+    reads, across its blocks and whatever was read before."""
+    from sitl_plant.environment import NormalStream
+    one_by_one, at_once = NormalStream(seeds, "imu", 6, block=50), NormalStream(seeds, "imu", 6, block=50)
+    expected = np.array([np.asarray(one_by_one.next(), dtype=float) for _ in range(180)])
+    got = np.concatenate([np.asarray([at_once.next() for _ in range(7)], dtype=float), at_once.take(120),
+                          np.asarray([at_once.next() for _ in range(53)], dtype=float)])
+    assert got.shape == expected.shape and np.array_equal(got, expected)
+    assert not np.array_equal(got[:60], got[60:120])  # draws, not one row repeated
