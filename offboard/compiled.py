@@ -1,15 +1,20 @@
 """A batch's closed loop compiled: what offboard.sim.simulate flies, as numba compiles it
-from the same sources (the laws, the controller's pure steps, the plant's physics, the
-IMU's measurement, the mixer), one vehicle at a time over the whole flight, with none of
-numpy's per-step overhead on small arrays (a tuning population of 30).
+from the same sources (the laws, the controller's steps, the plant's physics, wind and
+disturbance, the IMU's measurement, the mixer), one vehicle at a time over the whole flight,
+with none of numpy's per-step overhead on small arrays (a tuning population of 30).
 
-What it flies so far: the attitude loop alone towards a step (simulate's attitude_step_rad:
-the tuner's first stage, Section 5.1) with the CISM law, GPS raw (no estimator model), logs
-without the laws' internals. simulate falls back to the numpy batch for everything else
-(`supported` says which). What depends on nothing measured (wind, the lumped disturbance,
-the sensors' noise) is drawn beforehand by the plant's own classes, in the order a flight
-draws it, so a compiled flight draws exactly what the numpy batch and one vehicle on floats
-draw; tests/test_compiled.py holds the three paths equal.
+What it flies so far, with the CISM attitude law and raw GPS (no estimator model), logging
+no internals of the laws: the attitude loop alone towards a step (simulate's
+attitude_step_rad: the tuner's first stage, Section 5.1), and the cascade with the LADRC
+position loop, with no link and no accelerometer aid (its second stage; sweeps). simulate
+flies everything else on the numpy batch (`supported` says which). The random draws come
+from the plant's own streams beforehand (NormalStream.take: the sequence next() reads), and
+everything a flight computes comes from the same functions as on floats, so a compiled
+vehicle flies the float path's flight to the last bit, and the numpy batch's to 1e-12 (its
+sin and atan2 are not libm's): tests/test_compiled.py. Two things are written again here,
+for numba: simulate's loop and CascadeController.update_position's sequence, and the
+prediction history on arrays (offboard.prediction's on lists), each with the same
+arithmetic in the same order, which the tests hold to the bit.
 
 numba's on-disk cache is invalidated by a change to this file only, not to the sources it
 compiles (as sitl_plant.physics's step): the parity tests fail if a stale cache ever flies.
@@ -59,13 +64,14 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, attitude_target=
     imu_noise, tilt = imu.errors_ahead(steps // imu.period_steps + 1)
     gps_noise = gps.noise.take(steps // gps.period_steps + 1)
     n_wind = steps // plant.WIND_PERIOD_STEPS + 1
-    wind0 = _per_vehicle(plant.wind.value, n)
-    wind = np.empty((n_wind, 3, n))
-    if plant.wind.steady:
-        wind[:] = wind0
-    else:
-        for k in range(n_wind):  # Plant.advance's calls, in its order
-            wind[k] = _per_vehicle(plant.wind.step(k * plant.WIND_PERIOD_STEPS * dt), n)
+    w = plant.wind
+    wind0 = _per_vehicle(w.value, n)
+    turbulence_noise = w.noise.take(n_wind) if w.noise is not None else np.zeros((n_wind, 3, n))
+    gust_draws = w.gust_draws.take(n_wind) if w.gust_draws is not None else np.zeros((n_wind, 4, n))
+    gust_state = _per_vehicle(w.gust, n)
+    wind_params = (w.noise is not None, w.gust_draws is not None, float(w.gust_max),
+                   tuple(float(a) for a in w.mean), tuple(float(a) for a in w.alpha), tuple(float(g) for g in w.out_gain),
+                   float(w.cfg.gust_rate_hz * w.dt_s), float(w.cfg.gust_duration_s[0]), float(w.cfg.gust_duration_s[1]))
     lumped = plant.lumped
     lumped_noise = lumped.noise.take(n_wind) if lumped.active else np.zeros((n_wind, 3, n))
     lumped_gains = (lumped.alpha, lumped.drive) if lumped.active else (0.0, 0.0)
@@ -96,7 +102,8 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, attitude_target=
               targets, float(traj.yaw_rad), flags, float(step_time_s), steps, dt, gps.period_steps, gps.delay_steps,
               imu.period_steps, position_period, plant.WIND_PERIOD_STEPS, imu_noise, tilt,
               float(cfg.attitude_noise_std_rad), float(cfg.gyro_noise_std_rad_s), gps_noise, float(gps.cfg.noise_std_m),
-              float(gps.cfg.velocity_noise_std_m_s), fifo, wind0, wind, lumped_noise,
+              float(gps.cfg.velocity_noise_std_m_s), fifo, wind0, wind_params, turbulence_noise, gust_draws, gust_state,
+              lumped_noise,
               (float(lumped_gains[0]), float(lumped_gains[1])), refs, out, effort)
     return out, effort[0], effort[1]
 
@@ -124,7 +131,8 @@ def _kernel():
                laws.roll_pitch_from_thrust_direction, laws.thrust_direction, controllers.cism_attitude_command,
                controllers.limited_torque, controllers.ladrc_position_command, controllers._drag_at_estimates,
                controllers.refined_thrust_scale, controllers.thrust_along, physics.mix, physics.euler_from_state,
-               physics.yaw_from_state, environment.imu_measurement, environment.gauss_markov_step, _row, _history_record, _history_integrate,
+               physics.yaw_from_state, environment.imu_measurement, environment.gauss_markov_step, environment.turbulence_step,
+               environment.gust_step, environment.bounded_wind, _row, _history_record, _history_integrate,
                _history_integrals_at, _history_spans, _history_release):
         register_jitable(fn)
     global _physics_step
@@ -220,7 +228,8 @@ def _history_spans(times, acc, a1, a2, meta, t0_s, t1_s, t2_s, both):
 
 def _fly(X, C, mixer, cism, ladrc, drag, limits, targets, yaw_ref, flags, step_time_s, steps, dt, gps_period,
          gps_delay, imu_period, position_period, wind_period, imu_noise, tilt, att_std, gyro_std, gps_noise, gps_std,
-         gps_vel_std, fifo0, wind0, wind, lumped_noise, lumped_gains, refs, out, effort):
+         gps_vel_std, fifo0, wind0, wind_params, turbulence_noise, gust_draws, gust_state, lumped_noise, lumped_gains,
+         refs, out, effort):
     m = floatmath
     attitude_only, velocity_aided, feedforward, attitude_aided, adapt_thrust = flags
     attitude_dt = imu_period * dt
@@ -231,6 +240,7 @@ def _fly(X, C, mixer, cism, ladrc, drag, limits, targets, yaw_ref, flags, step_t
     cap = fifo0.shape[0] + 2
     zero3 = (0.0, 0.0, 0.0)
     alpha, drive = lumped_gains
+    turbulent, gusty, gust_max, mean, alpha_turb, out_gain, start_probability, duration_lo, duration_hi = wind_params
     for v in range(X.shape[1]):
         x = X[:, v].copy()
         c = C[:, v].copy()
@@ -260,6 +270,8 @@ def _fly(X, C, mixer, cism, ladrc, drag, limits, targets, yaw_ref, flags, step_t
         t_prev = 0.0
         started = False
         wx, wy, wz = wind0[0, v], wind0[1, v], wind0[2, v]
+        turb, turb2 = zero3, (0.0, 0.0)
+        gust = (gust_state[0, v], gust_state[1, v], gust_state[2, v], gust_state[3, v])
         lx = ly = lz = 0.0
         motor = (0.0, 0.0, 0.0, 0.0)
         target = (targets[0, 0, v], targets[0, 1, v], targets[0, 2, v], targets[0, 3, v])
@@ -340,9 +352,19 @@ def _fly(X, C, mixer, cism, ladrc, drag, limits, targets, yaw_ref, flags, step_t
                 motor = physics.mix(target[3], tq[0], tq[1], tq[2], mixer, m)
             elif i == steps:
                 break
-            if i % wind_period == 0:
+            if i % wind_period == 0:  # Plant.advance: Wind.step, LumpedDisturbance.step
                 k = i // wind_period
-                wx, wy, wz = wind[k, 0, v], wind[k, 1, v], wind[k, 2, v]
+                gx = gy = gz = 0.0
+                if turbulent:
+                    turb, turb2, (gx, gy, gz) = environment.turbulence_step(
+                        turb, turb2, (turbulence_noise[k, 0, v], turbulence_noise[k, 1, v], turbulence_noise[k, 2, v]),
+                        alpha_turb, out_gain)
+                if gusty:
+                    gust, (sx, sy) = environment.gust_step(
+                        gust, (gust_draws[k, 0, v], gust_draws[k, 1, v], gust_draws[k, 2, v], gust_draws[k, 3, v]),
+                        i * dt, start_probability, gust_max, duration_lo, duration_hi, m)
+                    gx, gy = gx + sx, gy + sy
+                wx, wy, wz = environment.bounded_wind(mean, gx, gy, gz, gust_max, m)
                 lx, ly, lz = environment.gauss_markov_step(
                     (lx, ly, lz), (lumped_noise[k, 0, v], lumped_noise[k, 1, v], lumped_noise[k, 2, v]), alpha, drive)
             u[0], u[1], u[2], u[3] = motor

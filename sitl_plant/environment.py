@@ -14,6 +14,7 @@ from offboard.laws import GRAVITY_M_S2
 from sitl_plant import physics
 from sitl_plant.estimate import FusedPosition
 
+SQRT3 = math.sqrt(3.0)
 STREAM_IDS = {"turbulence": 1, "gusts": 2, "gps": 3, "imu": 4, "lumped": 5, "accel": 6, "tilt": 7,
               "specific_force": 8}
 
@@ -104,11 +105,9 @@ class Wind:
         for axis in (1, 2):
             self.out_gain.append(self.sigma[axis] / math.sqrt(_second_order_variance(self.alpha[axis])))
         zero = _zeros_like(like)
-        self.turb = [zero, zero, zero]       # first-order states (unit-variance drive)
-        self.turb2 = [zero, zero]            # second lag of v and w
-        self.gust_t0 = zero - 1e9
-        self.gust_duration = zero + 1.0
-        self.gust_ax, self.gust_ay = zero, zero
+        self.turb = (zero, zero, zero)       # first-order states (unit-variance drive)
+        self.turb2 = (zero, zero)            # second lag of v and w
+        self.gust = (zero - 1e9, zero + 1.0, zero, zero)  # start [s], duration [s], x and y amplitude [m/s]
         self.noise = NormalStream(seeds, "turbulence", 3) if self.turbulent else None
         self.gust_draws = NormalStream(seeds, "gusts", 4, uniform=True) if self.gust_max > 0.0 and cfg.gust_rate_hz > 0.0 else None
         self.value = (self.mean[0] + zero, self.mean[1] + zero, self.mean[2] + zero)
@@ -118,44 +117,58 @@ class Wind:
         """Advance to time t_s (one call per dt_s); returns (wx, wy, wz) [m/s] ENU."""
         gx = gy = gz = 0.0
         if self.noise is not None:
-            n = self.noise.next()
-            a = self.alpha
-            tu = self.turb
-            # unit-variance first-order lags; v and w pass through a second lag
-            tu[0] = a[0] * tu[0] + n[0]
-            tu[1] = a[1] * tu[1] + n[1]
-            tu[2] = a[2] * tu[2] + n[2]
-            t2 = self.turb2
-            t2[0] = a[1] * t2[0] + (1.0 - a[1]) * tu[1]
-            t2[1] = a[2] * t2[1] + (1.0 - a[2]) * tu[2]
-            sq3 = math.sqrt(3.0)
-            gx = self.out_gain[0] * tu[0]
-            gy = self.out_gain[1] * (sq3 * tu[1] + (1.0 - sq3) * t2[0])
-            gz = self.out_gain[2] * (sq3 * tu[2] + (1.0 - sq3) * t2[1])
+            self.turb, self.turb2, (gx, gy, gz) = turbulence_step(self.turb, self.turb2, self.noise.next(), self.alpha,
+                                                                  self.out_gain)
         if self.gust_draws is not None:
-            u = self.gust_draws.next()
             c = self.cfg
-            idle = (t_s - self.gust_t0) >= self.gust_duration
-            start = (u[0] < c.gust_rate_hz * self.dt_s) & idle
-            amp = self.gust_max * (0.5 + 0.5 * u[1])
-            heading = 2.0 * math.pi * u[2]
-            lo, hi = c.gust_duration_s
-            self.gust_t0 = ops.where(start, t_s, self.gust_t0)
-            self.gust_duration = ops.where(start, lo + (hi - lo) * u[3], self.gust_duration)
-            self.gust_ax = ops.where(start, amp * ops.cos(heading), self.gust_ax)
-            self.gust_ay = ops.where(start, amp * ops.sin(heading), self.gust_ay)
-            phase = (t_s - self.gust_t0) / self.gust_duration
-            shape = ops.where(phase < 1.0, 0.5 - 0.5 * ops.cos(2.0 * math.pi * phase), 0.0)
-            gx = gx + shape * self.gust_ax
-            gy = gy + shape * self.gust_ay
-        if self.gust_max > 0.0:
-            norm = ops.sqrt(gx * gx + gy * gy + gz * gz)
-            scale = ops.minimum(1.0, self.gust_max / ops.maximum(norm, 1e-9))
-            gx, gy, gz = gx * scale, gy * scale, gz * scale
-        else:
-            gx = gy = gz = 0.0
-        self.value = (self.mean[0] + gx, self.mean[1] + gy, self.mean[2] + gz)
+            self.gust, (sx, sy) = gust_step(self.gust, self.gust_draws.next(), t_s, c.gust_rate_hz * self.dt_s,
+                                            self.gust_max, c.gust_duration_s[0], c.gust_duration_s[1])
+            gx, gy = gx + sx, gy + sy
+        self.value = bounded_wind(self.mean, gx, gy, gz, self.gust_max)
         return self.value
+
+
+def turbulence_step(turb, turb2, n, alpha, out_gain):
+    """One step of Wind's Dryden filters: (first-order states, second lags of v and w, the
+    turbulence (gx, gy, gz) [m/s]) from unit-variance drive n (3). Pure (floats or arrays)."""
+    a = alpha
+    # unit-variance first-order lags; v and w pass through a second lag
+    t0, t1, t2 = a[0] * turb[0] + n[0], a[1] * turb[1] + n[1], a[2] * turb[2] + n[2]
+    s1 = a[1] * turb2[0] + (1.0 - a[1]) * t1
+    s2 = a[2] * turb2[1] + (1.0 - a[2]) * t2
+    sq3 = SQRT3
+    return (t0, t1, t2), (s1, s2), (out_gain[0] * t0, out_gain[1] * (sq3 * t1 + (1.0 - sq3) * s1),
+                                    out_gain[2] * (sq3 * t2 + (1.0 - sq3) * s2))
+
+
+def gust_step(gust, u, t_s, start_probability, gust_max, duration_lo_s, duration_hi_s, m=ops):
+    """One step of Wind's discrete 1-cosine gusts: gust (start time, duration, x and y
+    amplitude) and u (4 uniforms) -> (gust, its (x, y) wind now [m/s]). A gust starts with
+    start_probability when none blows. Pure (floats or arrays)."""
+    t0, duration, ax, ay = gust
+    idle = (t_s - t0) >= duration
+    start = (u[0] < start_probability) & idle
+    amp = gust_max * (0.5 + 0.5 * u[1])
+    heading = 2.0 * math.pi * u[2]
+    t0 = m.where(start, t_s, t0)
+    duration = m.where(start, duration_lo_s + (duration_hi_s - duration_lo_s) * u[3], duration)
+    ax = m.where(start, amp * m.cos(heading), ax)
+    ay = m.where(start, amp * m.sin(heading), ay)
+    phase = (t_s - t0) / duration
+    shape = m.where(phase < 1.0, 0.5 - 0.5 * m.cos(2.0 * math.pi * phase), 0.0)
+    return (t0, duration, ax, ay), (shape * ax, shape * ay)
+
+
+def bounded_wind(mean, gx, gy, gz, gust_max, m=ops):
+    """The wind [m/s]: the mean plus the deviation (gx, gy, gz), bounded by gust_max (none
+    where it is 0)."""
+    if gust_max > 0.0:
+        norm = m.sqrt(gx * gx + gy * gy + gz * gz)
+        scale = m.minimum(1.0, gust_max / m.maximum(norm, 1e-9))
+        gx, gy, gz = gx * scale, gy * scale, gz * scale
+    else:
+        gx = gy = gz = 0.0
+    return (mean[0] + gx, mean[1] + gy, mean[2] + gz)
 
 
 def _second_order_variance(alpha):

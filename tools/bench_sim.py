@@ -5,8 +5,8 @@
 
 Prints medians over repeats of: the 20 s paper-lissajous `sim` (one vehicle, floats), one
 hybrid controller step (position + attitude update) for one vehicle and per vehicle at
-N=1024, and batch closed-loop vehicle-steps per second at N=30 and N=1024 (compiled
-physics when numba is installed, and the pure-numpy path for comparison).
+N=1024, and batch closed-loop vehicle-steps per second at N=30 and N=1024 (compiled,
+offboard.compiled, when numba is installed, and the numpy batch for comparison).
 """
 import argparse
 import json
@@ -64,7 +64,7 @@ def main():
     figures["sim_20s_wall_s"] = wall
 
     one = statistics.median(controller_step_us(sc, cfg, None) for _ in range(args.repeats))
-    print(f"ladrc-cism controller step (position + attitude update), one vehicle: median {one:.1f} us (target < 15 us)")
+    print(f"ladrc-cism controller step (position + attitude update), one vehicle: median {one:.1f} us (target < 20 us)")
     figures["controller_step_us"] = one
     batch = statistics.median(controller_step_us(sc, cfg, 1024, steps=200) for _ in range(args.repeats))
     print(f"ladrc-cism controller step at N=1024: median {batch:.0f} us, {batch / 1024 * 1000:.0f} ns per vehicle")
@@ -78,7 +78,7 @@ def main():
             t = median_time(lambda: simulate(sc, cfg, seeds=seeds, duration_s=dur, log_internals=False,
                                              compiled=compiled), max(1, args.repeats // 2))
             rate = n * dur * 1000 / t
-            kind = "numba physics" if compiled else "numpy physics"
+            kind = "compiled (offboard.compiled)" if compiled else "numpy"
             print(f"batch closed loop N={n:<5} {kind}: median {rate / 1e6:.2f} M vehicle-steps/s "
                   f"({t:.2f} s for {dur:g} s of flight)")
             figures[f"batch_n{n}_{'numba' if compiled else 'numpy'}_m_steps_s"] = rate / 1e6
