@@ -3,18 +3,19 @@ from the same sources (the laws, the controller's steps, the plant's physics, wi
 disturbance, the IMU's measurement, the mixer), one vehicle at a time over the whole flight,
 with none of numpy's per-step overhead on small arrays (a tuning population of 30).
 
-What it flies so far, with the CISM attitude law and raw GPS (no estimator model), logging
-no internals of the laws: the attitude loop alone towards a step (simulate's
-attitude_step_rad: the tuner's first stage, Section 5.1), and the cascade with the LADRC
-position loop, with no link and no accelerometer aid (its second stage; sweeps). simulate
-flies everything else on the numpy batch (`supported` says which). The random draws come
-from the plant's own streams beforehand (NormalStream.take: the sequence next() reads), and
-everything a flight computes comes from the same functions as on floats, so a compiled
-vehicle flies the float path's flight to the last bit, and the numpy batch's to 1e-12 (its
-sin and atan2 are not libm's): tests/test_compiled.py. Two things are written again here,
-for numba: simulate's loop and CascadeController.update_position's sequence, and the
-prediction history on arrays (offboard.prediction's on lists), each with the same
-arithmetic in the same order, which the tests hold to the bit.
+What it flies so far, for every controller (CISM, PID or LADRC attitude law; LADRC or
+PID position law), on raw GPS (no estimator model), logging no internals of the laws: the
+attitude loop alone towards a step (simulate's attitude_step_rad: the tuner's first stage,
+Section 5.1), and the cascade with no link and no accelerometer aid (its second stage;
+sweeps). simulate flies everything else on the numpy batch (`supported` says which).
+
+The random draws come from the plant's own streams beforehand (NormalStream.take: the
+sequence next() reads), and everything a flight computes comes from the same functions as
+on floats, so a compiled vehicle flies the float path's flight to the last bit, and the
+numpy batch's to 1e-12 (its sin and atan2 are not libm's): tests/test_compiled.py. Two
+things are written again here, for numba: simulate's loop with CascadeController's sequence
+of calls, and the prediction history on arrays (offboard.prediction's on lists), each with
+the same arithmetic in the same order, which the tests hold to the bit.
 
 numba's on-disk cache is invalidated by a change to this file only, not to the sources it
 compiles (as sitl_plant.physics's step): the parity tests fail if a stale cache ever flies.
@@ -29,6 +30,8 @@ from offboard import controllers, floatmath, laws, prediction
 from sitl_plant import environment, physics
 
 N_COLUMNS = 26  # offboard.sim.LOG_COLUMNS but `phase`, in that order
+ATTITUDE_LAWS = (controllers.CismAttitude, controllers.PidAttitude, controllers.LadrcAttitude)
+CISM, PID, LADRC = range(3)
 
 
 class Mixer(NamedTuple):
@@ -47,11 +50,10 @@ def available():
 def supported(ctrl, plant, attitude_step_rad, log_internals):
     """Whether this flight has a compiled path (else simulate flies the numpy batch)."""
     if not (plant.batch and not log_internals and plant.estimate is None and not plant.ground
-            and isinstance(ctrl.attitude, controllers.CismAttitude) and available()):
+            and type(ctrl.attitude) in ATTITUDE_LAWS and available()):
         return False
-    # the position loop: the LADRC's, no link (no command on its way), no accelerometer aid
-    return attitude_step_rad is not None or (isinstance(ctrl.position, controllers.LadrcPosition)
-                                             and ctrl.actuation_delay_s == 0.0 and not ctrl.accel_aided)
+    # the position loop: no link (no command on its way), no accelerometer aid
+    return attitude_step_rad is not None or (ctrl.actuation_delay_s == 0.0 and not ctrl.accel_aided)
 
 
 def fly(plant, ctrl, traj, mixer_model, steps, position_period, attitude_target=None, step_time_s=0.0):
@@ -83,22 +85,34 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, attitude_target=
     attitude_only = attitude_target is not None
     hover, stepped = attitude_target if attitude_only else (ctrl.target, ctrl.target)
     targets = np.array([_per_vehicle((t.roll, t.pitch, t.yaw, t.thrust_n), n) for t in (hover, stepped)])
-    cism = np.array([_per_vehicle(c, n) for c in ctrl.attitude.coeffs])
+    att_law = ctrl.attitude
+    att_kind = ATTITUDE_LAWS.index(type(att_law))
+    cism = np.array([_per_vehicle(c, n) for c in att_law.coeffs]) if att_kind == CISM else np.ones((3, 10, n))
+    pid_att = np.array([_per_vehicle((kp, *rate), n) for kp, rate in zip(att_law._kp_att, att_law._rate_gains)]) \
+        if att_kind == PID else np.ones((3, 4, n))
+    att_params = (float(att_law.d_alpha), tuple(float(r) for r in att_law.rate_max)) if att_kind == PID \
+        else (0.0, (0.0, 0.0, 0.0))
+    ladrc_att = np.array([_per_vehicle((*c, w), n) for c, w in zip(att_law.leso, att_law._omega_c)]) \
+        if att_kind == LADRC else np.ones((3, 7, n))
     model = ctrl.model
     limits = np.array([model.mass_kg, model.thrust_min_n, model.thrust_max_n, ctrl.tilt_max_rad, ctrl.tan_tilt_max,
                        ctrl.measurement_delay_s, ctrl.position_dt_s, *ctrl.ang_accel_max, *model.inertia_kg_m2],
                       dtype=float)
     pos_law = ctrl.position
-    ladrc = np.zeros((3, 3, n)) if attitude_only else np.array(
-        [_per_vehicle(g, n) for g in (pos_law.omega_o, pos_law.omega_c, pos_law.b0)])
+    ladrc_law = isinstance(pos_law, controllers.LadrcPosition)
+    ladrc = np.array([_per_vehicle(g, n) for g in (pos_law.omega_o, pos_law.omega_c, pos_law.b0)]) if ladrc_law \
+        else np.ones((3, 3, n))
+    pid_pos = np.ones((3, 4, n)) if ladrc_law else np.array([_per_vehicle(g, n) for g in pos_law._gain_rows])
+    pos_params = (0.0, 0.0) if ladrc_law else (float(pos_law.speed_max), float(pos_law.d_cutoff_hz))
     drag = None if attitude_only or pos_law.drag_per_mass is None else tuple(
         (float(a), float(b)) for a, b in pos_law.drag_per_mass)
-    flags = (attitude_only, not attitude_only and pos_law.velocity_aided, not attitude_only and pos_law.feedforward,
+    flags = (attitude_only, ladrc_law, att_kind, ladrc_law and pos_law.velocity_aided, pos_law.feedforward,
              ctrl.attitude_aided, ctrl.adapt_thrust)
     cfg = imu.cfg
     out = np.empty((N_COLUMNS, rows, n))  # a column's (rows, N) contiguous, as simulate's
     effort = np.zeros((2, n))
-    _kernel()(np.array(plant.x, order="F"), np.array(plant.stepper.c, order="F"), mixer, cism, ladrc, drag, limits,
+    _kernel()(np.array(plant.x, order="F"), np.array(plant.stepper.c, order="F"), mixer, cism, pid_att, att_params,
+              ladrc_att, ladrc, pid_pos, pos_params, drag, limits,
               targets, float(traj.yaw_rad), flags, float(step_time_s), steps, dt, gps.period_steps, gps.delay_steps,
               imu.period_steps, position_period, plant.WIND_PERIOD_STEPS, imu_noise, tilt,
               float(cfg.attitude_noise_std_rad), float(cfg.gyro_noise_std_rad_s), gps_noise, float(gps.cfg.noise_std_m),
@@ -130,9 +144,13 @@ def _kernel():
                laws.leso_initial_state, laws.ladrc_command, laws.drag_acceleration, laws.thrust_attitude_from_acceleration,
                laws.roll_pitch_from_thrust_direction, laws.thrust_direction, controllers.cism_attitude_command,
                controllers.limited_torque, controllers.ladrc_position_command, controllers._drag_at_estimates,
-               controllers.refined_thrust_scale, controllers.thrust_along, physics.mix, physics.euler_from_state,
+               controllers.refined_thrust_scale, controllers.thrust_along, controllers.pid_position_command,
+               controllers._pid_velocity_axis, controllers._drag_at, controllers.pid_rate_setpoint,
+               controllers.pid_rate_command, controllers._pid_rate_axis, controllers.lowpass_alpha, laws.pid_command,
+               controllers.ladrc_attitude_start, controllers.ladrc_attitude_command, controllers.ladrc_attitude_applied,
+               laws.leso_correct, laws.leso_predict, physics.mix, physics.euler_from_state,
                physics.yaw_from_state, environment.imu_measurement, environment.gauss_markov_step, environment.turbulence_step,
-               environment.gust_step, environment.bounded_wind, _row, _history_record, _history_integrate,
+               environment.gust_step, environment.bounded_wind, _row, _row4, _row6, _history_record, _history_integrate,
                _history_integrals_at, _history_spans, _history_release):
         register_jitable(fn)
     global _physics_step
@@ -226,12 +244,14 @@ def _history_spans(times, acc, a1, a2, meta, t0_s, t1_s, t2_s, both):
 
 # ----------------------------------------------------------------------------- the flight
 
-def _fly(X, C, mixer, cism, ladrc, drag, limits, targets, yaw_ref, flags, step_time_s, steps, dt, gps_period,
+def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_params, drag, limits, targets, yaw_ref, flags, step_time_s, steps, dt, gps_period,
          gps_delay, imu_period, position_period, wind_period, imu_noise, tilt, att_std, gyro_std, gps_noise, gps_std,
          gps_vel_std, fifo0, wind0, wind_params, turbulence_noise, gust_draws, gust_state, lumped_noise, lumped_gains,
          refs, out, effort):
     m = floatmath
-    attitude_only, velocity_aided, feedforward, attitude_aided, adapt_thrust = flags
+    attitude_only, ladrc_law, att_kind, velocity_aided, feedforward, attitude_aided, adapt_thrust = flags
+    att_d_alpha, rate_max = att_params
+    speed_max, pos_d_cutoff_hz = pos_params
     attitude_dt = imu_period * dt
     mass, thrust_min, thrust_max, tilt_max, tan_tilt_max, delay, position_dt = (
         limits[0], limits[1], limits[2], limits[3], limits[4], limits[5], limits[6])
@@ -250,6 +270,21 @@ def _fly(X, C, mixer, cism, ladrc, drag, limits, targets, yaw_ref, flags, step_t
         omega_o = (ladrc[0, 0, v], ladrc[0, 1, v], ladrc[0, 2, v])
         omega_c = (ladrc[1, 0, v], ladrc[1, 1, v], ladrc[1, 2, v])
         b0 = (ladrc[2, 0, v], ladrc[2, 1, v], ladrc[2, 2, v])
+        pid_gains = (_row4(pid_pos[0], v), _row4(pid_pos[1], v), _row4(pid_pos[2], v))
+        kp_att = (pid_att[0, 0, v], pid_att[1, 0, v], pid_att[2, 0, v])
+        rate_gains = ((pid_att[0, 1, v], pid_att[0, 2, v], pid_att[0, 3, v]),
+                      (pid_att[1, 1, v], pid_att[1, 2, v], pid_att[1, 3, v]),
+                      (pid_att[2, 1, v], pid_att[2, 2, v], pid_att[2, 3, v]))
+        # the PID laws' states: integral, value before, derivative estimate, saturation excess
+        pos_integral, vel_prev, accel_est, pos_excess = zero3, zero3, zero3, zero3
+        rate_integral, rate_prev, rate_accel, rate_excess = zero3, zero3, zero3, zero3
+        attitude_started = False
+        leso_att = (laws.LesoCoefficients(*_row6(ladrc_att[0], v)), laws.LesoCoefficients(*_row6(ladrc_att[1], v)),
+                    laws.LesoCoefficients(*_row6(ladrc_att[2], v)))
+        omega_c_att = (ladrc_att[0, 6, v], ladrc_att[1, 6, v], ladrc_att[2, 6, v])
+        b0_att = (leso_att[0].b0, leso_att[1].b0, leso_att[2].b0)
+        z_att = (zero3, zero3, zero3)
+        pos_d_alpha = 0.0
         ring = np.empty((cap, 6))
         count = fifo0.shape[0]
         for k in range(count):
@@ -305,7 +340,10 @@ def _fly(X, C, mixer, cism, ladrc, drag, limits, targets, yaw_ref, flags, step_t
                     t_acts = t + 0.0
                     horizon = t_acts - tau
                     delayed, now = _history_spans(times, acc, a1, a2, meta, tau - h, tau, t_acts, horizon != 0.0)
-                    if h != gains_dt:
+                    if h != gains_dt and not ladrc_law:
+                        pos_d_alpha = controllers.lowpass_alpha(pos_d_cutoff_hz, h, m)
+                        gains_dt = h
+                    elif h != gains_dt:
                         if velocity_aided:
                             gains = (laws.leso_velocity_aided_gains(omega_o[0], h, m),
                                      laws.leso_velocity_aided_gains(omega_o[1], h, m),
@@ -316,16 +354,26 @@ def _fly(X, C, mixer, cism, ladrc, drag, limits, targets, yaw_ref, flags, step_t
                         gains_dt = h
                     rd = (ref[3], ref[4], ref[5]) if feedforward else zero3
                     rdd = (ref[6], ref[7], ref[8]) if feedforward else zero3
-                    demand, z, _ = controllers.ladrc_position_command(
-                        z, (meas[0], meas[1], meas[2]), (meas[3], meas[4], meas[5]), (ref[0], ref[1], ref[2]), rd, rdd,
-                        h, delayed, horizon, now, None, gains, b0, omega_c, velocity_aided, drag)
+                    pos, vel = (meas[0], meas[1], meas[2]), (meas[3], meas[4], meas[5])
+                    if ladrc_law:
+                        demand, z, _ = controllers.ladrc_position_command(
+                            z, pos, vel, (ref[0], ref[1], ref[2]), rd, rdd, h, delayed, horizon, now, None, gains, b0,
+                            omega_c, velocity_aided, drag)
+                        vertical = z[2][2]
+                    else:
+                        demand, (pos_integral, vel_prev, accel_est) = controllers.pid_position_command(
+                            (pos_integral, vel_prev, accel_est, pos_excess), pos, vel, (ref[0], ref[1], ref[2]), rd, rdd,
+                            h, horizon, now, None, pid_gains, speed_max, pos_d_alpha, drag, m)
+                        vertical = -pid_gains[2][2] * pos_integral[2]
                     accel_sq += (demand[0] * demand[0] + demand[1] * demand[1] + demand[2] * demand[2]) * (
                         position_period * dt)
                     if adapt_thrust:
-                        scale = controllers.refined_thrust_scale(scale, z[2][2], h, m)
+                        scale = controllers.refined_thrust_scale(scale, vertical, h, m)
                     roll, pitch, thrust, axa, aya, aza = laws.thrust_attitude_from_acceleration(
                         demand[0], demand[1], demand[2], yaw_ref, mass * scale, thrust_min, thrust_max, tilt_max,
                         tan_tilt_max, m)
+                    if not ladrc_law:  # PidPosition.applied
+                        pos_excess = (demand[0] - axa, demand[1] - aya, demand[2] - aza)
                     _history_record(times, acc, a1, a2, meta, t_acts, axa, aya, aza)
                     target = (roll, pitch, yaw_ref, thrust)
                 true_att = physics.euler_from_state(x, m)
@@ -345,9 +393,28 @@ def _fly(X, C, mixer, cism, ladrc, drag, limits, targets, yaw_ref, flags, step_t
                 if started and attitude_aided:  # CascadeController.observe_attitude
                     a = controllers.thrust_along(att, target[3], mass * scale, m)
                     _history_record(times, acc, a1, a2, meta, i * dt, a[0], a[1], a[2])
-                accel, sigma, _ = controllers.cism_attitude_command(sigma, att, rate, target[0], target[1], target[2],
-                                                                    cc, m)
-                _, tq = controllers.limited_torque(accel, amax, inertia, m)
+                if att_kind == CISM:
+                    accel, sigma, _ = controllers.cism_attitude_command(sigma, att, rate, target[0], target[1],
+                                                                        target[2], cc, m)
+                elif att_kind == LADRC:
+                    if not attitude_started:  # LadrcAttitude.command's first sample
+                        z_att = controllers.ladrc_attitude_start(att, rate, b0_att, m)
+                        attitude_started = True
+                    accel, z_att = controllers.ladrc_attitude_command(z_att, att, target[0], target[1], target[2],
+                                                                      leso_att, omega_c_att, b0_att, m)
+                else:
+                    if not attitude_started:  # PidAttitude.rate_command's first sample
+                        rate_prev = (rate[0], rate[1], rate[2])
+                        attitude_started = True
+                    rate_sp = controllers.pid_rate_setpoint(att, target[0], target[1], target[2], kp_att, rate_max, m)
+                    accel, (rate_integral, rate_prev, rate_accel) = controllers.pid_rate_command(
+                        (rate_integral, rate_prev, rate_accel, rate_excess), rate_sp, rate, rate_gains, att_d_alpha,
+                        attitude_dt)
+                limited, tq = controllers.limited_torque(accel, amax, inertia, m)
+                if att_kind == PID:  # the laws' applied()
+                    rate_excess = (accel[0] - limited[0], accel[1] - limited[1], accel[2] - limited[2])
+                elif att_kind == LADRC:
+                    z_att = controllers.ladrc_attitude_applied(z_att, limited, leso_att)
                 torque_sq += (tq[0] * tq[0] + tq[1] * tq[1] + tq[2] * tq[2]) * attitude_dt
                 motor = physics.mix(target[3], tq[0], tq[1], tq[2], mixer, m)
             elif i == steps:
@@ -377,6 +444,15 @@ def _fly(X, C, mixer, cism, ladrc, drag, limits, targets, yaw_ref, flags, step_t
                 ring[tail, 3], ring[tail, 4], ring[tail, 5] = x[physics.VX], x[physics.VY], x[physics.VZ]
                 count += 1
         effort[0, v], effort[1, v] = torque_sq, accel_sq
+
+
+def _row6(coeffs_axis, v):
+    return (coeffs_axis[0, v], coeffs_axis[1, v], coeffs_axis[2, v], coeffs_axis[3, v], coeffs_axis[4, v],
+            coeffs_axis[5, v])
+
+
+def _row4(gains_axis, v):
+    return (gains_axis[0, v], gains_axis[1, v], gains_axis[2, v], gains_axis[3, v])
 
 
 def _row(coeffs_axis, v):

@@ -50,17 +50,15 @@ def _drag_at(velocities, drag_per_mass):
     and no arithmetic where none is stated (None: the common case, kept off the loop)."""
     if drag_per_mass is None:
         return _ZERO3
-    drag = laws.drag_acceleration
-    return tuple(drag(v, *c) for v, c in zip(velocities, drag_per_mass))
+    drag, c, v = laws.drag_acceleration, drag_per_mass, velocities  # written out: numba compiles it
+    return drag(v[0], c[0][0], c[0][1]), drag(v[1], c[1][0], c[1][1]), drag(v[2], c[2][0], c[2][1])
 
 
 def _drag_at_estimates(states, drag_per_mass):
     """_drag_at the velocities of three observers' states (z1, z2, z3)."""
     if drag_per_mass is None:
         return _ZERO3
-    drag, c = laws.drag_acceleration, drag_per_mass  # written out: numba compiles it (offboard.compiled)
-    return (drag(states[0][1], c[0][0], c[0][1]), drag(states[1][1], c[1][0], c[1][1]),
-            drag(states[2][1], c[2][0], c[2][1]))
+    return _drag_at((states[0][1], states[1][1], states[2][1]), drag_per_mass)
 
 
 class Reference:
@@ -194,6 +192,53 @@ class LadrcPosition:
         return out
 
 
+def lowpass_alpha(cutoff_hz, dt_s, m):
+    """The gain of a first-order low-pass at cutoff_hz sampled every dt_s (exact)."""
+    return 1.0 - m.exp(-2.0 * 3.141592653589793 * cutoff_hz * dt_s)
+
+
+def pid_position_command(state, pos, vel, r, rv, ra, dt_meas_s, horizon_s, now, change, gains, speed_max, d_alpha,
+                         drag_per_mass, m):
+    """PidPosition's step, pure. state: (integral, velocity before, acceleration estimate,
+    saturation excess), per axis; gains: per axis (kp_pos, kp_vel, ki_vel, kd_vel); r, rv, ra:
+    the reference (rv, ra zeros without feedforward); now: the history's increments over
+    horizon_s, over which the measurement is predicted first (change: the accelerometer's, or
+    None). Returns (acceleration demand, (integral, velocity, acceleration estimate))."""
+    integral, vel_prev, accel_est, excess = state
+    rise = _ZERO3
+    if horizon_s:  # the LESO's own prediction, the integrators' estimate as its disturbance
+        dv, dp = now
+        advance = laws.leso_advance
+        f = _drag_at(vel, drag_per_mass)
+        s0 = advance((pos[0], vel[0], -gains[0][2] * integral[0]), horizon_s, dv[0], dp[0], 1.0, f[0])
+        s1 = advance((pos[1], vel[1], -gains[1][2] * integral[1]), horizon_s, dv[1], dp[1], 1.0, f[1])
+        s2 = advance((pos[2], vel[2], -gains[2][2] * integral[2]), horizon_s, dv[2], dp[2], 1.0, f[2])
+        pos, vel = (s0[0], s1[0], s2[0]), (s0[1], s1[1], s2[1])
+        if change is not None:  # as the LESO's: the disturbance moved since the measurement
+            cp, cv, rise = change
+            pos = (pos[0] + cp[0], pos[1] + cp[1], pos[2] + cp[2])
+            vel = (vel[0] + cv[0], vel[1] + cv[1], vel[2] + cv[2])
+    f = _drag_at(vel, drag_per_mass)
+    a0, i0, e0 = _pid_velocity_axis(pos[0], vel[0], vel_prev[0], accel_est[0], integral[0], excess[0], r[0], rv[0],
+                                    ra[0], f[0], rise[0], gains[0], speed_max, d_alpha, dt_meas_s, m)
+    a1, i1, e1 = _pid_velocity_axis(pos[1], vel[1], vel_prev[1], accel_est[1], integral[1], excess[1], r[1], rv[1],
+                                    ra[1], f[1], rise[1], gains[1], speed_max, d_alpha, dt_meas_s, m)
+    a2, i2, e2 = _pid_velocity_axis(pos[2], vel[2], vel_prev[2], accel_est[2], integral[2], excess[2], r[2], rv[2],
+                                    ra[2], f[2], rise[2], gains[2], speed_max, d_alpha, dt_meas_s, m)
+    return (a0, a1, a2), ((i0, i1, i2), vel, (e0, e1, e2))
+
+
+def _pid_velocity_axis(p, v, v_prev, accel_est, integral, excess, r, rv, ra, f, rise, gains, speed_max, d_alpha, dt_s,
+                       m):
+    """One axis of pid_position_command: (acceleration demand, integral, acceleration estimate)."""
+    kp_pos, kp_vel, ki_vel, kd_vel = gains
+    vel_sp = m.clip(kp_pos * (r - p) + rv, -speed_max, speed_max)
+    accel_est = accel_est + d_alpha * ((v - v_prev) / dt_s - accel_est)
+    out, integral = laws.pid_command(integral, vel_sp - v, -accel_est, kp_vel, ki_vel, kd_vel, dt_s, excess,
+                                     2.0 / kp_vel)
+    return out + ra - f - rise, integral, accel_est
+
+
 class PidPosition:
     """PX4's cascade: position P -> velocity setpoint -> velocity PID -> acceleration.
 
@@ -214,45 +259,30 @@ class PidPosition:
         self.feedforward = feedforward
         self.speed_max = speed_max_m_s
         self.d_cutoff_hz = d_cutoff_hz
+        self._gain_rows = tuple((g["kp_pos"], g["kp_vel"], g["ki_vel"], g["kd_vel"]) for g in self.gains)
         self.integral = self.vel_prev = self.accel_est = self.excess = None
         self._alpha_dt = None
 
     def reset(self, pos, vel, acc_applied):
         zero = 0.0 * pos[0]
-        self.integral = [zero, zero, zero]
-        self.vel_prev = list(vel)
-        self.accel_est = [zero, zero, zero]
-        self.excess = [zero, zero, zero]
+        self.integral = (zero, zero, zero)
+        self.vel_prev = tuple(vel)
+        self.accel_est = (zero, zero, zero)
+        self.excess = (zero, zero, zero)
 
     def command(self, pos, vel, ref, dt_meas_s, delayed, horizon_s, now, change=None):
         if dt_meas_s != self._alpha_dt:
-            self.d_alpha = 1.0 - self.m.exp(-2.0 * 3.141592653589793 * self.d_cutoff_hz * dt_meas_s)
+            self.d_alpha = lowpass_alpha(self.d_cutoff_hz, dt_meas_s, self.m)
             self._alpha_dt = dt_meas_s
-        rise = _ZERO3
-        if horizon_s:  # the LESO's own prediction, the integrators' estimate as its disturbance
-            (dv, dp), d, advance = now, self.disturbance(), laws.leso_advance
-            f = _drag_at(vel, self.drag_per_mass)
-            pos, vel = zip(*(advance((pos[i], vel[i], d[i]), horizon_s, dv[i], dp[i], 1.0, f[i])[:2] for i in range(3)))
-            if change is not None:  # as the LESO's: the disturbance moved since the measurement
-                cp, cv, rise = change
-                pos, vel = tuple(p + c for p, c in zip(pos, cp)), tuple(v + c for v, c in zip(vel, cv))
-        f = _drag_at(vel, self.drag_per_mass)
-        acc = []
-        for i in range(3):
-            g = self.gains[i]
-            ff_vel, ff_acc = (ref.vel[i], ref.acc[i]) if self.feedforward else (0.0, 0.0)
-            vel_sp = self.m.clip(g["kp_pos"] * (ref.pos[i] - pos[i]) + ff_vel, -self.speed_max, self.speed_max)
-            self.accel_est[i] = self.accel_est[i] + self.d_alpha * ((vel[i] - self.vel_prev[i]) / dt_meas_s - self.accel_est[i])
-            self.vel_prev[i] = vel[i]
-            out, self.integral[i] = laws.pid_command(
-                self.integral[i], vel_sp - vel[i], -self.accel_est[i], g["kp_vel"], g["ki_vel"], g["kd_vel"],
-                dt_meas_s, self.excess[i], 2.0 / g["kp_vel"])
-            acc.append(out + ff_acc - f[i] - rise[i])
-        self._commanded = acc
-        return acc
+        rv, ra = (ref.vel, ref.acc) if self.feedforward else (_ZERO3, _ZERO3)
+        self._commanded, (self.integral, self.vel_prev, self.accel_est) = pid_position_command(
+            (self.integral, self.vel_prev, self.accel_est, self.excess), pos, vel, ref.pos, rv, ra, dt_meas_s,
+            horizon_s, now, change, self._gain_rows, self.speed_max, self.d_alpha, self.drag_per_mass, self.m)
+        return self._commanded
 
     def applied(self, acc_applied):
-        self.excess = [c - a for c, a in zip(self._commanded, acc_applied)]
+        c, a = self._commanded, acc_applied
+        self.excess = (c[0] - a[0], c[1] - a[1], c[2] - a[2])
 
     def disturbance(self):
         """What the integrators cancel [m/s^2] per axis (ENU): minus their contribution."""
@@ -323,13 +353,42 @@ class CismAttitude:
         return self.m.where(inside, 1.0, 0.0)
 
 
+def ladrc_attitude_start(att, rate, b0, m):
+    """The LESOs of LadrcAttitude at the first measurement, at rest in equilibrium."""
+    e_dot = laws.euler_rates_from_body_rates(att[0], att[1], rate[0], rate[1], rate[2], m)
+    return (laws.leso_initial_state(att[0], e_dot[0], 0.0 * att[0], b0[0]),
+            laws.leso_initial_state(att[1], e_dot[1], 0.0 * att[1], b0[1]),
+            laws.leso_initial_state(att[2], e_dot[2], 0.0 * att[2], b0[2]))
+
+
+def ladrc_attitude_command(z, att, roll_ref, pitch_ref, yaw_ref, leso, omega_c, b0, m):
+    """LadrcAttitude's step, pure: each angle's LESO corrected with the measurement, the law
+    towards the reference (yaw measured and referenced unwrapped around its estimate).
+    Returns (angular acceleration demand, z)."""
+    z0 = laws.leso_correct(z[0], att[0], leso[0])
+    z1 = laws.leso_correct(z[1], att[1], leso[1])
+    yaw_est = z[2][0]
+    z2 = laws.leso_correct(z[2], yaw_est + m.wrap_pi(att[2] - yaw_est), leso[2])
+    return (laws.ladrc_command(z0, roll_ref, 0.0, 0.0, omega_c[0], b0[0]),
+            laws.ladrc_command(z1, pitch_ref, 0.0, 0.0, omega_c[1], b0[1]),
+            laws.ladrc_command(z2, yaw_est + m.wrap_pi(yaw_ref - yaw_est), 0.0, 0.0, omega_c[2], b0[2])), (z0, z1, z2)
+
+
+def ladrc_attitude_applied(z, accel_applied, leso):
+    """LadrcAttitude's LESOs predicted over one step with the demand applied (limited)."""
+    return (laws.leso_predict(z[0], accel_applied[0], leso[0]), laws.leso_predict(z[1], accel_applied[1], leso[1]),
+            laws.leso_predict(z[2], accel_applied[2], leso[2]))
+
+
 class LadrcAttitude:
     """LESO + LADRC on each Euler angle; output angular acceleration demand."""
     m = ops
 
     def __init__(self, gains, dt_s):
         self.gains = [gains[a] for a in ATTITUDE_AXES]
-        self.leso = [laws.LesoCoefficients(g["omega_o_rad_s"], g["b0"], dt_s) for g in self.gains]
+        self.leso = tuple(laws.leso_coefficients(g["omega_o_rad_s"], g["b0"], dt_s) for g in self.gains)
+        self._omega_c = tuple(g["omega_c_rad_s"] for g in self.gains)
+        self._b0 = tuple(g["b0"] for g in self.gains)
         self.z = None
         self.started = False
 
@@ -337,24 +396,14 @@ class LadrcAttitude:
         self.z = None
 
     def command(self, att, rate, target):
-        m = self.m
-        e_dot = laws.euler_rates_from_body_rates(att[0], att[1], rate[0], rate[1], rate[2], m)
         if self.z is None:  # start at the first measurement, at rest in equilibrium
-            self.z = [laws.leso_initial_state(att[i], e_dot[i], 0.0 * att[i], self.gains[i]["b0"]) for i in range(3)]
-        refs = (target.roll, target.pitch, target.yaw)
-        out = []
-        for i in range(3):
-            z1 = self.z[i][0]
-            # the yaw measurement and reference are unwrapped around the estimate
-            y = z1 + m.wrap_pi(att[i] - z1) if i == YAW else att[i]
-            r = z1 + m.wrap_pi(refs[i] - z1) if i == YAW else refs[i]
-            self.z[i] = laws.leso_correct(self.z[i], y, self.leso[i])
-            out.append(laws.ladrc_command(self.z[i], r, 0.0, 0.0, self.gains[i]["omega_c_rad_s"], self.gains[i]["b0"]))
-        return out
+            self.z = ladrc_attitude_start(att, rate, self._b0, self.m)
+        accel, self.z = ladrc_attitude_command(self.z, att, target.roll, target.pitch, target.yaw, self.leso,
+                                               self._omega_c, self._b0, self.m)
+        return accel
 
     def applied(self, accel_applied):
-        for i in range(3):
-            self.z[i] = laws.leso_predict(self.z[i], accel_applied[i], self.leso[i])
+        self.z = ladrc_attitude_applied(self.z, accel_applied, self.leso)
 
     def internals(self):
         out = {}
@@ -366,6 +415,38 @@ class LadrcAttitude:
 PID_ATTITUDE_D_CUTOFF_HZ = 30.0  # the low-pass on the measured rate's derivative
 
 
+def pid_rate_setpoint(att, roll_ref, pitch_ref, yaw_ref, kp_att, rate_max, m):
+    """PidAttitude.rate_setpoint, pure: body rate setpoints [rad/s] towards the references."""
+    e0, e1, e2 = roll_ref - att[0], pitch_ref - att[1], m.wrap_pi(yaw_ref - att[2])
+    d_roll, d_pitch, d_yaw = kp_att[0] * e0, kp_att[1] * e1, kp_att[2] * e2
+    sr, cr = m.sin(att[0]), m.cos(att[0])
+    sp, cp = m.sin(att[1]), m.cos(att[1])
+    return (m.clip(d_roll - sp * d_yaw, -rate_max[0], rate_max[0]),
+            m.clip(cr * d_pitch + sr * cp * d_yaw, -rate_max[1], rate_max[1]),
+            m.clip(-sr * d_pitch + cr * cp * d_yaw, -rate_max[2], rate_max[2]))
+
+
+def pid_rate_command(state, rate_sp, rate, gains, d_alpha, dt_s):
+    """PidAttitude.rate_command, pure. state: (integral, rate before, rate derivative
+    estimate, saturation excess) per axis; gains: per axis (kp, ki, kd). Returns (angular
+    acceleration demand, (integral, rate, rate derivative estimate))."""
+    integral, rate_prev, rate_accel, excess = state
+    u0, i0, d0 = _pid_rate_axis(rate_sp[0], rate[0], rate_prev[0], rate_accel[0], integral[0], excess[0], gains[0],
+                                d_alpha, dt_s)
+    u1, i1, d1 = _pid_rate_axis(rate_sp[1], rate[1], rate_prev[1], rate_accel[1], integral[1], excess[1], gains[1],
+                                d_alpha, dt_s)
+    u2, i2, d2 = _pid_rate_axis(rate_sp[2], rate[2], rate_prev[2], rate_accel[2], integral[2], excess[2], gains[2],
+                                d_alpha, dt_s)
+    return (u0, u1, u2), ((i0, i1, i2), (rate[0], rate[1], rate[2]), (d0, d1, d2))
+
+
+def _pid_rate_axis(rate_sp, rate, rate_prev, rate_accel, integral, excess, gains, d_alpha, dt_s):
+    kp, ki, kd = gains
+    rate_accel = rate_accel + d_alpha * ((rate - rate_prev) / dt_s - rate_accel)
+    u, integral = laws.pid_command(integral, rate_sp - rate, -rate_accel, kp, ki, kd, dt_s, excess, 1.0 / kp)
+    return u, integral, rate_accel
+
+
 class PidAttitude:
     """PX4's attitude P (to a rate setpoint) and rate PID (to angular acceleration)."""
     m = ops
@@ -375,15 +456,17 @@ class PidAttitude:
         self.gains = [gains[a] for a in ATTITUDE_AXES]
         self.dt_s = dt_s
         self.rate_max = tuple(rate_max_rad_s) if isinstance(rate_max_rad_s, (tuple, list)) else (rate_max_rad_s,) * 3
-        self.d_alpha = 1.0 - ops.exp(-2.0 * 3.141592653589793 * d_cutoff_hz * dt_s)
+        self.d_alpha = lowpass_alpha(d_cutoff_hz, dt_s, ops)
+        self._kp_att = tuple(g["kp_att"] for g in self.gains)
+        self._rate_gains = tuple((g["kp_rate"], g["ki_rate"], g["kd_rate"]) for g in self.gains)
         self.integral = self.rate_prev = self.rate_accel = self.excess = None
 
     def reset(self, like):
         zero = 0.0 * like
-        self.integral = [zero, zero, zero]
+        self.integral = (zero, zero, zero)
         self.rate_prev = None
-        self.rate_accel = [zero, zero, zero]
-        self.excess = [zero, zero, zero]
+        self.rate_accel = (zero, zero, zero)
+        self.excess = (zero, zero, zero)
 
     def command(self, att, rate, target):
         return self.rate_command(self.rate_setpoint(att, target), rate)
@@ -391,33 +474,20 @@ class PidAttitude:
     def rate_setpoint(self, att, target):
         """Attitude P: Euler-angle errors -> Euler-rate setpoints -> body rates (exact
         inverse kinematics), each clipped to rate_max."""
-        m = self.m
-        e = (target.roll - att[0], target.pitch - att[1], m.wrap_pi(target.yaw - att[2]))
-        g = self.gains
-        d_roll, d_pitch, d_yaw = (g[i]["kp_att"] * e[i] for i in range(3))
-        sr, cr = m.sin(att[0]), m.cos(att[0])
-        sp, cp = m.sin(att[1]), m.cos(att[1])
-        rate_sp = (d_roll - sp * d_yaw, cr * d_pitch + sr * cp * d_yaw, -sr * d_pitch + cr * cp * d_yaw)
-        return tuple(m.clip(r, -limit, limit) for r, limit in zip(rate_sp, self.rate_max))
+        return pid_rate_setpoint(att, target.roll, target.pitch, target.yaw, self._kp_att, self.rate_max, self.m)
 
     def rate_command(self, rate_sp, rate):
         """Rate PID: body rate setpoints [rad/s] -> angular acceleration demand [rad/s^2]."""
         if self.rate_prev is None:
-            self.rate_prev = list(rate)
-        g = self.gains
-        out = []
-        for i in range(3):
-            self.rate_accel[i] = self.rate_accel[i] + self.d_alpha * ((rate[i] - self.rate_prev[i]) / self.dt_s - self.rate_accel[i])
-            self.rate_prev[i] = rate[i]
-            u, self.integral[i] = laws.pid_command(self.integral[i], rate_sp[i] - rate[i], -self.rate_accel[i],
-                                                   g[i]["kp_rate"], g[i]["ki_rate"], g[i]["kd_rate"], self.dt_s,
-                                                   self.excess[i], 1.0 / g[i]["kp_rate"])
-            out.append(u)
-        self._commanded = out
-        return out
+            self.rate_prev = tuple(rate)
+        self._commanded, (self.integral, self.rate_prev, self.rate_accel) = pid_rate_command(
+            (self.integral, self.rate_prev, self.rate_accel, self.excess), rate_sp, rate, self._rate_gains,
+            self.d_alpha, self.dt_s)
+        return self._commanded
 
     def applied(self, accel_applied):
-        self.excess = [c - a for c, a in zip(self._commanded, accel_applied)]
+        c, a = self._commanded, accel_applied
+        self.excess = (c[0] - a[0], c[1] - a[1], c[2] - a[2])
 
     def internals(self):
         return {f"pid_{a}_rate_integral": v for a, v in zip(ATTITUDE_AXES, self.integral)}

@@ -19,8 +19,9 @@ GRAVITY_M_S2 = 9.80665
 # LESO + LADRC, eqs. (8)-(22)
 # --------------------------------------------------------------------------------------
 
-class LesoCoefficients:
-    """Discrete LESO for one channel, eq. (13) with bandwidth gains eqs. (14)-(16).
+class LesoCoefficients(NamedTuple):
+    """Discrete LESO for one channel, eq. (13) with bandwidth gains eqs. (14)-(16)
+    (leso_coefficients forms them; a named tuple, which numba takes as it is).
 
     The continuous observer (s + w_o)^3 is discretised as a *current* estimator on the
     exact zero-order-hold model of the integrator chain (Miklosovic, Radke, Gao, "Discrete
@@ -29,14 +30,18 @@ class LesoCoefficients:
     puts them at 1 - w_o T (diverging past w_o T = 2), and a forward-Euler current
     estimator of this correct-then-predict form already diverges past w_o T = 0.54.
     """
+    dt_s: float
+    b0: float
+    l1: float
+    l2: float
+    l3: float
+    half_dt2: float
 
-    __slots__ = ("dt_s", "b0", "l1", "l2", "l3", "half_dt2")
 
-    def __init__(self, omega_o_rad_s, b0, dt_s):
-        self.dt_s = dt_s
-        self.b0 = b0
-        self.l1, self.l2, self.l3 = leso_gains(omega_o_rad_s, dt_s)
-        self.half_dt2 = 0.5 * dt_s * dt_s
+def leso_coefficients(omega_o_rad_s, b0, dt_s):
+    """LesoCoefficients for bandwidth omega_o, input gain b0 and step dt_s (floats or arrays)."""
+    l1, l2, l3 = leso_gains(omega_o_rad_s, dt_s)
+    return LesoCoefficients(dt_s, b0, l1, l2, l3, 0.5 * dt_s * dt_s)
 
 
 def leso_initial_state(y, y_dot, u_applied, b0):

@@ -45,16 +45,19 @@ def _scenarios():
             "drag-told": dataclasses.replace(lissajous, estimator=told)}
 
 
-FLIGHTS = [(name, STEP_RAD) for name in ("hover-gust", "paper-step", "off-model")] + [
-    (name, None) for name in ("hover-gust", "paper-step", "paper-lissajous", "off-model", "drag-told")]
+LAWS = ("ladrc-cism", "pid", "ladrc")
+FLIGHTS = [(law, name, STEP_RAD) for law in LAWS for name in ("hover-gust", "paper-step", "off-model")] + [
+    (law, name, None) for law in LAWS
+    for name in ("hover-gust", "paper-step", "paper-lissajous", "off-model", "drag-told")]
 
 
-@pytest.mark.parametrize("name, attitude_step_rad", FLIGHTS, ids=[f"{n}-{'attitude' if a else 'cascade'}" for n, a in FLIGHTS])
-def test_compiled_flights_fly_what_floats_and_numpy_fly(name, attitude_step_rad, compiled_calls):
+@pytest.mark.parametrize("law, name, attitude_step_rad", FLIGHTS,
+                         ids=[f"{c}-{n}-{'attitude' if a else 'cascade'}" for c, n, a in FLIGHTS])
+def test_compiled_flights_fly_what_floats_and_numpy_fly(law, name, attitude_step_rad, compiled_calls):
     """The attitude loop alone towards a step (the tuner's first stage), and the whole
     cascade (its second stage, sweeps): off its model, at a 10 Hz GPS, told the drag."""
     scenario = _scenarios()[name]
-    cfg = load_controller("ladrc-cism")
+    cfg = load_controller(law)
     seeds = [5, 6, 7]
     kw = dict(duration_s=2.5, log_internals=False, log_effort=True, attitude_step_rad=attitude_step_rad)
     fast = simulate(scenario, cfg, seeds=seeds, **kw)
@@ -80,8 +83,8 @@ def test_what_has_no_compiled_path_flies_the_numpy_batch(compiled_calls):
     scenario = load_scenario("paper-step")
     kw = dict(seeds=[1, 2], duration_s=1.5, attitude_step_rad=STEP_RAD)
     simulate(scenario, load_controller("ladrc-cism"), log_internals=True, **kw)  # internals: not compiled
-    simulate(scenario, load_controller("ladrc"), log_internals=False, **kw)      # not CISM, yet
-    simulate(scenario, load_controller("pid"), log_internals=False, seeds=[1, 2], duration_s=1.5)  # nor PID
+    simulate(load_scenario("px4-sih-lissajous"), load_controller("pid"), log_internals=False, seeds=[1, 2],
+             duration_s=1.5)                                                     # the EKF-like estimate
     linked = dataclasses.replace(scenario, link_latency_s=0.02)
     simulate(linked, load_controller("ladrc-cism"), log_internals=False, seeds=[1, 2], duration_s=1.5)  # a link
     simulate(scenario, load_controller("ladrc-cism"), seeds=1, duration_s=1.5, attitude_step_rad=STEP_RAD,

@@ -35,7 +35,7 @@ def _plant_step(y, v, accel, T):
 
 def _run_leso(omega_o, T, steps, d=2.0, b0=2.0, u=0.5, y0=0.3, v0=-0.2):
     """Observer fed the exact samples of y'' = d + b0 u (u held); returns (z history, truth history)."""
-    c = laws.LesoCoefficients(omega_o, b0, T)
+    c = laws.leso_coefficients(omega_o, b0, T)
     z = (0.0, 0.0, 0.0)
     y, v = y0, v0
     zs, xs = [], []
@@ -91,7 +91,7 @@ def _euler_gain_current_leso(omega_o, T, steps, d=2.0, b0=2.0, u=0.5, y0=0.3, v0
 @pytest.mark.parametrize("T", [0.02, 0.004])
 @pytest.mark.parametrize("wT", [0.1, 1.0, 1.5, 3.0])
 def test_leso_error_dynamics_triple_pole_at_exp_minus_wo_T(wT, T):
-    c = laws.LesoCoefficients(wT / T, 1.3, T)
+    c = laws.leso_coefficients(wT / T, 1.3, T)
     beta = math.exp(-wT)
     M = _error_matrix(c)
     # The characteristic polynomial is well conditioned: it must be (z - beta)^3 to rounding.
@@ -109,7 +109,7 @@ def test_leso_error_dynamics_triple_pole_at_exp_minus_wo_T(wT, T):
 def test_leso_gains_pinned():
     # Miklosovic-Radke-Gao current-estimator gains, pinned at w_o T = 1 (T = 0.02 s).
     T = 0.02
-    c = laws.LesoCoefficients(50.0, 1.0, T)
+    c = laws.leso_coefficients(50.0, 1.0, T)
     b = math.exp(-1.0)
     assert c.l1 == pytest.approx(1.0 - b ** 3, rel=1e-14)
     assert c.l2 == pytest.approx(1.5 * (1 - b) ** 2 * (1 + b) / T, rel=1e-14)
@@ -178,7 +178,7 @@ def test_leso_converges_to_constant_disturbance(omega_o, T):
     # y0 - 0 = 0.3 (e.g. l3 * 0.3 = 350 at w_o T = 1.5: initial-condition peaking, not growth);
     # afterwards it stays within 1.5x of that (the triple pole's Jordan hump: measured 1.12x for
     # z2 at w_o T = 0.4, 1.0x for z3), no growth of the transient.
-    c = laws.LesoCoefficients(omega_o, b0, T)
+    c = laws.leso_coefficients(omega_o, b0, T)
     assert abs(err[0, 2]) == pytest.approx(abs(c.l3 * 0.3 - d), rel=1e-12)
     for j in (1, 2):
         assert np.max(np.abs(err[1:, j])) <= 1.5 * np.abs(err[0, j])
@@ -217,9 +217,9 @@ def test_leso_batch_equals_single():
     T = 0.02
     omegas = np.array([10.0, 40.0, 75.0])
     b0s = np.array([1.0, 2.0, 0.5])
-    c = laws.LesoCoefficients(omegas, b0s, T)
+    c = laws.leso_coefficients(omegas, b0s, T)
     z = (np.zeros(3), np.zeros(3), np.zeros(3))
-    singles = [laws.LesoCoefficients(float(w), float(b), T) for w, b in zip(omegas, b0s)]
+    singles = [laws.leso_coefficients(float(w), float(b), T) for w, b in zip(omegas, b0s)]
     zf = [(0.0, 0.0, 0.0) for _ in range(3)]
     for k in range(40):
         y = math.sin(0.3 * k)
@@ -233,7 +233,7 @@ def test_leso_batch_equals_single():
 
 def test_leso_predict_is_exact_zoh():
     # z3 constant, acc = z3 + b0 u held: z1 += T z2 + T^2/2 acc; z2 += T acc. Pinned numbers.
-    c = laws.LesoCoefficients(10.0, 2.0, 0.1)
+    c = laws.leso_coefficients(10.0, 2.0, 0.1)
     z = laws.leso_predict((1.0, 0.5, -0.25), 0.75, c)
     acc = -0.25 + 2.0 * 0.75
     assert z[0] == pytest.approx(1.0 + 0.1 * 0.5 + 0.005 * acc, abs=1e-15)
@@ -297,7 +297,7 @@ def test_an_observer_told_of_the_drag_estimates_only_the_rest_and_tracks_closer(
 
 
 def _ladrc_loop(feed_saturated, umax, omega_o=25.0, omega_c=3.0, T=0.02, b0=1.0, d=2.0, r=1.0, tend=20.0):
-    c = laws.LesoCoefficients(omega_o, b0, T)
+    c = laws.leso_coefficients(omega_o, b0, T)
     z = laws.leso_initial_state(0.0, 0.0, 0.0, b0)
     y = v = 0.0
     ys, us, zs = [], [], []
@@ -345,7 +345,7 @@ def test_ladrc_no_windup_with_saturated_command_fed_back():
 def test_leso_initial_state_is_bumpless(b0):
     y, y_dot, u_applied = 3.2, -0.4, 0.7
     z = laws.leso_initial_state(y, y_dot, u_applied, b0)
-    c = laws.LesoCoefficients(30.0, b0, 0.02)
+    c = laws.leso_coefficients(30.0, b0, 0.02)
     z = laws.leso_correct(z, y, c)          # first sample equals the initial estimate: no innovation
     u = laws.ladrc_command(z, y, y_dot, 0.0, 2.0, b0)   # reference at the current state
     assert u == pytest.approx(u_applied, abs=1e-14)
