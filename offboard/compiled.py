@@ -6,8 +6,8 @@ with none of numpy's per-step overhead on small arrays (a tuning population of 3
 What it flies so far, for every controller (CISM, PID or LADRC attitude law; LADRC or
 PID position law), on raw GPS (no estimator model), logging no internals of the laws: the
 attitude loop alone towards a step (simulate's attitude_step_rad: the tuner's first stage,
-Section 5.1), and the cascade with no link and no accelerometer aid (its second stage;
-sweeps). simulate flies everything else on the numpy batch (`supported` says which).
+Section 5.1), and the cascade, over a link with latency or none, with no accelerometer aid
+(its second stage; sweeps). simulate flies everything else on the numpy batch (`supported` says which).
 
 The random draws come from the plant's own streams beforehand (NormalStream.take: the
 sequence next() reads), and everything a flight computes comes from the same functions as
@@ -52,8 +52,7 @@ def supported(ctrl, plant, attitude_step_rad, log_internals):
     if not (plant.batch and not log_internals and plant.estimate is None and not plant.ground
             and type(ctrl.attitude) in ATTITUDE_LAWS and available()):
         return False
-    # the position loop: no link (no command on its way), no accelerometer aid
-    return attitude_step_rad is not None or (ctrl.actuation_delay_s == 0.0 and not ctrl.accel_aided)
+    return attitude_step_rad is not None or not ctrl.accel_aided  # the position loop's accelerometer aid is not
 
 
 def fly(plant, ctrl, traj, mixer_model, steps, position_period, attitude_target=None, step_time_s=0.0):
@@ -80,6 +79,10 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, attitude_target=
     fifo = np.array([np.array(p, dtype=float) for p in gps.fifo])  # (len, 6, N)
     rows = steps // position_period + 1
     refs = np.array([np.concatenate(traj.at(i * position_period * dt)) for i in range(rows)], dtype=float)
+    # over a link the position loop tracks the reference of when its command acts (simulate's)
+    round_trip = float(ctrl.actuation_delay_s)
+    control_refs = np.array([np.concatenate(traj.at(i * position_period * dt + round_trip)) for i in range(rows)],
+                            dtype=float) if round_trip else refs
     v = mixer_model
     mixer = Mixer(float(v.speed2_min), float(v.speed2_max), float(v.thrust_coeff), float(v.lever), float(v.moment_coeff))
     attitude_only = attitude_target is not None
@@ -116,9 +119,9 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, attitude_target=
               targets, float(traj.yaw_rad), flags, float(step_time_s), steps, dt, gps.period_steps, gps.delay_steps,
               imu.period_steps, position_period, plant.WIND_PERIOD_STEPS, imu_noise, tilt,
               float(cfg.attitude_noise_std_rad), float(cfg.gyro_noise_std_rad_s), gps_noise, float(gps.cfg.noise_std_m),
-              float(gps.cfg.velocity_noise_std_m_s), fifo, wind0, wind_params, turbulence_noise, gust_draws, gust_state,
+              float(gps.cfg.velocity_noise_std_m_s), round_trip, fifo, wind0, wind_params, turbulence_noise, gust_draws, gust_state,
               lumped_noise,
-              (float(lumped_gains[0]), float(lumped_gains[1])), refs, out, effort)
+              (float(lumped_gains[0]), float(lumped_gains[1])), refs, control_refs, out, effort)
     return out, effort[0], effort[1]
 
 
@@ -246,8 +249,8 @@ def _history_spans(times, acc, a1, a2, meta, t0_s, t1_s, t2_s, both):
 
 def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_params, drag, limits, targets, yaw_ref, flags, step_time_s, steps, dt, gps_period,
          gps_delay, imu_period, position_period, wind_period, imu_noise, tilt, att_std, gyro_std, gps_noise, gps_std,
-         gps_vel_std, fifo0, wind0, wind_params, turbulence_noise, gust_draws, gust_state, lumped_noise, lumped_gains,
-         refs, out, effort):
+         gps_vel_std, round_trip, fifo0, wind0, wind_params, turbulence_noise, gust_draws, gust_state, lumped_noise, lumped_gains,
+         refs, control_refs, out, effort):
     m = floatmath
     attitude_only, ladrc_law, att_kind, velocity_aided, feedforward, attitude_aided, adapt_thrust = flags
     att_d_alpha, rate_max = att_params
@@ -309,7 +312,10 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
         gust = (gust_state[0, v], gust_state[1, v], gust_state[2, v], gust_state[3, v])
         lx = ly = lz = 0.0
         motor = (0.0, 0.0, 0.0, 0.0)
-        target = (targets[0, 0, v], targets[0, 1, v], targets[0, 2, v], targets[0, 3, v])
+        target = (targets[0, 0, v], targets[0, 1, v], targets[0, 2, v], targets[0, 3, v])  # what the autopilot flies
+        logged = target  # the position loop's last
+        on_the_way = np.empty((out.shape[1] + 1, 5))  # (when it acts [s], roll, pitch, yaw, thrust) over the link
+        way_head = way_count = 0
         torque_sq = accel_sq = 0.0
         row = n_gps = n_imu = 0
         for i in range(steps + 1):
@@ -327,7 +333,9 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
                 if attitude_only:
                     if t >= step_time_s - 1e-9:
                         target = (targets[1, 0, v], targets[1, 1, v], targets[1, 2, v], targets[1, 3, v])
-                else:  # CascadeController.update_position, with no link
+                    logged = target
+                else:  # CascadeController.update_position
+                    ctl = control_refs[row]
                     if not started:
                         t_prev = t - position_dt
                         times[0] = t_prev - delay
@@ -337,7 +345,7 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
                     h = 0.002 if h < 0.002 else 0.5 if h > 0.5 else h
                     t_prev = t
                     tau = t - delay
-                    t_acts = t + 0.0
+                    t_acts = t + round_trip
                     horizon = t_acts - tau
                     delayed, now = _history_spans(times, acc, a1, a2, meta, tau - h, tau, t_acts, horizon != 0.0)
                     if h != gains_dt and not ladrc_law:
@@ -352,17 +360,17 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
                             gains = (laws.leso_gains(omega_o[0], h, m), laws.leso_gains(omega_o[1], h, m),
                                      laws.leso_gains(omega_o[2], h, m))
                         gains_dt = h
-                    rd = (ref[3], ref[4], ref[5]) if feedforward else zero3
-                    rdd = (ref[6], ref[7], ref[8]) if feedforward else zero3
+                    rd = (ctl[3], ctl[4], ctl[5]) if feedforward else zero3
+                    rdd = (ctl[6], ctl[7], ctl[8]) if feedforward else zero3
                     pos, vel = (meas[0], meas[1], meas[2]), (meas[3], meas[4], meas[5])
                     if ladrc_law:
                         demand, z, _ = controllers.ladrc_position_command(
-                            z, pos, vel, (ref[0], ref[1], ref[2]), rd, rdd, h, delayed, horizon, now, None, gains, b0,
+                            z, pos, vel, (ctl[0], ctl[1], ctl[2]), rd, rdd, h, delayed, horizon, now, None, gains, b0,
                             omega_c, velocity_aided, drag)
                         vertical = z[2][2]
                     else:
                         demand, (pos_integral, vel_prev, accel_est) = controllers.pid_position_command(
-                            (pos_integral, vel_prev, accel_est, pos_excess), pos, vel, (ref[0], ref[1], ref[2]), rd, rdd,
+                            (pos_integral, vel_prev, accel_est, pos_excess), pos, vel, (ctl[0], ctl[1], ctl[2]), rd, rdd,
                             h, horizon, now, None, pid_gains, speed_max, pos_d_alpha, drag, m)
                         vertical = -pid_gains[2][2] * pos_integral[2]
                     accel_sq += (demand[0] * demand[0] + demand[1] * demand[1] + demand[2] * demand[2]) * (
@@ -375,10 +383,17 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
                     if not ladrc_law:  # PidPosition.applied
                         pos_excess = (demand[0] - axa, demand[1] - aya, demand[2] - aza)
                     _history_record(times, acc, a1, a2, meta, t_acts, axa, aya, aza)
-                    target = (roll, pitch, yaw_ref, thrust)
+                    logged = (roll, pitch, yaw_ref, thrust)
+                    if round_trip:  # on its way up; the autopilot flies what has arrived
+                        k = (way_head + way_count) % on_the_way.shape[0]
+                        on_the_way[k, 0] = t + round_trip
+                        on_the_way[k, 1], on_the_way[k, 2], on_the_way[k, 3], on_the_way[k, 4] = logged
+                        way_count += 1
+                    else:
+                        target = logged
                 true_att = physics.euler_from_state(x, m)
                 values = (t, meas[0], meas[1], meas[2], meas[3], meas[4], meas[5], att[0], att[1], att[2],
-                          ref[0], ref[1], ref[2], target[0], target[1], target[2], target[3],
+                          ref[0], ref[1], ref[2], logged[0], logged[1], logged[2], logged[3],
                           x[physics.PX], x[physics.PY], x[physics.PZ], true_att[0], true_att[1], true_att[2],
                           wx, wy, wz)
                 for k in range(N_COLUMNS):
@@ -387,6 +402,11 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
                 if i == steps:
                     break
             if i % imu_period == 0:
+                while way_count and on_the_way[way_head, 0] <= i * dt + 1e-9:  # arrived at the autopilot
+                    target = (on_the_way[way_head, 1], on_the_way[way_head, 2], on_the_way[way_head, 3],
+                              on_the_way[way_head, 4])
+                    way_head = (way_head + 1) % on_the_way.shape[0]
+                    way_count -= 1
                 att, rate = environment.imu_measurement(
                     x, imu_noise[n_imu, :, v], (tilt[n_imu, 0, v], tilt[n_imu, 1, v]), att_std, gyro_std, m)
                 n_imu += 1

@@ -185,9 +185,9 @@ def stage_steps(scenario, stage):
 
 # The least batch worth a pool's task: on the numpy path a batch's cost is mostly the
 # per-step Python of its loop, which a smaller batch pays as well, so a population of the
-# paper's 30 split in two ran slower than in one process. A compiled batch (ladrc-cism's
-# stages) costs per flight and would gain from chunks of 8 (1.25x on two workers), but the
-# numpy path would lose (docs/cluster.md)
+# paper's 30 split in two ran slower than in one process. A compiled batch (offboard.compiled)
+# costs per flight and would gain from chunks of 8 (1.25x on two workers), but the numpy
+# path would lose (docs/cluster.md)
 MIN_CHUNK_VEHICLES = 64
 
 

@@ -42,13 +42,14 @@ def _scenarios():
     return {"hover-gust": gusty, "paper-step": step, "paper-lissajous": lissajous,
             "off-model": dataclasses.replace(step, imu=imu, plant=plant,
                                              gps=dataclasses.replace(step.gps, delay_s=0.2, rate_hz=10.0)),
-            "drag-told": dataclasses.replace(lissajous, estimator=told)}
+            "drag-told": dataclasses.replace(lissajous, estimator=told),
+            "linked": dataclasses.replace(lissajous, link_latency_s=0.03)}  # commands on their way up
 
 
 LAWS = ("ladrc-cism", "pid", "ladrc")
 FLIGHTS = [(law, name, STEP_RAD) for law in LAWS for name in ("hover-gust", "paper-step", "off-model")] + [
     (law, name, None) for law in LAWS
-    for name in ("hover-gust", "paper-step", "paper-lissajous", "off-model", "drag-told")]
+    for name in ("hover-gust", "paper-step", "paper-lissajous", "off-model", "drag-told", "linked")]
 
 
 @pytest.mark.parametrize("law, name, attitude_step_rad", FLIGHTS,
@@ -85,8 +86,8 @@ def test_what_has_no_compiled_path_flies_the_numpy_batch(compiled_calls):
     simulate(scenario, load_controller("ladrc-cism"), log_internals=True, **kw)  # internals: not compiled
     simulate(load_scenario("px4-sih-lissajous"), load_controller("pid"), log_internals=False, seeds=[1, 2],
              duration_s=1.5)                                                     # the EKF-like estimate
-    linked = dataclasses.replace(scenario, link_latency_s=0.02)
-    simulate(linked, load_controller("ladrc-cism"), log_internals=False, seeds=[1, 2], duration_s=1.5)  # a link
+    aided = dataclasses.replace(scenario, estimator=dataclasses.replace(scenario.estimator, accel_aided=True))
+    simulate(aided, load_controller("ladrc-cism"), log_internals=False, seeds=[1, 2], duration_s=1.5)  # the aid
     simulate(scenario, load_controller("ladrc-cism"), seeds=1, duration_s=1.5, attitude_step_rad=STEP_RAD,
              log_internals=False)                                                # one vehicle: floats
     assert compiled_calls == []
