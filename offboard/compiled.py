@@ -4,18 +4,20 @@ disturbance, the IMU's measurement, the mixer), one vehicle at a time over the w
 with none of numpy's per-step overhead on small arrays (a tuning population of 30).
 
 What it flies so far, for every controller (CISM, PID or LADRC attitude law; LADRC or
-PID position law), on raw GPS (no estimator model), logging no internals of the laws: the
-attitude loop alone towards a step (simulate's attitude_step_rad: the tuner's first stage,
-Section 5.1), and the cascade, over a link with latency or none, with no accelerometer aid
-(its second stage; sweeps). simulate flies everything else on the numpy batch (`supported` says which).
+PID position law), on raw GPS or the EKF-like estimate, logging no internals of the laws:
+the attitude loop alone towards a step (simulate's attitude_step_rad: the tuner's first
+stage, Section 5.1), and the cascade, over a link with latency or none, with no
+accelerometer aid (its second stage; sweeps). simulate flies everything else on the numpy
+batch (`supported` says which).
 
 The random draws come from the plant's own streams beforehand (NormalStream.take: the
 sequence next() reads), and everything a flight computes comes from the same functions as
 on floats, so a compiled vehicle flies the float path's flight to the last bit, and the
-numpy batch's to 1e-12 (its sin and atan2 are not libm's): tests/test_compiled.py. Two
+numpy batch's to 1e-12 (its sin and atan2 are not libm's): tests/test_compiled.py. Three
 things are written again here, for numba: simulate's loop with CascadeController's sequence
-of calls, and the prediction history on arrays (offboard.prediction's on lists), each with
-the same arithmetic in the same order, which the tests hold to the bit.
+of calls, the prediction history on arrays (offboard.prediction's on lists), and
+FusedPosition's buffer walks on a ring (sitl_plant.estimate's on a deque), each with the
+same arithmetic in the same order, which the tests hold to the bit.
 
 numba's on-disk cache is invalidated by a change to this file only, not to the sources it
 compiles (as sitl_plant.physics's step): the parity tests fail if a stale cache ever flies.
@@ -27,7 +29,7 @@ from typing import NamedTuple
 import numpy as np
 
 from offboard import controllers, floatmath, laws, prediction
-from sitl_plant import environment, physics
+from sitl_plant import environment, estimate, physics
 
 N_COLUMNS = 26  # offboard.sim.LOG_COLUMNS but `phase`, in that order
 ATTITUDE_LAWS = (controllers.CismAttitude, controllers.PidAttitude, controllers.LadrcAttitude)
@@ -49,7 +51,7 @@ def available():
 
 def supported(ctrl, plant, attitude_step_rad, log_internals):
     """Whether this flight has a compiled path (else simulate flies the numpy batch)."""
-    if not (plant.batch and not log_internals and plant.estimate is None and not plant.ground
+    if not (plant.batch and not log_internals and not plant.ground
             and type(ctrl.attitude) in ATTITUDE_LAWS and available()):
         return False
     return attitude_step_rad is not None or not ctrl.accel_aided  # the position loop's accelerometer aid is not
@@ -73,6 +75,14 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, attitude_target=
     wind_params = (w.noise is not None, w.gust_draws is not None, float(w.gust_max),
                    tuple(float(a) for a in w.mean), tuple(float(a) for a in w.alpha), tuple(float(g) for g in w.out_gain),
                    float(w.cfg.gust_rate_hz * w.dt_s), float(w.cfg.gust_duration_s[0]), float(w.cfg.gust_duration_s[1]))
+    est = plant.estimate
+    estimating = est is not None
+    n_propagations = steps // imu.period_steps + 1
+    accel_noise = est.noise.take(n_propagations) if estimating and est.noise is not None and est.accel_noise > 0.0 \
+        else np.zeros((n_propagations, 3, n))
+    estimate_params = (estimating, imu.tilt_noise is not None, float(est.accel_noise) if estimating else 0.0,
+                       float(est.k_pos) if estimating else 0.0, float(est.k_vel) if estimating else 0.0,
+                       float(est.gps_period_s) if estimating else 0.0)
     lumped = plant.lumped
     lumped_noise = lumped.noise.take(n_wind) if lumped.active else np.zeros((n_wind, 3, n))
     lumped_gains = (lumped.alpha, lumped.drive) if lumped.active else (0.0, 0.0)
@@ -119,7 +129,7 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, attitude_target=
               targets, float(traj.yaw_rad), flags, float(step_time_s), steps, dt, gps.period_steps, gps.delay_steps,
               imu.period_steps, position_period, plant.WIND_PERIOD_STEPS, imu_noise, tilt,
               float(cfg.attitude_noise_std_rad), float(cfg.gyro_noise_std_rad_s), gps_noise, float(gps.cfg.noise_std_m),
-              float(gps.cfg.velocity_noise_std_m_s), round_trip, fifo, wind0, wind_params, turbulence_noise, gust_draws, gust_state,
+              float(gps.cfg.velocity_noise_std_m_s), estimate_params, accel_noise, round_trip, fifo, wind0, wind_params, turbulence_noise, gust_draws, gust_state,
               lumped_noise,
               (float(lumped_gains[0]), float(lumped_gains[1])), refs, control_refs, out, effort)
     return out, effort[0], effort[1]
@@ -151,7 +161,8 @@ def _kernel():
                controllers._pid_velocity_axis, controllers._drag_at, controllers.pid_rate_setpoint,
                controllers.pid_rate_command, controllers._pid_rate_axis, controllers.lowpass_alpha, laws.pid_command,
                controllers.ladrc_attitude_start, controllers.ladrc_attitude_command, controllers.ladrc_attitude_applied,
-               laws.leso_correct, laws.leso_predict, physics.mix, physics.euler_from_state,
+               laws.leso_correct, laws.leso_predict, estimate.estimate_advance, estimate.tilted_acceleration,
+               estimate.correction_rates, physics.mix, physics.euler_from_state,
                physics.yaw_from_state, environment.imu_measurement, environment.gauss_markov_step, environment.turbulence_step,
                environment.gust_step, environment.bounded_wind, _row, _row4, _row6, _history_record, _history_integrate,
                _history_integrals_at, _history_spans, _history_release):
@@ -249,7 +260,7 @@ def _history_spans(times, acc, a1, a2, meta, t0_s, t1_s, t2_s, both):
 
 def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_params, drag, limits, targets, yaw_ref, flags, step_time_s, steps, dt, gps_period,
          gps_delay, imu_period, position_period, wind_period, imu_noise, tilt, att_std, gyro_std, gps_noise, gps_std,
-         gps_vel_std, round_trip, fifo0, wind0, wind_params, turbulence_noise, gust_draws, gust_state, lumped_noise, lumped_gains,
+         gps_vel_std, estimate_params, accel_noise, round_trip, fifo0, wind0, wind_params, turbulence_noise, gust_draws, gust_state, lumped_noise, lumped_gains,
          refs, control_refs, out, effort):
     m = floatmath
     attitude_only, ladrc_law, att_kind, velocity_aided, feedforward, attitude_aided, adapt_thrust = flags
@@ -263,6 +274,7 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
     cap = fifo0.shape[0] + 2
     zero3 = (0.0, 0.0, 0.0)
     alpha, drive = lumped_gains
+    estimating, tilting, accel_noise_std, k_pos, k_vel, fusion_period = estimate_params
     turbulent, gusty, gust_max, mean, alpha_turb, out_gain, start_probability, duration_lo, duration_hi = wind_params
     for v in range(X.shape[1]):
         x = X[:, v].copy()
@@ -317,7 +329,15 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
         on_the_way = np.empty((out.shape[1] + 1, 5))  # (when it acts [s], roll, pitch, yaw, thrust) over the link
         way_head = way_count = 0
         torque_sq = accel_sq = 0.0
-        row = n_gps = n_imu = 0
+        row = n_gps = n_imu = n_acc = 0
+        # the EKF-like estimate (sitl_plant.estimate.FusedPosition): its output, its fusion state
+        # on the GPS's delayed horizon, the IMU steps after it, the feedback rates
+        e_t, e_pos, e_vel = 0.0, (x[physics.PX], x[physics.PY], x[physics.PZ]), (x[physics.VX], x[physics.VY], x[physics.VZ])
+        true_vel = e_vel
+        f_t, f_pos, f_vel = 0.0, e_pos, e_vel
+        rates, no_rates, rates_until = (zero3, zero3), (zero3, zero3), 0.0
+        buffer = np.empty((steps // imu_period + 2, 4))
+        b_head = b_count = 0
         for i in range(steps + 1):
             if i % gps_period == 0:
                 n = gps_noise[n_gps, :, v]
@@ -327,7 +347,34 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
                     meas[3 + j] = ring[head, 3 + j] + gps_vel_std * n[3 + j]
                 head = (head + 1) % cap
                 count -= 1
+                if estimating:  # FusedPosition.correct, at the sample's measurement time
+                    measured_at = max(i * dt - gps_delay * dt, f_t)
+                    while b_count and buffer[b_head, 0] <= measured_at + 1e-9:
+                        t_next = buffer[b_head, 0]
+                        f_pos, f_vel = estimate.estimate_advance(
+                            f_pos, f_vel, (buffer[b_head, 1], buffer[b_head, 2], buffer[b_head, 3]),
+                            rates if t_next <= rates_until + 1e-9 else no_rates, t_next - f_t)
+                        f_t = t_next
+                        b_head = (b_head + 1) % buffer.shape[0]
+                        b_count -= 1
+                    h = measured_at - f_t
+                    f_t = measured_at
+                    f_pos = (f_pos[0] + f_vel[0] * h, f_pos[1] + f_vel[1] * h, f_pos[2] + f_vel[2] * h)
+                    rates = estimate.correction_rates((meas[0], meas[1], meas[2]), (meas[3], meas[4], meas[5]), f_pos,
+                                                      f_vel, k_pos, k_vel)
+                    rates_until = measured_at + fusion_period
+                    e_pos, e_vel, tb = f_pos, f_vel, f_t
+                    for k in range(b_count):  # the output: from the horizon to now again
+                        j = (b_head + k) % buffer.shape[0]
+                        e_pos, e_vel = estimate.estimate_advance(
+                            e_pos, e_vel, (buffer[j, 1], buffer[j, 2], buffer[j, 3]),
+                            rates if buffer[j, 0] <= rates_until + 1e-9 else no_rates, buffer[j, 0] - tb)
+                        tb = buffer[j, 0]
             if i % position_period == 0:
+                if estimating:  # Plant.position: what the autopilot publishes
+                    pub = (e_pos[0], e_pos[1], e_pos[2], e_vel[0], e_vel[1], e_vel[2])
+                else:
+                    pub = (meas[0], meas[1], meas[2], meas[3], meas[4], meas[5])
                 t = i * dt
                 ref = refs[row]
                 if attitude_only:
@@ -362,7 +409,7 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
                         gains_dt = h
                     rd = (ctl[3], ctl[4], ctl[5]) if feedforward else zero3
                     rdd = (ctl[6], ctl[7], ctl[8]) if feedforward else zero3
-                    pos, vel = (meas[0], meas[1], meas[2]), (meas[3], meas[4], meas[5])
+                    pos, vel = (pub[0], pub[1], pub[2]), (pub[3], pub[4], pub[5])
                     if ladrc_law:
                         demand, z, _ = controllers.ladrc_position_command(
                             z, pos, vel, (ctl[0], ctl[1], ctl[2]), rd, rdd, h, delayed, horizon, now, None, gains, b0,
@@ -392,7 +439,7 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
                     else:
                         target = logged
                 true_att = physics.euler_from_state(x, m)
-                values = (t, meas[0], meas[1], meas[2], meas[3], meas[4], meas[5], att[0], att[1], att[2],
+                values = (t, pub[0], pub[1], pub[2], pub[3], pub[4], pub[5], att[0], att[1], att[2],
                           ref[0], ref[1], ref[2], logged[0], logged[1], logged[2], logged[3],
                           x[physics.PX], x[physics.PY], x[physics.PZ], true_att[0], true_att[1], true_att[2],
                           wx, wy, wz)
@@ -463,6 +510,25 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
                 ring[tail, 0], ring[tail, 1], ring[tail, 2] = x[physics.PX], x[physics.PY], x[physics.PZ]
                 ring[tail, 3], ring[tail, 4], ring[tail, 5] = x[physics.VX], x[physics.VY], x[physics.VZ]
                 count += 1
+            if estimating and (i + 1) % imu_period == 0:  # FusedPosition.propagate, after the step
+                t_now = (i + 1) * dt
+                h = t_now - e_t
+                vel_now = (x[physics.VX], x[physics.VY], x[physics.VZ])
+                a = ((vel_now[0] - true_vel[0]) / h, (vel_now[1] - true_vel[1]) / h, (vel_now[2] - true_vel[2]) / h)
+                if tilting:  # the estimator's accelerometer turned by the IMU's tilt error
+                    a = estimate.tilted_acceleration(a, physics.euler_from_state(x, m),
+                                                     (tilt[n_imu - 1, 0, v], tilt[n_imu - 1, 1, v]), m)
+                if accel_noise_std > 0.0:
+                    a = (a[0] + accel_noise_std * accel_noise[n_acc, 0, v], a[1] + accel_noise_std * accel_noise[n_acc, 1, v],
+                         a[2] + accel_noise_std * accel_noise[n_acc, 2, v])
+                    n_acc += 1
+                true_vel = vel_now
+                k = (b_head + b_count) % buffer.shape[0]
+                buffer[k, 0], buffer[k, 1], buffer[k, 2], buffer[k, 3] = t_now, a[0], a[1], a[2]
+                b_count += 1
+                e_pos, e_vel = estimate.estimate_advance(e_pos, e_vel, a, rates if t_now <= rates_until + 1e-9
+                                                         else no_rates, h)
+                e_t = t_now
         effort[0, v], effort[1, v] = torque_sq, accel_sq
 
 

@@ -297,18 +297,11 @@ class PidPosition:
 
 # ----------------------------------------------------------------------------- attitude laws
 
-def _errors(att, rate, target, m):
-    """Attitude errors angle - ref (yaw wrapped) and their rates (reference rates taken as 0:
-    the references change in steps at the position rate)."""
-    e = (att[0] - target.roll, att[1] - target.pitch, m.wrap_pi(att[2] - target.yaw))
-    e_dot = laws.euler_rates_from_body_rates(att[0], att[1], rate[0], rate[1], rate[2], m)
-    return e, e_dot
-
-
 def cism_attitude_command(sigma, att, rate, roll_ref, pitch_ref, yaw_ref, coeffs, m):
-    """CISM on the three Euler angles towards the references [rad] (reference rates 0, as
-    _errors): (angular acceleration demand, sigma next, surface s), per axis. Pure, so that
-    offboard.compiled flies it compiled from this source."""
+    """CISM on the three Euler angles towards the references [rad]: errors angle - ref (yaw
+    wrapped) and their rates, the reference rates taken as 0 (the references change in steps
+    at the position rate). Returns (angular acceleration demand, sigma next, surface s), per
+    axis. Pure, so that offboard.compiled flies it compiled from this source."""
     e0, e1, e2 = att[0] - roll_ref, att[1] - pitch_ref, m.wrap_pi(att[2] - yaw_ref)
     d0, d1, d2 = laws.euler_rates_from_body_rates(att[0], att[1], rate[0], rate[1], rate[2], m)
     ax, s0, q0 = laws.cism_command(sigma[0], e0, d0, 0.0, coeffs[0], m)
@@ -390,7 +383,6 @@ class LadrcAttitude:
         self._omega_c = tuple(g["omega_c_rad_s"] for g in self.gains)
         self._b0 = tuple(g["b0"] for g in self.gains)
         self.z = None
-        self.started = False
 
     def reset(self, like):
         self.z = None

@@ -23,8 +23,8 @@ import numpy as np
 from offboard import floatmath
 
 _ND = np.ndarray
-_sin, _cos, _tan, _tanh, _sqrt, _exp, _atan2, _asin = (math.sin, math.cos, math.tan, math.tanh, math.sqrt,
-                                                       math.exp, math.atan2, math.asin)
+_sin, _cos, _tan, _tanh, _sqrt, _exp, _atan2 = (math.sin, math.cos, math.tan, math.tanh, math.sqrt,
+                                                math.exp, math.atan2)
 _nsin, _ncos, _ntan, _ntanh, _nsqrt, _nexp, _natan2, _nasin = (np.sin, np.cos, np.tan, np.tanh, np.sqrt,
                                                                np.exp, np.arctan2, np.arcsin)
 _nmax, _nmin, _nclip, _nwhere, _nfinite = np.maximum, np.minimum, np.clip, np.where, np.isfinite
@@ -66,9 +66,7 @@ def atan2(y, x):
 
 def asin_clamped(x):
     """asin with its argument clamped to [-1, 1] (rounding can push |x| just past 1)."""
-    if type(x) is _ND:
-        return _nasin(_nclip(x, -1.0, 1.0))
-    return _asin(1.0 if x > 1.0 else -1.0 if x < -1.0 else x)
+    return _asin_clamped_array(x) if type(x) is _ND else floatmath.asin_clamped(x)
 
 
 def maximum(a, b):

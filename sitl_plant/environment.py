@@ -111,7 +111,6 @@ class Wind:
         self.noise = NormalStream(seeds, "turbulence", 3) if self.turbulent else None
         self.gust_draws = NormalStream(seeds, "gusts", 4, uniform=True) if self.gust_max > 0.0 and cfg.gust_rate_hz > 0.0 else None
         self.value = (self.mean[0] + zero, self.mean[1] + zero, self.mean[2] + zero)
-        self.steady = self.noise is None and self.gust_draws is None  # then step() keeps the mean
 
     def step(self, t_s):
         """Advance to time t_s (one call per dt_s); returns (wx, wy, wz) [m/s] ENU."""

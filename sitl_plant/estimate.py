@@ -18,12 +18,31 @@ from offboard import ops
 from offboard.laws import GRAVITY_M_S2, thrust_direction
 
 
-def _advance(pos, vel, acc, rates, dt):
-    """One step of the kinematics, with the correction rates (position, velocity) applied."""
+def estimate_advance(pos, vel, acc, rates, dt):
+    """One step of the kinematics, with the correction rates (position, velocity) applied.
+    Pure, per axis written out (offboard.compiled compiles it)."""
     pos_rate, vel_rate = rates
-    new_vel = tuple(v + (a + r) * dt for v, a, r in zip(vel, acc, vel_rate))
-    new_pos = tuple(p + 0.5 * (v0 + v) * dt + r * dt for p, v0, v, r in zip(pos, vel, new_vel, pos_rate))
-    return new_pos, new_vel
+    v0, v1, v2 = vel[0] + (acc[0] + vel_rate[0]) * dt, vel[1] + (acc[1] + vel_rate[1]) * dt, vel[2] + (acc[2] + vel_rate[2]) * dt
+    return ((pos[0] + 0.5 * (vel[0] + v0) * dt + pos_rate[0] * dt, pos[1] + 0.5 * (vel[1] + v1) * dt + pos_rate[1] * dt,
+             pos[2] + 0.5 * (vel[2] + v2) * dt + pos_rate[2] * dt), (v0, v1, v2))
+
+
+def tilted_acceleration(acc, att, tilt_error, m=ops):
+    """The acceleration an estimator sees whose attitude is off the truth att by tilt_error
+    (roll, pitch): the specific force along body z turned into the world with its attitude."""
+    (roll, pitch, yaw), (e_roll, e_pitch) = att, tilt_error
+    ax, ay, az = acc
+    f = m.sqrt(ax * ax + ay * ay + (az + GRAVITY_M_S2) * (az + GRAVITY_M_S2))
+    seen = thrust_direction(roll + e_roll, pitch + e_pitch, yaw, m)
+    flown = thrust_direction(roll, pitch, yaw, m)
+    return (ax + f * (seen[0] - flown[0]), ay + f * (seen[1] - flown[1]), az + f * (seen[2] - flown[2]))
+
+
+def correction_rates(gps_pos, gps_vel, pos, vel, k_pos, k_vel):
+    """The feedback rates (position, velocity) [1/s x error] of a GPS sample against the
+    fusion state at its time."""
+    return ((k_pos * (gps_pos[0] - pos[0]), k_pos * (gps_pos[1] - pos[1]), k_pos * (gps_pos[2] - pos[2])),
+            (k_vel * (gps_vel[0] - vel[0]), k_vel * (gps_vel[1] - vel[1]), k_vel * (gps_vel[2] - vel[2])))
 
 
 class FusedPosition:
@@ -59,20 +78,16 @@ class FusedPosition:
         dt = t_s - self.t_s
         if dt <= 0.0:
             return
-        acc = tuple((v - v0) / dt for v, v0 in zip(true_vel, self.true_vel))
+        v0 = self.true_vel
+        acc = ((true_vel[0] - v0[0]) / dt, (true_vel[1] - v0[1]) / dt, (true_vel[2] - v0[2]) / dt)
         if tilted is not None:
-            (roll, pitch, yaw), (e_roll, e_pitch) = tilted
-            ax, ay, az = acc
-            f = ops.sqrt(ax * ax + ay * ay + (az + GRAVITY_M_S2) * (az + GRAVITY_M_S2))
-            seen = thrust_direction(roll + e_roll, pitch + e_pitch, yaw)
-            flown = thrust_direction(roll, pitch, yaw)
-            acc = tuple(a + f * (s - d) for a, s, d in zip(acc, seen, flown))
+            acc = tilted_acceleration(acc, *tilted)
         if self.noise is not None and self.accel_noise > 0.0:
-            n = self.noise.next()
-            acc = tuple(a + self.accel_noise * n[i] for i, a in enumerate(acc))
+            n, s = self.noise.next(), self.accel_noise
+            acc = (acc[0] + s * n[0], acc[1] + s * n[1], acc[2] + s * n[2])
         self.true_vel = tuple(true_vel)
         self.buffer.append((t_s, acc))
-        self.pos, self.vel = _advance(self.pos, self.vel, acc, self._rates_at(t_s), dt)
+        self.pos, self.vel = estimate_advance(self.pos, self.vel, acc, self._rates_at(t_s), dt)
         self.t_s = t_s
 
     def correct(self, measured_at_s, gps_pos, gps_vel):
@@ -81,16 +96,16 @@ class FusedPosition:
         measured_at_s = max(measured_at_s, t)  # before the start: as at the start
         while self.buffer and self.buffer[0][0] <= measured_at_s + 1e-9:
             t_next, acc = self.buffer.popleft()
-            pos, vel = _advance(pos, vel, acc, self._rates_at(t_next), t_next - t)
+            pos, vel = estimate_advance(pos, vel, acc, self._rates_at(t_next), t_next - t)
             t = t_next
         # between two IMU steps: on by the velocity
-        pos = tuple(p + v * (measured_at_s - t) for p, v in zip(pos, vel))
+        h = measured_at_s - t
+        pos = (pos[0] + vel[0] * h, pos[1] + vel[1] * h, pos[2] + vel[2] * h)
         self.fused = (measured_at_s, pos, vel)
-        self.rates = (tuple(self.k_pos * (z - p) for z, p in zip(gps_pos, pos)),
-                      tuple(self.k_vel * (z - v) for z, v in zip(gps_vel, vel)))
+        self.rates = correction_rates(gps_pos, gps_vel, pos, vel, self.k_pos, self.k_vel)
         self.rates_until_s = measured_at_s + self.gps_period_s  # held one period: a lost GPS stops them
         t = measured_at_s
         for t_next, acc in self.buffer:   # the output: from the horizon to now again
-            pos, vel = _advance(pos, vel, acc, self._rates_at(t_next), t_next - t)
+            pos, vel = estimate_advance(pos, vel, acc, self._rates_at(t_next), t_next - t)
             t = t_next
         self.pos, self.vel = pos, vel

@@ -43,13 +43,14 @@ def _scenarios():
             "off-model": dataclasses.replace(step, imu=imu, plant=plant,
                                              gps=dataclasses.replace(step.gps, delay_s=0.2, rate_hz=10.0)),
             "drag-told": dataclasses.replace(lissajous, estimator=told),
-            "linked": dataclasses.replace(lissajous, link_latency_s=0.03)}  # commands on their way up
+            "linked": dataclasses.replace(lissajous, link_latency_s=0.03),  # commands on their way up
+            "px4-sih": load_scenario("px4-sih-lissajous")}  # the EKF-like estimate, a tilting IMU, the drag told
 
 
 LAWS = ("ladrc-cism", "pid", "ladrc")
 FLIGHTS = [(law, name, STEP_RAD) for law in LAWS for name in ("hover-gust", "paper-step", "off-model")] + [
     (law, name, None) for law in LAWS
-    for name in ("hover-gust", "paper-step", "paper-lissajous", "off-model", "drag-told", "linked")]
+    for name in ("hover-gust", "paper-step", "paper-lissajous", "off-model", "drag-told", "linked", "px4-sih")]
 
 
 @pytest.mark.parametrize("law, name, attitude_step_rad", FLIGHTS,
@@ -84,8 +85,6 @@ def test_what_has_no_compiled_path_flies_the_numpy_batch(compiled_calls):
     scenario = load_scenario("paper-step")
     kw = dict(seeds=[1, 2], duration_s=1.5, attitude_step_rad=STEP_RAD)
     simulate(scenario, load_controller("ladrc-cism"), log_internals=True, **kw)  # internals: not compiled
-    simulate(load_scenario("px4-sih-lissajous"), load_controller("pid"), log_internals=False, seeds=[1, 2],
-             duration_s=1.5)                                                     # the EKF-like estimate
     aided = dataclasses.replace(scenario, estimator=dataclasses.replace(scenario.estimator, accel_aided=True))
     simulate(aided, load_controller("ladrc-cism"), log_internals=False, seeds=[1, 2], duration_s=1.5)  # the aid
     simulate(scenario, load_controller("ladrc-cism"), seeds=1, duration_s=1.5, attitude_step_rad=STEP_RAD,
