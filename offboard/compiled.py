@@ -3,12 +3,12 @@ from the same sources (the laws, the controller's steps, the plant's physics, wi
 disturbance, the IMU's measurement, the mixer), one vehicle at a time over the whole flight,
 with none of numpy's per-step overhead on small arrays (a tuning population of 30).
 
-What it flies so far, for every controller (CISM, PID or LADRC attitude law; LADRC or
-PID position law), on raw GPS or the EKF-like estimate, logging no internals of the laws:
+What it flies: every flight of a batch that logs no internals of the laws, for every
+controller (CISM, PID or LADRC attitude law; LADRC or PID position law), on raw GPS or the
+EKF-like estimate, over a link with latency or none, with the accelerometer aid or without:
 the attitude loop alone towards a step (simulate's attitude_step_rad: the tuner's first
-stage, Section 5.1), and the cascade, over a link with latency or none, with no
-accelerometer aid (its second stage; sweeps). simulate flies everything else on the numpy
-batch (`supported` says which).
+stage, Section 5.1) and the cascade (its second stage; sweeps). A batch that logs internals
+flies the numpy batch (`supported`).
 
 The random draws come from the plant's own streams beforehand (NormalStream.take: the
 sequence next() reads), and everything a flight computes comes from the same functions as
@@ -49,18 +49,17 @@ def available():
     return importlib.util.find_spec("numba") is not None
 
 
-def supported(ctrl, plant, attitude_step_rad, log_internals):
+def supported(ctrl, plant, log_internals):
     """Whether this flight has a compiled path (else simulate flies the numpy batch)."""
-    if not (plant.batch and not log_internals and not plant.ground
-            and type(ctrl.attitude) in ATTITUDE_LAWS and available()):
-        return False
-    return attitude_step_rad is not None or not ctrl.accel_aided  # the position loop's accelerometer aid is not
+    return (plant.batch and not log_internals and not plant.ground and type(ctrl.attitude) in ATTITUDE_LAWS
+            and available())
 
 
-def fly(plant, ctrl, traj, mixer_model, steps, position_period, attitude_target=None, step_time_s=0.0):
+def fly(plant, ctrl, traj, mixer_model, steps, position_period, accel_period, attitude_target=None, step_time_s=0.0):
     """simulate's flight of this batch, compiled: (the logged columns (N_COLUMNS, rows, N),
     the integrals of |torque|^2 dt and of |acceleration demand|^2 dt (N,)). plant, ctrl: as
-    simulate built and reset them. attitude_target: (hover, stepped) AttitudeTargets to fly
+    simulate built and reset them; accel_period: the accelerometer aid's samples' [plant steps].
+    attitude_target: (hover, stepped) AttitudeTargets to fly
     the attitude loop alone towards (stepped from step_time_s on), else None: the cascade."""
     n, dt = plant.n, plant.dt_s
     imu, gps = plant.imu, plant.gps
@@ -83,6 +82,11 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, attitude_target=
     estimate_params = (estimating, imu.tilt_noise is not None, float(est.accel_noise) if estimating else 0.0,
                        float(est.k_pos) if estimating else 0.0, float(est.k_vel) if estimating else 0.0,
                        float(est.gps_period_s) if estimating else 0.0)
+    n_forces = steps // accel_period + 1
+    force_noise = imu.accel_noise.take(n_forces) if ctrl.accel_aided and imu.accel_noise is not None \
+        else np.zeros((n_forces, 3, n))
+    aid_params = (bool(ctrl.accel_aided), accel_period, float(ctrl.accel_cutoff_hz),
+                  float(imu.cfg.accel_noise_std_m_s2) if imu.accel_noise is not None else 0.0)
     lumped = plant.lumped
     lumped_noise = lumped.noise.take(n_wind) if lumped.active else np.zeros((n_wind, 3, n))
     lumped_gains = (lumped.alpha, lumped.drive) if lumped.active else (0.0, 0.0)
@@ -129,7 +133,8 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, attitude_target=
               targets, float(traj.yaw_rad), flags, float(step_time_s), steps, dt, gps.period_steps, gps.delay_steps,
               imu.period_steps, position_period, plant.WIND_PERIOD_STEPS, imu_noise, tilt,
               float(cfg.attitude_noise_std_rad), float(cfg.gyro_noise_std_rad_s), gps_noise, float(gps.cfg.noise_std_m),
-              float(gps.cfg.velocity_noise_std_m_s), estimate_params, accel_noise, round_trip, fifo, wind0, wind_params, turbulence_noise, gust_draws, gust_state,
+              float(gps.cfg.velocity_noise_std_m_s), estimate_params, accel_noise, aid_params, force_noise,
+              round_trip, fifo, wind0, wind_params, turbulence_noise, gust_draws, gust_state,
               lumped_noise,
               (float(lumped_gains[0]), float(lumped_gains[1])), refs, control_refs, out, effort)
     return out, effort[0], effort[1]
@@ -162,7 +167,9 @@ def _kernel():
                controllers.pid_rate_command, controllers._pid_rate_axis, controllers.lowpass_alpha, laws.pid_command,
                controllers.ladrc_attitude_start, controllers.ladrc_attitude_command, controllers.ladrc_attitude_applied,
                laws.leso_correct, laws.leso_predict, estimate.estimate_advance, estimate.tilted_acceleration,
-               estimate.correction_rates, physics.mix, physics.euler_from_state,
+               estimate.correction_rates, environment.mean_specific_force, physics.world_to_body,
+               controllers.across_thrust, controllers.finite_or_zero, controllers.lowpassed, laws.body_to_world,
+               _history_segment, _history_change, physics.mix, physics.euler_from_state,
                physics.yaw_from_state, environment.imu_measurement, environment.gauss_markov_step, environment.turbulence_step,
                environment.gust_step, environment.bounded_wind, _row, _row4, _row6, _history_record, _history_integrate,
                _history_integrals_at, _history_spans, _history_release):
@@ -213,14 +220,28 @@ def _history_record(times, acc, a1, a2, meta, t_s, ax, ay, az):
         _history_integrate(times, acc, a1, a2, j)
 
 
-def _history_integrals_at(times, acc, a1, a2, meta, t_s):
+def _history_segment(times, meta, t_s):
     count, first = meta[0], meta[1]
     if t_s >= times[count - 1]:
-        k = count - 1
-    else:
-        k = np.searchsorted(times[first:count], t_s, side="right") - 1 + first
-        if k < first:
-            k = first
+        return count - 1
+    k = np.searchsorted(times[first:count], t_s, side="right") - 1 + first
+    return k if k > first else first
+
+
+def _history_change(times, acc, a1, a2, meta, t0_s, t1_s):
+    """AccelerationHistory.change(t0, t1): (dp, dv, da) of the history's change since t0."""
+    k0, k1 = _history_segment(times, meta, t0_s), _history_segment(times, meta, t1_s)
+    a0 = (acc[k0, 0], acc[k0, 1], acc[k0, 2])
+    b = (acc[k1, 0], acc[k1, 1], acc[k1, 2])
+    (dv, dp), _ = _history_spans(times, acc, a1, a2, meta, t0_s, t1_s, t1_s, False)
+    h = t1_s - t0_s
+    half_h2 = 0.5 * h * h
+    return ((dp[0] - half_h2 * a0[0], dp[1] - half_h2 * a0[1], dp[2] - half_h2 * a0[2]),
+            (dv[0] - h * a0[0], dv[1] - h * a0[1], dv[2] - h * a0[2]), (b[0] - a0[0], b[1] - a0[1], b[2] - a0[2]))
+
+
+def _history_integrals_at(times, acc, a1, a2, meta, t_s):
+    k = _history_segment(times, meta, t_s)
     s = t_s - times[k]
     half_s2 = 0.5 * s * s
     return k, (a1[k, 0] + s * acc[k, 0], a1[k, 1] + s * acc[k, 1], a1[k, 2] + s * acc[k, 2]), (
@@ -260,7 +281,7 @@ def _history_spans(times, acc, a1, a2, meta, t0_s, t1_s, t2_s, both):
 
 def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_params, drag, limits, targets, yaw_ref, flags, step_time_s, steps, dt, gps_period,
          gps_delay, imu_period, position_period, wind_period, imu_noise, tilt, att_std, gyro_std, gps_noise, gps_std,
-         gps_vel_std, estimate_params, accel_noise, round_trip, fifo0, wind0, wind_params, turbulence_noise, gust_draws, gust_state, lumped_noise, lumped_gains,
+         gps_vel_std, estimate_params, accel_noise, aid_params, force_noise, round_trip, fifo0, wind0, wind_params, turbulence_noise, gust_draws, gust_state, lumped_noise, lumped_gains,
          refs, control_refs, out, effort):
     m = floatmath
     attitude_only, ladrc_law, att_kind, velocity_aided, feedforward, attitude_aided, adapt_thrust = flags
@@ -275,6 +296,7 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
     zero3 = (0.0, 0.0, 0.0)
     alpha, drive = lumped_gains
     estimating, tilting, accel_noise_std, k_pos, k_vel, fusion_period = estimate_params
+    accel_aided, accel_period, accel_cutoff_hz, force_std = aid_params
     turbulent, gusty, gust_max, mean, alpha_turb, out_gain, start_probability, duration_lo, duration_hi = wind_params
     for v in range(X.shape[1]):
         x = X[:, v].copy()
@@ -338,6 +360,14 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
         rates, no_rates, rates_until = (zero3, zero3), (zero3, zero3), 0.0
         buffer = np.empty((steps // imu_period + 2, 4))
         b_head = b_count = 0
+        # the accelerometer aid: the IMU's velocity at its last sample, the low-passed
+        # disturbance's history (CascadeController.observe_specific_force)
+        force_vel = zero3
+        n_force = 0
+        d_times = np.empty(HISTORY_CAPACITY)
+        d_acc, d_a1, d_a2 = np.zeros((HISTORY_CAPACITY, 3)), np.zeros((HISTORY_CAPACITY, 3)), np.zeros((HISTORY_CAPACITY, 3))
+        d_meta = np.zeros(2, np.int64)
+        aiding = False
         for i in range(steps + 1):
             if i % gps_period == 0:
                 n = gps_noise[n_gps, :, v]
@@ -410,16 +440,26 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
                     rd = (ctl[3], ctl[4], ctl[5]) if feedforward else zero3
                     rdd = (ctl[6], ctl[7], ctl[8]) if feedforward else zero3
                     pos, vel = (pub[0], pub[1], pub[2]), (pub[3], pub[4], pub[5])
-                    if ladrc_law:
+                    r = (ctl[0], ctl[1], ctl[2])
+                    if horizon != 0.0 and aiding:  # the disturbance's change over the horizon
+                        change = _history_change(d_times, d_acc, d_a1, d_a2, d_meta, tau, t_acts)
+                        if ladrc_law:
+                            demand, z, _ = controllers.ladrc_position_command(
+                                z, pos, vel, r, rd, rdd, h, delayed, horizon, now, change, gains, b0, omega_c,
+                                velocity_aided, drag)
+                        else:
+                            demand, (pos_integral, vel_prev, accel_est) = controllers.pid_position_command(
+                                (pos_integral, vel_prev, accel_est, pos_excess), pos, vel, r, rd, rdd, h, horizon, now,
+                                change, pid_gains, speed_max, pos_d_alpha, drag, m)
+                    elif ladrc_law:
                         demand, z, _ = controllers.ladrc_position_command(
-                            z, pos, vel, (ctl[0], ctl[1], ctl[2]), rd, rdd, h, delayed, horizon, now, None, gains, b0,
-                            omega_c, velocity_aided, drag)
-                        vertical = z[2][2]
+                            z, pos, vel, r, rd, rdd, h, delayed, horizon, now, None, gains, b0, omega_c, velocity_aided,
+                            drag)
                     else:
                         demand, (pos_integral, vel_prev, accel_est) = controllers.pid_position_command(
-                            (pos_integral, vel_prev, accel_est, pos_excess), pos, vel, (ctl[0], ctl[1], ctl[2]), rd, rdd,
-                            h, horizon, now, None, pid_gains, speed_max, pos_d_alpha, drag, m)
-                        vertical = -pid_gains[2][2] * pos_integral[2]
+                            (pos_integral, vel_prev, accel_est, pos_excess), pos, vel, r, rd, rdd, h, horizon, now, None,
+                            pid_gains, speed_max, pos_d_alpha, drag, m)
+                    vertical = z[2][2] if ladrc_law else -pid_gains[2][2] * pos_integral[2]
                     accel_sq += (demand[0] * demand[0] + demand[1] * demand[1] + demand[2] * demand[2]) * (
                         position_period * dt)
                     if adapt_thrust:
@@ -457,6 +497,27 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
                 att, rate = environment.imu_measurement(
                     x, imu_noise[n_imu, :, v], (tilt[n_imu, 0, v], tilt[n_imu, 1, v]), att_std, gyro_std, m)
                 n_imu += 1
+                if accel_aided and i % accel_period == 0:  # Imu.specific_force, observe_specific_force
+                    f, force_vel = environment.mean_specific_force(x, force_vel, accel_period * dt)
+                    if force_std > 0.0:
+                        f = (f[0] + force_std * force_noise[n_force, 0, v], f[1] + force_std * force_noise[n_force, 1, v],
+                             f[2] + force_std * force_noise[n_force, 2, v])
+                        n_force += 1
+                    if started:
+                        d = controllers.across_thrust(f, att, m)
+                        if not aiding:
+                            d = controllers.finite_or_zero(d, m)
+                            d_times[0] = i * dt
+                            d_acc[0, 0], d_acc[0, 1], d_acc[0, 2] = d
+                            d_meta[0], d_meta[1] = 1, 0
+                            aiding = True
+                        else:
+                            last = d_meta[0] - 1
+                            h = i * dt - d_times[last]
+                            if h > 0.0:
+                                d = controllers.lowpassed((d_acc[last, 0], d_acc[last, 1], d_acc[last, 2]), d,
+                                                          controllers.lowpass_alpha(accel_cutoff_hz, h, m), m)
+                                _history_record(d_times, d_acc, d_a1, d_a2, d_meta, i * dt, d[0], d[1], d[2])
                 if started and attitude_aided:  # CascadeController.observe_attitude
                     a = controllers.thrust_along(att, target[3], mass * scale, m)
                     _history_record(times, acc, a1, a2, meta, i * dt, a[0], a[1], a[2])

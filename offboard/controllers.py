@@ -15,9 +15,8 @@ may be arrays too (one gain set per vehicle, as the tuner needs). At reset the c
 picks its math functions once for that kind of value (offboard.ops.math_for) and hands them
 to its laws as `m`.
 """
-import math
 
-from offboard import laws, ops
+from offboard import floatmath, laws, ops
 from offboard.config import ACCEL_CUTOFF_HZ, ATTITUDE_AXES, POSITION_AXES
 from offboard.prediction import AccelerationHistory
 
@@ -505,6 +504,31 @@ def refined_thrust_scale(scale, vertical_disturbance, dt_s, m):
     return m.where(m.finite(s), s, scale)
 
 
+def across_thrust(f, att, m):
+    """The specific force f [m/s^2] (FLU body) across the thrust axis, turned into the world,
+    horizontally: (R(att) (f_x, f_y, 0))_xy, and 0 vertically (observe_specific_force)."""
+    # Along body z the specific force is the thrust, known only as well as the mass, the
+    # thrust gain and the motors' lag are: the thrust-scale refinement follows those. Its
+    # residual here shook the altitude loop where the delay was told too long, and, tilted
+    # into the horizontal, fed the tilt back on a plant lighter than its model
+    # (docs/robustness.md): only what the body's x and y feel is kept, and not vertically.
+    dx, dy, _ = laws.body_to_world(att[0], att[1], att[2], f[0], f[1], 0.0 * f[2], m)
+    return (dx, dy, 0.0 * dx)
+
+
+def finite_or_zero(d, m):
+    """d per axis, 0 where it is not finite."""
+    return m.where(m.finite(d[0]), d[0], 0.0), m.where(m.finite(d[1]), d[1], 0.0), m.where(m.finite(d[2]), d[2], 0.0)
+
+
+def lowpassed(prev, d, alpha, m):
+    """One step of a first-order low-pass per axis from prev towards d with gain alpha; a
+    non-finite sample leaves its axis where it was."""
+    return (m.where(m.finite(d[0]), prev[0] + alpha * (d[0] - prev[0]), prev[0]),
+            m.where(m.finite(d[1]), prev[1] + alpha * (d[1] - prev[1]), prev[1]),
+            m.where(m.finite(d[2]), prev[2] + alpha * (d[2] - prev[2]), prev[2]))
+
+
 def thrust_along(att, thrust_n, mass_kg, m):
     """The acceleration [m/s^2] ENU that thrust_n makes along the body z axis of attitude
     att on mass_kg (gravity included): what observe_attitude records as applied."""
@@ -656,22 +680,15 @@ class CascadeController:
         if not self.accel_aided or self.history is None:
             return
         mm = self.m
-        # Along body z the specific force is the thrust, known only as well as the mass, the
-        # thrust gain and the motors' lag are: the thrust-scale refinement follows those. Its
-        # residual here shook the altitude loop where the delay was told too long, and, tilted
-        # into the horizontal, fed the tilt back on a plant lighter than its model
-        # (docs/robustness.md): only what the body's x and y feel is kept, and not vertically.
-        dx, dy, _ = laws.body_to_world(att[0], att[1], att[2], f[0], f[1], 0.0 * f[2], mm)
-        d = (dx, dy, 0.0 * dx)
+        d = across_thrust(f, att, mm)
         hist = self.disturbance_history
         if hist is None:
-            self.disturbance_history = AccelerationHistory(t_s, tuple(mm.where(mm.finite(v), v, 0.0) for v in d))
+            self.disturbance_history = AccelerationHistory(t_s, finite_or_zero(d, mm))
             return
         dt = t_s - hist.times[-1]  # the low-pass's state is the history's last record
         if not dt > 0.0:  # a duplicate or an older sample
             return
-        alpha = 1.0 - math.exp(-2.0 * math.pi * self.accel_cutoff_hz * dt)
-        hist.record(t_s, tuple(mm.where(mm.finite(v), p + alpha * (v - p), p) for p, v in zip(hist.acc[-1], d)))
+        hist.record(t_s, lowpassed(hist.acc[-1], d, lowpass_alpha(self.accel_cutoff_hz, dt, floatmath), mm))
 
     def observe_attitude(self, att, t_s):
         """An attitude sample of time t_s: from then on the applied acceleration is what the

@@ -105,15 +105,15 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
         step_time_s = scenario.trajectory.step_time_s
         hover = ctrl.target
         stepped = AttitudeTarget(*attitude_step_rad, hover.thrust_n)
-    if compiled and flights.supported(ctrl, plant, attitude_step_rad, log_internals):
+    accel_period_steps = imu.period_steps * max(1, int(round(scenario.imu.rate_hz / ACCEL_RATE_HZ)))
+    accel_period_s = accel_period_steps * PLANT_DT_S
+    if compiled and flights.supported(ctrl, plant, log_internals):
         out, torque_sq, accel_sq = flights.fly(
-            plant, ctrl, traj, autopilot_mixer_model, steps, position_period,
+            plant, ctrl, traj, autopilot_mixer_model, steps, position_period, accel_period_steps,
             *(((hover, stepped), step_time_s) if attitude_step_rad is not None else ()))
         return SimResult(dict(zip((c for c in LOG_COLUMNS if c != "phase"), out)), {}, controller_cfg.name,
                          scenario.name, seeds, {"torque_nm2_s": torque_sq, "accel_m2_s3": accel_sq} if log_effort else None)
     attitude_dt_s = imu.period_steps * PLANT_DT_S
-    accel_period_steps = imu.period_steps * max(1, int(round(scenario.imu.rate_hz / ACCEL_RATE_HZ)))
-    accel_period_s = accel_period_steps * PLANT_DT_S
     torque_sq = accel_sq = 0.0 * like
     for i in range(steps + 1):
         if plant.gps_due():

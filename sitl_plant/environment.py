@@ -243,6 +243,15 @@ def imu_measurement(x, noise, tilt_error, attitude_std_rad, gyro_std_rad_s, m=op
             (x[physics.WX] + sg * n[3], x[physics.WY] + sg * n[4], x[physics.WZ] + sg * n[5]))
 
 
+def mean_specific_force(x, prev_vel, dt_s):
+    """The mean specific force [m/s^2] in FLU body axes over the dt_s since the velocity was
+    prev_vel, (v - v_prev) / dt + g e3 turned into the body, and the velocity now."""
+    vel = (x[physics.VX] + 0.0, x[physics.VY] + 0.0, x[physics.VZ] + 0.0)  # copies of a batch's rows
+    v0 = prev_vel
+    return physics.world_to_body(x, (vel[0] - v0[0]) / dt_s, (vel[1] - v0[1]) / dt_s,
+                                 (vel[2] - v0[2]) / dt_s + GRAVITY_M_S2), vel
+
+
 def _truth(x):
     # a batch state is stepped in place: keep copies, not views of its rows
     if isinstance(x, np.ndarray):
@@ -308,11 +317,7 @@ class Imu:
         since the last call (None: one IMU period), (v - v_prev) / dt + g e3 turned into the
         body (a delta-velocity IMU), plus white noise of accel_noise_std_m_s2. At rest and
         level, (0, 0, g)."""
-        dt = self.period_s if dt_s is None else dt_s
-        vel = (x[physics.VX] + 0.0, x[physics.VY] + 0.0, x[physics.VZ] + 0.0)  # copies of a batch's rows
-        v0 = self.prev_vel
-        self.prev_vel = vel
-        f = physics.world_to_body(x, (vel[0] - v0[0]) / dt, (vel[1] - v0[1]) / dt, (vel[2] - v0[2]) / dt + GRAVITY_M_S2)
+        f, self.prev_vel = mean_specific_force(x, self.prev_vel, self.period_s if dt_s is None else dt_s)
         if self.accel_noise is None:
             return f
         n, s = self.accel_noise.next(), self.cfg.accel_noise_std_m_s2

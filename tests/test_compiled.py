@@ -44,13 +44,15 @@ def _scenarios():
                                              gps=dataclasses.replace(step.gps, delay_s=0.2, rate_hz=10.0)),
             "drag-told": dataclasses.replace(lissajous, estimator=told),
             "linked": dataclasses.replace(lissajous, link_latency_s=0.03),  # commands on their way up
-            "px4-sih": load_scenario("px4-sih-lissajous")}  # the EKF-like estimate, a tilting IMU, the drag told
+            "px4-sih": load_scenario("px4-sih-lissajous"),  # the EKF-like estimate, a tilting IMU, the drag told
+            "aided": dataclasses.replace(lissajous, link_latency_s=0.02,  # the accelerometer aid, over a link
+                                         estimator=dataclasses.replace(lissajous.estimator, accel_aided=True))}
 
 
 LAWS = ("ladrc-cism", "pid", "ladrc")
 FLIGHTS = [(law, name, STEP_RAD) for law in LAWS for name in ("hover-gust", "paper-step", "off-model")] + [
     (law, name, None) for law in LAWS
-    for name in ("hover-gust", "paper-step", "paper-lissajous", "off-model", "drag-told", "linked", "px4-sih")]
+    for name in ("hover-gust", "paper-step", "paper-lissajous", "off-model", "drag-told", "linked", "px4-sih", "aided")]
 
 
 @pytest.mark.parametrize("law, name, attitude_step_rad", FLIGHTS,
@@ -85,8 +87,6 @@ def test_what_has_no_compiled_path_flies_the_numpy_batch(compiled_calls):
     scenario = load_scenario("paper-step")
     kw = dict(seeds=[1, 2], duration_s=1.5, attitude_step_rad=STEP_RAD)
     simulate(scenario, load_controller("ladrc-cism"), log_internals=True, **kw)  # internals: not compiled
-    aided = dataclasses.replace(scenario, estimator=dataclasses.replace(scenario.estimator, accel_aided=True))
-    simulate(aided, load_controller("ladrc-cism"), log_internals=False, seeds=[1, 2], duration_s=1.5)  # the aid
     simulate(scenario, load_controller("ladrc-cism"), seeds=1, duration_s=1.5, attitude_step_rad=STEP_RAD,
              log_internals=False)                                                # one vehicle: floats
     assert compiled_calls == []
