@@ -8,7 +8,8 @@ read with `ast`, against what its layer may import.
     emulator  sitl_plant/*: the core and itself
     bench     offboard/ sim, tuning, margins, sweep, afoa, figures, parallel (where the batches are flown:
               this process, local processes, a Dask cluster): the core, itself, and the
-              emulator's physics and environment (never its autopilot or its endpoint)
+              emulator's physics and environment (its estimate too: the Plant's published
+              position; never its autopilot or its endpoint)
     runtime   offboard/ link, fly, check, display, logs, logfile, mission: the core and itself,
               never the emulator nor the bench; the mission (fly) is its top, which no other
               runtime module imports (check learns the stream rates from `mission`)
@@ -32,7 +33,7 @@ BENCH = {"offboard.sim", "offboard.compiled", "offboard.tuning", "offboard.margi
 RUNTIME = {"offboard.link", "offboard.fly", "offboard.check", "offboard.display", "offboard.logs",
            "offboard.logfile", "offboard.mission"}
 COMMAND = {"offboard.cli"}
-EMULATOR_PHYSICS = {"sitl_plant.physics", "sitl_plant.environment"}
+EMULATOR_PHYSICS = {"sitl_plant.physics", "sitl_plant.environment", "sitl_plant.estimate"}
 MISSION = "offboard.fly"
 # the control laws and what they are built on know nothing of MAVLink, sockets, files or clocks;
 # nor does the mission's state machine (runtime, but fed the autopilot's timestamps)
