@@ -19,11 +19,15 @@ of calls, the prediction history on arrays (offboard.prediction's on lists), and
 FusedPosition's buffer walks on a ring (sitl_plant.estimate's on a deque), each with the
 same arithmetic in the same order, which the tests hold to the bit.
 
-numba's on-disk cache is invalidated by a change to this file only, not to the sources it
-compiles (as sitl_plant.physics's step): the parity tests fail if a stale cache ever flies.
+numba's on-disk cache would be invalidated by a change to this file only; the flight is
+keyed on a digest of every source it compiles (`_keyed`), so an edit to a law compiles it
+again (about 30 s here) rather than flying the old one.
 """
 import functools
+import hashlib
 import importlib.util
+import sys
+from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
@@ -176,7 +180,30 @@ def _kernel():
         register_jitable(fn)
     global _physics_step
     _physics_step = physics.jitable_step()  # a global of the kernel, read as numba compiles it
-    return numba.njit(cache=True)(_fly)
+    register_jitable(_fly)
+    return numba.njit(cache=True)(_keyed(_fly, _sources_digest()))
+
+
+SOURCES = (floatmath, laws, controllers, prediction, physics, environment, estimate)
+
+
+def _sources_digest():
+    """A digest of the sources the flight compiles, this file's among them."""
+    h = hashlib.sha256()
+    for module in (*SOURCES, sys.modules[__name__]):
+        h.update(Path(module.__file__).read_bytes())
+    return int(h.hexdigest()[:15], 16)
+
+
+def _keyed(flight, sources_digest):
+    """flight as a closure over sources_digest: numba keys its on-disk cache of a closure by
+    its free variables too, so a change to any source it compiles (not only to this file,
+    which is all numba looks at) compiles the flight again, instead of flying a stale one."""
+    def keyed_flight(*args):
+        if sources_digest < 0:  # never: the digest is there for the cache's key
+            return
+        flight(*args)
+    return keyed_flight
 
 
 # ----------------------------------------------------------------------------- the history
