@@ -62,9 +62,11 @@ def supported(ctrl, plant, log_internals):
 def fly(plant, ctrl, traj, mixer_model, steps, position_period, accel_period, attitude_target=None, step_time_s=0.0):
     """simulate's flight of this batch, compiled: (the logged columns (N_COLUMNS, rows, N),
     the integrals of |torque|^2 dt and of |acceleration demand|^2 dt (N,)). plant, ctrl: as
-    simulate built and reset them; accel_period: the accelerometer aid's samples' [plant steps].
-    attitude_target: (hover, stepped) AttitudeTargets to fly
-    the attitude loop alone towards (stepped from step_time_s on), else None: the cascade."""
+    simulate built and reset them; accel_period: the accelerometer aid's sampling period
+    [plant steps]; attitude_target: (hover, stepped) AttitudeTargets to fly the attitude
+    loop alone towards (stepped from step_time_s on), else None: the cascade. Here the
+    plant's, the laws' and the schedule's values are packed into the arrays and tuples the
+    kernel takes, per vehicle (N) where they may differ."""
     n, dt = plant.n, plant.dt_s
     imu, gps = plant.imu, plant.gps
     imu_noise, tilt = imu.errors_ahead(steps // imu.period_steps + 1)
@@ -109,11 +111,11 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, accel_period, at
     att_law = ctrl.attitude
     att_kind = ATTITUDE_LAWS.index(type(att_law))
     cism = np.array([_per_vehicle(c, n) for c in att_law.coeffs]) if att_kind == CISM else np.ones((3, 10, n))
-    pid_att = np.array([_per_vehicle((kp, *rate), n) for kp, rate in zip(att_law._kp_att, att_law._rate_gains)]) \
+    pid_att = np.array([_per_vehicle((kp, *rate), n) for kp, rate in zip(att_law.kp_att, att_law.rate_gains)]) \
         if att_kind == PID else np.ones((3, 4, n))
     att_params = (float(att_law.d_alpha), tuple(float(r) for r in att_law.rate_max)) if att_kind == PID \
         else (0.0, (0.0, 0.0, 0.0))
-    ladrc_att = np.array([_per_vehicle((*c, w), n) for c, w in zip(att_law.leso, att_law._omega_c)]) \
+    ladrc_att = np.array([_per_vehicle((*c, w), n) for c, w in zip(att_law.leso, att_law.omega_c)]) \
         if att_kind == LADRC else np.ones((3, 7, n))
     model = ctrl.model
     limits = np.array([model.mass_kg, model.thrust_min_n, model.thrust_max_n, ctrl.tilt_max_rad, ctrl.tan_tilt_max,
@@ -123,7 +125,7 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, accel_period, at
     ladrc_law = isinstance(pos_law, controllers.LadrcPosition)
     ladrc = np.array([_per_vehicle(g, n) for g in (pos_law.omega_o, pos_law.omega_c, pos_law.b0)]) if ladrc_law \
         else np.ones((3, 3, n))
-    pid_pos = np.ones((3, 4, n)) if ladrc_law else np.array([_per_vehicle(g, n) for g in pos_law._gain_rows])
+    pid_pos = np.ones((3, 4, n)) if ladrc_law else np.array([_per_vehicle(g, n) for g in pos_law.gain_rows])
     pos_params = (0.0, 0.0) if ladrc_law else (float(pos_law.speed_max), float(pos_law.d_cutoff_hz))
     drag = None if attitude_only or pos_law.drag_per_mass is None else tuple(
         (float(a), float(b)) for a, b in pos_law.drag_per_mass)
@@ -133,13 +135,12 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, accel_period, at
     out = np.empty((N_COLUMNS, rows, n))  # a column's (rows, N) contiguous, as simulate's
     effort = np.zeros((2, n))
     _kernel()(np.array(plant.x, order="F"), np.array(plant.stepper.c, order="F"), mixer, cism, pid_att, att_params,
-              ladrc_att, ladrc, pid_pos, pos_params, drag, limits,
-              targets, float(traj.yaw_rad), flags, float(step_time_s), steps, dt, gps.period_steps, gps.delay_steps,
-              imu.period_steps, position_period, plant.WIND_PERIOD_STEPS, imu_noise, tilt,
-              float(cfg.attitude_noise_std_rad), float(cfg.gyro_noise_std_rad_s), gps_noise, float(gps.cfg.noise_std_m),
+              ladrc_att, ladrc, pid_pos, pos_params, drag, limits, targets, float(traj.yaw_rad), flags,
+              float(step_time_s), steps, dt, gps.period_steps, gps.delay_steps, imu.period_steps, position_period,
+              plant.WIND_PERIOD_STEPS, imu_noise, tilt, float(cfg.attitude_noise_std_rad),
+              float(cfg.gyro_noise_std_rad_s), gps_noise, float(gps.cfg.noise_std_m),
               float(gps.cfg.velocity_noise_std_m_s), estimate_params, accel_noise, aid_params, force_noise,
-              round_trip, fifo, wind0, wind_params, turbulence_noise, gust_draws, gust_state,
-              lumped_noise,
+              round_trip, fifo, wind0, wind_params, turbulence_noise, gust_draws, gust_state, lumped_noise,
               (float(lumped_gains[0]), float(lumped_gains[1])), refs, control_refs, out, effort)
     return out, effort[0], effort[1]
 
@@ -306,10 +307,12 @@ def _history_spans(times, acc, a1, a2, meta, t0_s, t1_s, t2_s, both):
 
 # ----------------------------------------------------------------------------- the flight
 
-def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_params, drag, limits, targets, yaw_ref, flags, step_time_s, steps, dt, gps_period,
-         gps_delay, imu_period, position_period, wind_period, imu_noise, tilt, att_std, gyro_std, gps_noise, gps_std,
-         gps_vel_std, estimate_params, accel_noise, aid_params, force_noise, round_trip, fifo0, wind0, wind_params, turbulence_noise, gust_draws, gust_state, lumped_noise, lumped_gains,
-         refs, control_refs, out, effort):
+def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_params, drag, limits, targets,
+         yaw_ref, flags, step_time_s, steps, dt, gps_period, gps_delay, imu_period, position_period, wind_period,
+         imu_noise, tilt, att_std, gyro_std, gps_noise, gps_std, gps_vel_std, estimate_params, accel_noise, aid_params,
+         force_noise, round_trip, fifo0, wind0, wind_params, turbulence_noise, gust_draws, gust_state, lumped_noise,
+         lumped_gains, refs, control_refs, out, effort):
+    """The flights of X's vehicles, one after another, into out and effort (fly's)."""
     m = floatmath
     attitude_only, ladrc_law, att_kind, velocity_aided, feedforward, attitude_aided, adapt_thrust = flags
     att_d_alpha, rate_max = att_params

@@ -258,7 +258,7 @@ class PidPosition:
         self.feedforward = feedforward
         self.speed_max = speed_max_m_s
         self.d_cutoff_hz = d_cutoff_hz
-        self._gain_rows = tuple((g["kp_pos"], g["kp_vel"], g["ki_vel"], g["kd_vel"]) for g in self.gains)
+        self.gain_rows = tuple((g["kp_pos"], g["kp_vel"], g["ki_vel"], g["kd_vel"]) for g in self.gains)
         self.integral = self.vel_prev = self.accel_est = self.excess = None
         self._alpha_dt = None
 
@@ -276,7 +276,7 @@ class PidPosition:
         rv, ra = (ref.vel, ref.acc) if self.feedforward else (_ZERO3, _ZERO3)
         self._commanded, (self.integral, self.vel_prev, self.accel_est) = pid_position_command(
             (self.integral, self.vel_prev, self.accel_est, self.excess), pos, vel, ref.pos, rv, ra, dt_meas_s,
-            horizon_s, now, change, self._gain_rows, self.speed_max, self.d_alpha, self.drag_per_mass, self.m)
+            horizon_s, now, change, self.gain_rows, self.speed_max, self.d_alpha, self.drag_per_mass, self.m)
         return self._commanded
 
     def applied(self, acc_applied):
@@ -379,8 +379,8 @@ class LadrcAttitude:
     def __init__(self, gains, dt_s):
         self.gains = [gains[a] for a in ATTITUDE_AXES]
         self.leso = tuple(laws.leso_coefficients(g["omega_o_rad_s"], g["b0"], dt_s) for g in self.gains)
-        self._omega_c = tuple(g["omega_c_rad_s"] for g in self.gains)
-        self._b0 = tuple(g["b0"] for g in self.gains)
+        self.omega_c = tuple(g["omega_c_rad_s"] for g in self.gains)
+        self.b0 = tuple(g["b0"] for g in self.gains)
         self.z = None
 
     def reset(self, like):
@@ -388,9 +388,9 @@ class LadrcAttitude:
 
     def command(self, att, rate, target):
         if self.z is None:  # start at the first measurement, at rest in equilibrium
-            self.z = ladrc_attitude_start(att, rate, self._b0, self.m)
+            self.z = ladrc_attitude_start(att, rate, self.b0, self.m)
         accel, self.z = ladrc_attitude_command(self.z, att, target.roll, target.pitch, target.yaw, self.leso,
-                                               self._omega_c, self._b0, self.m)
+                                               self.omega_c, self.b0, self.m)
         return accel
 
     def applied(self, accel_applied):
@@ -448,8 +448,8 @@ class PidAttitude:
         self.dt_s = dt_s
         self.rate_max = tuple(rate_max_rad_s) if isinstance(rate_max_rad_s, (tuple, list)) else (rate_max_rad_s,) * 3
         self.d_alpha = lowpass_alpha(d_cutoff_hz, dt_s, ops)
-        self._kp_att = tuple(g["kp_att"] for g in self.gains)
-        self._rate_gains = tuple((g["kp_rate"], g["ki_rate"], g["kd_rate"]) for g in self.gains)
+        self.kp_att = tuple(g["kp_att"] for g in self.gains)
+        self.rate_gains = tuple((g["kp_rate"], g["ki_rate"], g["kd_rate"]) for g in self.gains)
         self.integral = self.rate_prev = self.rate_accel = self.excess = None
 
     def reset(self, like):
@@ -465,14 +465,14 @@ class PidAttitude:
     def rate_setpoint(self, att, target):
         """Attitude P: Euler-angle errors -> Euler-rate setpoints -> body rates (exact
         inverse kinematics), each clipped to rate_max."""
-        return pid_rate_setpoint(att, target.roll, target.pitch, target.yaw, self._kp_att, self.rate_max, self.m)
+        return pid_rate_setpoint(att, target.roll, target.pitch, target.yaw, self.kp_att, self.rate_max, self.m)
 
     def rate_command(self, rate_sp, rate):
         """Rate PID: body rate setpoints [rad/s] -> angular acceleration demand [rad/s^2]."""
         if self.rate_prev is None:
             self.rate_prev = tuple(rate)
         self._commanded, (self.integral, self.rate_prev, self.rate_accel) = pid_rate_command(
-            (self.integral, self.rate_prev, self.rate_accel, self.excess), rate_sp, rate, self._rate_gains,
+            (self.integral, self.rate_prev, self.rate_accel, self.excess), rate_sp, rate, self.rate_gains,
             self.d_alpha, self.dt_s)
         return self._commanded
 
