@@ -161,23 +161,7 @@ def _kernel():
     import numba
     from numba.extending import register_jitable
 
-    for fn in (floatmath.clip, floatmath.minimum, floatmath.maximum, floatmath.where, floatmath.wrap_pi,
-               floatmath.asin_clamped, laws.cism_command, laws.euler_rates_from_body_rates, laws.leso_advance,
-               laws.leso_correct_with, laws.leso_correct_velocity_aided, laws.leso_gains, laws.leso_velocity_aided_gains,
-               laws.leso_initial_state, laws.ladrc_command, laws.drag_acceleration, laws.thrust_attitude_from_acceleration,
-               laws.roll_pitch_from_thrust_direction, laws.thrust_direction, controllers.cism_attitude_command,
-               controllers.limited_torque, controllers.ladrc_position_command, controllers._drag_at_estimates,
-               controllers.refined_thrust_scale, controllers.thrust_along, controllers.pid_position_command,
-               controllers._pid_velocity_axis, controllers._drag_at, controllers.pid_rate_setpoint,
-               controllers.pid_rate_command, controllers._pid_rate_axis, controllers.lowpass_alpha, laws.pid_command,
-               controllers.ladrc_attitude_start, controllers.ladrc_attitude_command, controllers.ladrc_attitude_applied,
-               laws.leso_correct, laws.leso_predict, estimate.estimate_advance, estimate.tilted_acceleration,
-               estimate.correction_rates, environment.mean_specific_force, physics.world_to_body,
-               controllers.across_thrust, controllers.finite_or_zero, controllers.lowpassed, laws.body_to_world,
-               _history_segment, _history_change, physics.mix, physics.euler_from_state,
-               physics.yaw_from_state, environment.imu_measurement, environment.gauss_markov_step, environment.turbulence_step,
-               environment.gust_step, environment.bounded_wind, _row, _row4, _row6, _history_record, _history_integrate,
-               _history_integrals_at, _history_spans, _history_release):
+    for fn in _compiled_functions():
         register_jitable(fn)
     global _physics_step
     _physics_step = physics.jitable_step()  # a global of the kernel, read as numba compiles it
@@ -186,6 +170,28 @@ def _kernel():
 
 
 SOURCES = (floatmath, laws, controllers, prediction, physics, environment, estimate)
+
+
+def _compiled_functions():
+    """What the flight calls, registered as jitable for numba (the modules of SOURCES and
+    this one)."""
+    return (floatmath.clip, floatmath.minimum, floatmath.maximum, floatmath.where, floatmath.wrap_pi,
+            floatmath.asin_clamped, laws.cism_command, laws.euler_rates_from_body_rates, laws.leso_advance,
+            laws.leso_correct_with, laws.leso_correct_velocity_aided, laws.leso_gains, laws.leso_velocity_aided_gains,
+            laws.leso_initial_state, laws.ladrc_command, laws.drag_acceleration, laws.thrust_attitude_from_acceleration,
+            laws.roll_pitch_from_thrust_direction, laws.thrust_direction, controllers.cism_attitude_command,
+            controllers.limited_torque, controllers.ladrc_position_command, controllers._drag_at_estimates,
+            controllers.refined_thrust_scale, controllers.thrust_along, controllers.pid_position_command,
+            controllers._pid_velocity_axis, controllers._drag_at, controllers.pid_rate_setpoint,
+            controllers.pid_rate_command, controllers._pid_rate_axis, controllers.lowpass_alpha, laws.pid_command,
+            controllers.ladrc_attitude_start, controllers.ladrc_attitude_command, controllers.ladrc_attitude_applied,
+            laws.leso_correct, laws.leso_predict, estimate.estimate_advance, estimate.tilted_acceleration,
+            estimate.correction_rates, environment.mean_specific_force, physics.world_to_body,
+            controllers.across_thrust, controllers.finite_or_zero, controllers.lowpassed, laws.body_to_world,
+            _history_segment, _history_change, physics.mix, physics.euler_from_state,
+            physics.yaw_from_state, environment.imu_measurement, environment.gauss_markov_step, environment.turbulence_step,
+            environment.gust_step, environment.bounded_wind, _row, _row4, _row6, _history_record, _history_integrate,
+            _history_integrals_at, _history_spans, _history_release)
 
 
 def _sources_digest():
