@@ -15,9 +15,10 @@ sequence next() reads), and everything a flight computes comes from the same fun
 on floats, so a compiled vehicle flies the float path's flight to the last bit, and the
 numpy batch's to 1e-12 (its sin and atan2 are not libm's): tests/test_compiled.py. Three
 things are written again here, for numba: simulate's loop with CascadeController's sequence
-of calls, the prediction history on arrays (offboard.prediction's on lists), and
-FusedPosition's buffer walks on a ring (sitl_plant.estimate's on a deque), each with the
-same arithmetic in the same order, which the tests hold to the bit.
+of calls, the prediction history's storage and search on arrays (offboard.prediction's on
+lists; the span and change arithmetic is its functions'), and FusedPosition's buffer walks
+on a ring (sitl_plant.estimate's on a deque; each step is its functions'), which the tests
+hold to the bit.
 
 numba's on-disk cache would be invalidated by a change to this file only; the flight is
 keyed on a digest of every source it compiles (`_keyed`), so an edit to a law compiles it
@@ -69,7 +70,8 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, accel_period, at
     kernel takes, per vehicle (N) where they may differ."""
     n, dt = plant.n, plant.dt_s
     imu, gps = plant.imu, plant.gps
-    imu_noise, tilt = imu.errors_ahead(steps // imu.period_steps + 1)
+    n_imu_samples = steps // imu.period_steps + 1  # and as many of the estimate's propagations
+    imu_noise, tilt = imu.errors_ahead(n_imu_samples)
     gps_noise = gps.noise.take(steps // gps.period_steps + 1)
     n_wind = steps // plant.WIND_PERIOD_STEPS + 1
     w = plant.wind
@@ -82,12 +84,11 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, accel_period, at
                    float(w.cfg.gust_rate_hz * w.dt_s), float(w.cfg.gust_duration_s[0]), float(w.cfg.gust_duration_s[1]))
     est = plant.estimate
     estimating = est is not None
-    n_propagations = steps // imu.period_steps + 1
-    accel_noise = est.noise.take(n_propagations) if estimating and est.noise is not None and est.accel_noise > 0.0 \
-        else np.zeros((n_propagations, 3, n))
-    estimate_params = (estimating, imu.tilt_noise is not None, float(est.accel_noise) if estimating else 0.0,
-                       float(est.k_pos) if estimating else 0.0, float(est.k_vel) if estimating else 0.0,
-                       float(est.gps_period_s) if estimating else 0.0)
+    noisy = estimating and est.noise is not None and est.accel_noise > 0.0
+    accel_noise = est.noise.take(n_imu_samples) if noisy else np.zeros((n_imu_samples, 3, n))
+    estimate_params = (estimating, imu.tilt_noise is not None, *(
+        (float(est.accel_noise) if noisy else 0.0, float(est.k_pos), float(est.k_vel), float(est.gps_period_s))
+        if estimating else (0.0, 0.0, 0.0, 0.0)))
     n_forces = steps // accel_period + 1
     force_noise = imu.accel_noise.take(n_forces) if ctrl.accel_aided and imu.accel_noise is not None \
         else np.zeros((n_forces, 3, n))
@@ -191,7 +192,8 @@ def _compiled_functions():
             _history_segment, _history_change, physics.mix, physics.euler_from_state,
             physics.yaw_from_state, environment.imu_measurement, environment.gauss_markov_step, environment.turbulence_step,
             environment.gust_step, environment.bounded_wind, _row, _row4, _row6, _history_record, _history_integrate,
-            _history_integrals_at, _history_spans, _history_release)
+            _history_integrals_at, _history_spans, _history_release, _position_demand, prediction.span_increments,
+            prediction.change_since, estimate.measured_acceleration, estimate.rates_at, environment.gps_measurement)
 
 
 def _sources_digest():
@@ -267,11 +269,8 @@ def _history_change(times, acc, a1, a2, meta, t0_s, t1_s):
     k0, k1 = _history_segment(times, meta, t0_s), _history_segment(times, meta, t1_s)
     a0 = (acc[k0, 0], acc[k0, 1], acc[k0, 2])
     b = (acc[k1, 0], acc[k1, 1], acc[k1, 2])
-    (dv, dp), _ = _history_spans(times, acc, a1, a2, meta, t0_s, t1_s, t1_s, False)
-    h = t1_s - t0_s
-    half_h2 = 0.5 * h * h
-    return ((dp[0] - half_h2 * a0[0], dp[1] - half_h2 * a0[1], dp[2] - half_h2 * a0[2]),
-            (dv[0] - h * a0[0], dv[1] - h * a0[1], dv[2] - h * a0[2]), (b[0] - a0[0], b[1] - a0[1], b[2] - a0[2]))
+    span, _ = _history_spans(times, acc, a1, a2, meta, t0_s, t1_s, t1_s, False)
+    return prediction.change_since(t1_s - t0_s, span, a0, b)
 
 
 def _history_integrals_at(times, acc, a1, a2, meta, t_s):
@@ -298,15 +297,10 @@ def _history_spans(times, acc, a1, a2, meta, t0_s, t1_s, t2_s, both):
     """increments(t0, t1) and, if both, increments(t1, t2) (else the first twice)."""
     k0, p1, p2 = _history_integrals_at(times, acc, a1, a2, meta, t0_s)
     _, q1, q2 = _history_integrals_at(times, acc, a1, a2, meta, t1_s)
-    h = t1_s - t0_s
-    first = ((q1[0] - p1[0], q1[1] - p1[1], q1[2] - p1[2]),
-             (q2[0] - p2[0] - h * p1[0], q2[1] - p2[1] - h * p1[1], q2[2] - p2[2] - h * p1[2]))
-    second = first
+    first = second = prediction.span_increments(t1_s - t0_s, p1, p2, q1, q2)
     if both:
         _, r1, r2 = _history_integrals_at(times, acc, a1, a2, meta, t2_s)
-        h = t2_s - t1_s
-        second = ((r1[0] - q1[0], r1[1] - q1[1], r1[2] - q1[2]),
-                  (r2[0] - q2[0] - h * q1[0], r2[1] - q2[1] - h * q1[1], r2[2] - q2[2] - h * q1[2]))
+        second = prediction.span_increments(t2_s - t1_s, q1, q2, r1, r2)
     _history_release(times, acc, a1, a2, meta, k0)
     return first, second
 
@@ -330,6 +324,7 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
     inertia = (limits[10], limits[11], limits[12])
     cap = fifo0.shape[0] + 2
     zero3 = (0.0, 0.0, 0.0)
+    dt_min, dt_max = controllers.POSITION_DT_MIN_S, controllers.POSITION_DT_MAX_S
     alpha, drive = lumped_gains
     estimating, tilting, accel_noise_std, k_pos, k_vel, fusion_period = estimate_params
     accel_aided, accel_period, accel_cutoff_hz, force_std = aid_params
@@ -363,7 +358,7 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
         for k in range(count):
             ring[k] = fifo0[k, :, v]
         head = 0
-        meas = np.zeros(6)
+        gps_pos = gps_vel = zero3  # the last GPS sample
         att = physics.euler_from_state(x, m)
         sigma = zero3
         z = (laws.leso_initial_state(x[physics.PX], 0.0, 0.0, b0[0]),
@@ -406,11 +401,8 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
         aiding = False
         for i in range(steps + 1):
             if i % gps_period == 0:
-                n = gps_noise[n_gps, :, v]
+                gps_pos, gps_vel = environment.gps_measurement(ring[head], gps_noise[n_gps, :, v], gps_std, gps_vel_std)
                 n_gps += 1
-                for j in range(3):
-                    meas[j] = ring[head, j] + gps_std * n[j]
-                    meas[3 + j] = ring[head, 3 + j] + gps_vel_std * n[3 + j]
                 head = (head + 1) % cap
                 count -= 1
                 if estimating:  # FusedPosition.correct, at the sample's measurement time
@@ -419,28 +411,24 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
                         t_next = buffer[b_head, 0]
                         f_pos, f_vel = estimate.estimate_advance(
                             f_pos, f_vel, (buffer[b_head, 1], buffer[b_head, 2], buffer[b_head, 3]),
-                            rates if t_next <= rates_until + 1e-9 else no_rates, t_next - f_t)
+                            estimate.rates_at(t_next, rates, rates_until, no_rates), t_next - f_t)
                         f_t = t_next
                         b_head = (b_head + 1) % buffer.shape[0]
                         b_count -= 1
                     h = measured_at - f_t
                     f_t = measured_at
                     f_pos = (f_pos[0] + f_vel[0] * h, f_pos[1] + f_vel[1] * h, f_pos[2] + f_vel[2] * h)
-                    rates = estimate.correction_rates((meas[0], meas[1], meas[2]), (meas[3], meas[4], meas[5]), f_pos,
-                                                      f_vel, k_pos, k_vel)
+                    rates = estimate.correction_rates(gps_pos, gps_vel, f_pos, f_vel, k_pos, k_vel)
                     rates_until = measured_at + fusion_period
                     e_pos, e_vel, tb = f_pos, f_vel, f_t
                     for k in range(b_count):  # the output: from the horizon to now again
                         j = (b_head + k) % buffer.shape[0]
                         e_pos, e_vel = estimate.estimate_advance(
                             e_pos, e_vel, (buffer[j, 1], buffer[j, 2], buffer[j, 3]),
-                            rates if buffer[j, 0] <= rates_until + 1e-9 else no_rates, buffer[j, 0] - tb)
+                            estimate.rates_at(buffer[j, 0], rates, rates_until, no_rates), buffer[j, 0] - tb)
                         tb = buffer[j, 0]
             if i % position_period == 0:
-                if estimating:  # Plant.position: what the autopilot publishes
-                    pub = (e_pos[0], e_pos[1], e_pos[2], e_vel[0], e_vel[1], e_vel[2])
-                else:
-                    pub = (meas[0], meas[1], meas[2], meas[3], meas[4], meas[5])
+                pos, vel = (e_pos, e_vel) if estimating else (gps_pos, gps_vel)  # Plant.position: what is published
                 t = i * dt
                 ref = refs[row]
                 if attitude_only:
@@ -455,7 +443,7 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
                         meta[0], meta[1] = 1, 0
                         started = True
                     h = t - t_prev
-                    h = 0.002 if h < 0.002 else 0.5 if h > 0.5 else h
+                    h = dt_min if h < dt_min else dt_max if h > dt_max else h
                     t_prev = t
                     tau = t - delay
                     t_acts = t + round_trip
@@ -475,26 +463,16 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
                         gains_dt = h
                     rd = (ctl[3], ctl[4], ctl[5]) if feedforward else zero3
                     rdd = (ctl[6], ctl[7], ctl[8]) if feedforward else zero3
-                    pos, vel = (pub[0], pub[1], pub[2]), (pub[3], pub[4], pub[5])
                     r = (ctl[0], ctl[1], ctl[2])
-                    if horizon != 0.0 and aiding:  # the disturbance's change over the horizon
-                        change = _history_change(d_times, d_acc, d_a1, d_a2, d_meta, tau, t_acts)
-                        if ladrc_law:
-                            demand, z, _ = controllers.ladrc_position_command(
-                                z, pos, vel, r, rd, rdd, h, delayed, horizon, now, change, gains, b0, omega_c,
-                                velocity_aided, drag)
-                        else:
-                            demand, (pos_integral, vel_prev, accel_est) = controllers.pid_position_command(
-                                (pos_integral, vel_prev, accel_est, pos_excess), pos, vel, r, rd, rdd, h, horizon, now,
-                                change, pid_gains, speed_max, pos_d_alpha, drag, m)
-                    elif ladrc_law:
-                        demand, z, _ = controllers.ladrc_position_command(
-                            z, pos, vel, r, rd, rdd, h, delayed, horizon, now, None, gains, b0, omega_c, velocity_aided,
-                            drag)
+                    pid_state = (pos_integral, vel_prev, accel_est, pos_excess)
+                    laws_in = (gains, b0, omega_c, velocity_aided, pid_gains, speed_max, pos_d_alpha, drag)
+                    if horizon != 0.0 and aiding:  # with the disturbance's change over the horizon
+                        demand, z, (pos_integral, vel_prev, accel_est) = _position_demand(
+                            ladrc_law, z, pid_state, pos, vel, r, rd, rdd, h, delayed, horizon, now,
+                            _history_change(d_times, d_acc, d_a1, d_a2, d_meta, tau, t_acts), laws_in, m)
                     else:
-                        demand, (pos_integral, vel_prev, accel_est) = controllers.pid_position_command(
-                            (pos_integral, vel_prev, accel_est, pos_excess), pos, vel, r, rd, rdd, h, horizon, now, None,
-                            pid_gains, speed_max, pos_d_alpha, drag, m)
+                        demand, z, (pos_integral, vel_prev, accel_est) = _position_demand(
+                            ladrc_law, z, pid_state, pos, vel, r, rd, rdd, h, delayed, horizon, now, None, laws_in, m)
                     vertical = z[2][2] if ladrc_law else -pid_gains[2][2] * pos_integral[2]
                     accel_sq += (demand[0] * demand[0] + demand[1] * demand[1] + demand[2] * demand[2]) * (
                         position_period * dt)
@@ -515,7 +493,7 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
                     else:
                         target = logged
                 true_att = physics.euler_from_state(x, m)
-                values = (t, pub[0], pub[1], pub[2], pub[3], pub[4], pub[5], att[0], att[1], att[2],
+                values = (t, pos[0], pos[1], pos[2], vel[0], vel[1], vel[2], att[0], att[1], att[2],
                           ref[0], ref[1], ref[2], logged[0], logged[1], logged[2], logged[3],
                           x[physics.PX], x[physics.PY], x[physics.PZ], true_att[0], true_att[1], true_att[2],
                           wx, wy, wz)
@@ -534,11 +512,9 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
                     x, imu_noise[n_imu, :, v], (tilt[n_imu, 0, v], tilt[n_imu, 1, v]), att_std, gyro_std, m)
                 n_imu += 1
                 if accel_aided and i % accel_period == 0:  # Imu.specific_force, observe_specific_force
-                    f, force_vel = environment.mean_specific_force(x, force_vel, accel_period * dt)
-                    if force_std > 0.0:
-                        f = (f[0] + force_std * force_noise[n_force, 0, v], f[1] + force_std * force_noise[n_force, 1, v],
-                             f[2] + force_std * force_noise[n_force, 2, v])
-                        n_force += 1
+                    f, force_vel = environment.mean_specific_force(x, force_vel, accel_period * dt, force_std,
+                                                                   force_noise[n_force, :, v])
+                    n_force += 1
                     if started:
                         d = controllers.across_thrust(f, att, m)
                         if not aiding:
@@ -611,22 +587,35 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
                 t_now = (i + 1) * dt
                 h = t_now - e_t
                 vel_now = (x[physics.VX], x[physics.VY], x[physics.VZ])
-                a = ((vel_now[0] - true_vel[0]) / h, (vel_now[1] - true_vel[1]) / h, (vel_now[2] - true_vel[2]) / h)
                 if tilting:  # the estimator's accelerometer turned by the IMU's tilt error
-                    a = estimate.tilted_acceleration(a, physics.euler_from_state(x, m),
-                                                     (tilt[n_imu - 1, 0, v], tilt[n_imu - 1, 1, v]), m)
-                if accel_noise_std > 0.0:
-                    a = (a[0] + accel_noise_std * accel_noise[n_acc, 0, v], a[1] + accel_noise_std * accel_noise[n_acc, 1, v],
-                         a[2] + accel_noise_std * accel_noise[n_acc, 2, v])
-                    n_acc += 1
+                    a = estimate.measured_acceleration(
+                        vel_now, true_vel, h, (physics.euler_from_state(x, m), (tilt[n_imu - 1, 0, v], tilt[n_imu - 1, 1, v])),
+                        accel_noise_std, accel_noise[n_acc, :, v], m)
+                else:
+                    a = estimate.measured_acceleration(vel_now, true_vel, h, None, accel_noise_std,
+                                                       accel_noise[n_acc, :, v], m)
+                n_acc += 1
                 true_vel = vel_now
                 k = (b_head + b_count) % buffer.shape[0]
                 buffer[k, 0], buffer[k, 1], buffer[k, 2], buffer[k, 3] = t_now, a[0], a[1], a[2]
                 b_count += 1
-                e_pos, e_vel = estimate.estimate_advance(e_pos, e_vel, a, rates if t_now <= rates_until + 1e-9
-                                                         else no_rates, h)
+                e_pos, e_vel = estimate.estimate_advance(e_pos, e_vel, a, estimate.rates_at(t_now, rates, rates_until,
+                                                                                            no_rates), h)
                 e_t = t_now
         effort[0, v], effort[1, v] = torque_sq, accel_sq
+
+
+def _position_demand(ladrc_law, z, pid_state, pos, vel, r, rd, rdd, h, delayed, horizon, now, change, laws_in, m):
+    """The position law's step (LadrcPosition's or PidPosition's): (demand, the LESOs' z,
+    the PID's (integral, velocity, acceleration estimate)), the other law's state as it was."""
+    gains, b0, omega_c, velocity_aided, pid_gains, speed_max, d_alpha, drag = laws_in
+    if ladrc_law:
+        demand, z, _ = controllers.ladrc_position_command(z, pos, vel, r, rd, rdd, h, delayed, horizon, now, change,
+                                                          gains, b0, omega_c, velocity_aided, drag)
+        return demand, z, (pid_state[0], pid_state[1], pid_state[2])
+    demand, pid = controllers.pid_position_command(pid_state, pos, vel, r, rd, rdd, h, horizon, now, change, pid_gains,
+                                                   speed_max, d_alpha, drag, m)
+    return demand, z, pid
 
 
 def _row6(coeffs_axis, v):

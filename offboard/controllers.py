@@ -20,7 +20,6 @@ from offboard import floatmath, laws, ops
 from offboard.config import ACCEL_CUTOFF_HZ, ATTITUDE_AXES, POSITION_AXES
 from offboard.prediction import AccelerationHistory
 
-YAW = 2
 _ZERO3 = (0.0, 0.0, 0.0)
 
 

@@ -106,11 +106,7 @@ class AccelerationHistory:
         (offboard.controllers' accelerometer disturbance) adds to a prediction that held it
         at its value of t0."""
         a0, a1 = self.value_at(t0_s), self.value_at(t1_s)
-        dv, dp = self.increments(t0_s, t1_s)
-        h = t1_s - t0_s
-        half_h2 = 0.5 * h * h
-        return (tuple(p - half_h2 * a for p, a in zip(dp, a0)), tuple(v - h * a for v, a in zip(dv, a0)),
-                tuple(b - a for b, a in zip(a1, a0)))
+        return change_since(t1_s - t0_s, self.increments(t0_s, t1_s), a0, a1)
 
     def increments(self, t0_s, t1_s):
         """(dv, dp) per axis over [t0, t1]: v(t1) = v(t0) + dv, p(t1) = p(t0) + h v(t0) + dp,
@@ -119,7 +115,7 @@ class AccelerationHistory:
         k0, a1_0, a2_0 = self._integrals_at(t0_s)
         _, a1_1, a2_1 = self._integrals_at(t1_s)
         self._release(k0)
-        return _span(t1_s - t0_s, a1_0, a2_0, a1_1, a2_1)
+        return span_increments(t1_s - t0_s, a1_0, a2_0, a1_1, a2_1)
 
     def increments_on(self, t0_s, t1_s, t2_s):
         """increments(t0, t1) and increments(t1, t2), t1 looked up once (the position loop's
@@ -128,7 +124,8 @@ class AccelerationHistory:
         _, a1_1, a2_1 = self._integrals_at(t1_s)
         _, a1_2, a2_2 = self._integrals_at(t2_s)
         self._release(k0)
-        return _span(t1_s - t0_s, a1_0, a2_0, a1_1, a2_1), _span(t2_s - t1_s, a1_1, a2_1, a1_2, a2_2)
+        return (span_increments(t1_s - t0_s, a1_0, a2_0, a1_1, a2_1),
+                span_increments(t2_s - t1_s, a1_1, a2_1, a1_2, a2_2))
 
     def _release(self, k0):
         """Queries move forward: records before k0 are no longer needed."""
@@ -139,7 +136,17 @@ class AccelerationHistory:
             self.first = 0
 
 
-def _span(h, a1_0, a2_0, a1_1, a2_1):
-    """(dv, dp) over a span of h from the integrals at its ends."""
+def span_increments(h, a1_0, a2_0, a1_1, a2_1):
+    """(dv, dp) over a span of h from the integrals (A1, A2) at its ends. Pure (numba
+    compiles it for offboard.compiled's history on arrays)."""
     return ((a1_1[0] - a1_0[0], a1_1[1] - a1_0[1], a1_1[2] - a1_0[2]),
             (a2_1[0] - a2_0[0] - h * a1_0[0], a2_1[1] - a2_0[1] - h * a1_0[1], a2_1[2] - a2_0[2] - h * a1_0[2]))
+
+
+def change_since(h, increments, a0, a1):
+    """AccelerationHistory.change from a span's increments (dv, dp) over h and the values a0,
+    a1 at its ends: (dp, dv, da) of the change a(t) - a(t0)."""
+    dv, dp = increments
+    half_h2 = 0.5 * h * h
+    return ((dp[0] - half_h2 * a0[0], dp[1] - half_h2 * a0[1], dp[2] - half_h2 * a0[2]),
+            (dv[0] - h * a0[0], dv[1] - h * a0[1], dv[2] - h * a0[2]), (a1[0] - a0[0], a1[1] - a0[1], a1[2] - a0[2]))

@@ -226,11 +226,16 @@ class Gps:
 
     def sample(self):
         """((x, y, z), (vx, vy, vz)) measured, ENU."""
-        p = self.fifo.popleft()
-        n = self.noise.next()
-        sp, sv = self.cfg.noise_std_m, self.cfg.velocity_noise_std_m_s
-        return ((p[0] + sp * n[0], p[1] + sp * n[1], p[2] + sp * n[2]),
-                (p[3] + sv * n[3], p[4] + sv * n[4], p[5] + sv * n[5]))
+        return gps_measurement(self.fifo.popleft(), self.noise.next(), self.cfg.noise_std_m,
+                               self.cfg.velocity_noise_std_m_s)
+
+
+def gps_measurement(truth, n, position_std_m, velocity_std_m_s):
+    """((x, y, z), (vx, vy, vz)) measured of the truth (x, y, z, vx, vy, vz) with the standard
+    normals n (6)."""
+    p, sp, sv = truth, position_std_m, velocity_std_m_s
+    return ((p[0] + sp * n[0], p[1] + sp * n[1], p[2] + sp * n[2]),
+            (p[3] + sv * n[3], p[4] + sv * n[4], p[5] + sv * n[5]))
 
 
 def imu_measurement(x, noise, tilt_error, attitude_std_rad, gyro_std_rad_s, m=ops):
@@ -243,13 +248,16 @@ def imu_measurement(x, noise, tilt_error, attitude_std_rad, gyro_std_rad_s, m=op
             (x[physics.WX] + sg * n[3], x[physics.WY] + sg * n[4], x[physics.WZ] + sg * n[5]))
 
 
-def mean_specific_force(x, prev_vel, dt_s):
+def mean_specific_force(x, prev_vel, dt_s, noise_std, noise):
     """The mean specific force [m/s^2] in FLU body axes over the dt_s since the velocity was
-    prev_vel, (v - v_prev) / dt + g e3 turned into the body, and the velocity now."""
+    prev_vel, (v - v_prev) / dt + g e3 turned into the body, plus noise_std times the
+    standard normals `noise` (noise_std 0: none); and the velocity now."""
     vel = (x[physics.VX] + 0.0, x[physics.VY] + 0.0, x[physics.VZ] + 0.0)  # copies of a batch's rows
     v0 = prev_vel
-    return physics.world_to_body(x, (vel[0] - v0[0]) / dt_s, (vel[1] - v0[1]) / dt_s,
-                                 (vel[2] - v0[2]) / dt_s + GRAVITY_M_S2), vel
+    f = physics.world_to_body(x, (vel[0] - v0[0]) / dt_s, (vel[1] - v0[1]) / dt_s, (vel[2] - v0[2]) / dt_s + GRAVITY_M_S2)
+    if noise_std > 0.0:
+        f = (f[0] + noise_std * noise[0], f[1] + noise_std * noise[1], f[2] + noise_std * noise[2])
+    return f, vel
 
 
 def _truth(x):
@@ -317,11 +325,11 @@ class Imu:
         since the last call (None: one IMU period), (v - v_prev) / dt + g e3 turned into the
         body (a delta-velocity IMU), plus white noise of accel_noise_std_m_s2. At rest and
         level, (0, 0, g)."""
-        f, self.prev_vel = mean_specific_force(x, self.prev_vel, self.period_s if dt_s is None else dt_s)
-        if self.accel_noise is None:
-            return f
-        n, s = self.accel_noise.next(), self.cfg.accel_noise_std_m_s2
-        return (f[0] + s * n[0], f[1] + s * n[1], f[2] + s * n[2])
+        noisy = self.accel_noise is not None
+        f, self.prev_vel = mean_specific_force(x, self.prev_vel, self.period_s if dt_s is None else dt_s,
+                                               self.cfg.accel_noise_std_m_s2 if noisy else 0.0,
+                                               self.accel_noise.next() if noisy else None)
+        return f
 
 
 class Plant:

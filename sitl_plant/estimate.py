@@ -38,6 +38,25 @@ def tilted_acceleration(acc, att, tilt_error, m=ops):
     return (ax + f * (seen[0] - flown[0]), ay + f * (seen[1] - flown[1]), az + f * (seen[2] - flown[2]))
 
 
+def measured_acceleration(true_vel, prev_vel, dt, tilted, noise_std, noise, m=ops):
+    """What the estimator's accelerometer gives over dt: the true velocity's change, seen
+    through its attitude's error if tilted ((roll, pitch, yaw) true, (roll, pitch) error;
+    None: none, tilted_acceleration), plus noise_std times the standard normals `noise`
+    (noise_std 0: none)."""
+    v0 = prev_vel
+    acc = ((true_vel[0] - v0[0]) / dt, (true_vel[1] - v0[1]) / dt, (true_vel[2] - v0[2]) / dt)
+    if tilted is not None:
+        acc = tilted_acceleration(acc, tilted[0], tilted[1], m)
+    if noise_std > 0.0:
+        acc = (acc[0] + noise_std * noise[0], acc[1] + noise_std * noise[1], acc[2] + noise_std * noise[2])
+    return acc
+
+
+def rates_at(t_s, rates, rates_until_s, no_rates):
+    """The feedback rates in force at t_s: a GPS sample's, for one GPS period after it."""
+    return rates if t_s <= rates_until_s + 1e-9 else no_rates
+
+
 def correction_rates(gps_pos, gps_vel, pos, vel, k_pos, k_vel):
     """The feedback rates (position, velocity) [1/s x error] of a GPS sample against the
     fusion state at its time."""
@@ -67,7 +86,7 @@ class FusedPosition:
         self.true_vel = tuple(vel0)
 
     def _rates_at(self, t_s):
-        return self.rates if t_s <= self.rates_until_s + 1e-9 else self.no_rates
+        return rates_at(t_s, self.rates, self.rates_until_s, self.no_rates)
 
     def propagate(self, t_s, true_vel, tilted=None):
         """Advance the output to t_s with the true velocity there: the acceleration over the
@@ -78,13 +97,9 @@ class FusedPosition:
         dt = t_s - self.t_s
         if dt <= 0.0:
             return
-        v0 = self.true_vel
-        acc = ((true_vel[0] - v0[0]) / dt, (true_vel[1] - v0[1]) / dt, (true_vel[2] - v0[2]) / dt)
-        if tilted is not None:
-            acc = tilted_acceleration(acc, *tilted)
-        if self.noise is not None and self.accel_noise > 0.0:
-            n, s = self.noise.next(), self.accel_noise
-            acc = (acc[0] + s * n[0], acc[1] + s * n[1], acc[2] + s * n[2])
+        noisy = self.noise is not None and self.accel_noise > 0.0
+        acc = measured_acceleration(true_vel, self.true_vel, dt, tilted, self.accel_noise if noisy else 0.0,
+                                    self.noise.next() if noisy else None)
         self.true_vel = tuple(true_vel)
         self.buffer.append((t_s, acc))
         self.pos, self.vel = estimate_advance(self.pos, self.vel, acc, self._rates_at(t_s), dt)

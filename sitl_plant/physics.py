@@ -15,6 +15,7 @@ The wrench from the motors is held over each 1 ms step (the motor time constant 
 longer); the motor lag itself is integrated exactly.
 """
 import array
+import functools
 
 from offboard import ops
 from offboard.config import motors_thrust_n, roll_pitch_lever
@@ -236,6 +237,7 @@ def jitable_step():
     return _jit_step
 
 
+@functools.lru_cache(maxsize=None)
 def _compiled_steps():
     """The same physics_step source compiled by numba: (one vehicle's step, on float
     buffers; the batch's step, looped over its columns), or None without numba.
@@ -275,7 +277,7 @@ class RigidBodyStepper:
         self.dt_s = dt_s
         coeffs = step_coefficients(vehicle, dt_s)
         self.n = n
-        kernels = _kernels() if compiled else None
+        kernels = _compiled_steps() if compiled else None
         self._single_step = self._batch_step = None
         if n is None:
             if kernels is not None:  # float buffers that numba reads without conversion
@@ -318,15 +320,6 @@ class RigidBodyStepper:
             self._batch_step(x, u, self.c, self.dt_s)
         else:
             physics_step(x, u, self.c, self.dt_s)
-
-
-_KERNELS = []
-
-
-def _kernels():
-    if not _KERNELS:
-        _KERNELS.append(_compiled_steps())
-    return _KERNELS[0]
 
 
 def hover_state(x_m, y_m, z_m, yaw_rad, vehicle, n=None):
