@@ -12,7 +12,10 @@ its t_s, ap (the Autopilot), params, battery, the published estimates (gps_valid
 est_vel, att, rate, specific_force_frd), the last GPS sample (gps_pos, gps_vel), unix_at_boot,
 and apply_param(name) for a parameter's effect outside the autopilot (the plant, the link).
 """
+import inspect
 import math
+import operator
+import struct
 
 from offboard import frames
 from offboard.px4 import (ATT_ATTITUDE_IGNORE, ATT_BODY_RATES_IGNORE, ATT_BODY_YAW_RATE_IGNORE, ATT_THRUST_BODY_SET, ATT_THRUST_IGNORE,
@@ -59,6 +62,70 @@ SENSORS = (mav.MAV_SYS_STATUS_SENSOR_3D_GYRO | mav.MAV_SYS_STATUS_SENSOR_3D_ACCE
 UNSIGNED_ALLOWED = {mav.MAVLINK_MSG_ID_HEARTBEAT, mav.MAVLINK_MSG_ID_RADIO_STATUS}
 
 
+if getattr(mav, "mcrf4xx", None) is not None:  # pymavlink's CRC in native code (fastcrc)
+    def _checksum(data, crc_extra):
+        return mav.mcrf4xx(crc_extra, mav.mcrf4xx(data))
+else:
+    def _checksum(data, crc_extra):
+        crc = mav.x25crc(data)
+        crc.accumulate(crc_extra)
+        return crc.crc
+
+
+class Framer:
+    """MAVLink 2 frames of pymavlink's message definitions, written as pymavlink's
+    MAVLink.send writes them (the header, the payload in wire order with its trailing zeros
+    trimmed, the CRC over both and the message's CRC extra) and counted on its MAVLink
+    object (seq, totals): the same bytes (tests/test_sitl_protocol.py), for a fifth of the
+    CPU per message. At --speed 50 the telemetry streams are the emulator's largest cost,
+    and pymavlink's encoding most of theirs. With signing on, or a send callback set, a
+    frame goes through pymavlink's own send."""
+
+    HEADER = struct.Struct("<BBBBBBBHB")
+
+    def __init__(self, mav_obj):
+        self.mav = mav_obj
+        self.specs = {}
+
+    def spec(self, cls):
+        """How to lay out cls's fields (in the order, and with the defaults, of pymavlink's
+        <message>_send) on the wire."""
+        params = list(inspect.signature(getattr(mav.MAVLink, cls.msgname.lower() + "_encode")).parameters.values())[1:]
+        defaults = tuple(p.default for p in params if p.default is not inspect.Parameter.empty)
+        wire = tuple((cls.fieldnames.index(name), n) for name, n in zip(cls.ordered_fieldnames, cls.array_lengths))
+        if len(wire) > 1 and not any(n for _, n in wire):  # no arrays to flatten: one C call reorders
+            wire = operator.itemgetter(*(i for i, _ in wire))
+        spec = (cls.unpacker.pack, bytes((cls.crc_extra,)), cls.id & 0xFFFF, cls.id >> 16, wire, len(params), defaults)
+        self.specs[cls] = spec
+        return spec
+
+    def send(self, cls, *fields):
+        """As the MAVLink object's <message>_send(*fields)."""
+        m = self.mav
+        if m.signing.sign_outgoing or m.send_callback is not None:
+            getattr(m, cls.msgname.lower() + "_send")(*fields)
+            return
+        pack, crc_extra, id_low, id_high, wire, n_fields, defaults = self.specs.get(cls) or self.spec(cls)
+        if len(fields) < n_fields:
+            fields = fields + defaults[len(defaults) - (n_fields - len(fields)):]
+        if type(wire) is tuple:
+            values = []
+            for i, array_length in wire:
+                if array_length:
+                    values.extend(fields[i])
+                else:
+                    values.append(fields[i])
+        else:
+            values = wire(fields)
+        payload = pack(*values).rstrip(b"\0") or b"\0"  # at least one byte, as MAVLink 2 keeps
+        frame = self.HEADER.pack(253, len(payload), 0, 0, m.seq, m.srcSystem, m.srcComponent, id_low, id_high) + payload
+        frame += _checksum(frame[1:], crc_extra).to_bytes(2, "little")
+        m.file.write(frame)
+        m.seq = (m.seq + 1) % 256
+        m.total_packets_sent += 1
+        m.total_bytes_sent += len(frame)
+
+
 def allow_unsigned(mav_obj, msg_id):
     """With signing on, the unsigned messages still accepted (as PX4: heartbeats, radio status)."""
     return msg_id in UNSIGNED_ALLOWED
@@ -78,6 +145,7 @@ class Protocol:
         self.ap = vehicle.ap
         self.params = vehicle.params
         self.mav = mav_obj
+        self.framer = Framer(mav_obj)
         self.sink = mav_obj.file
         mav_obj.file = self  # every byte encoded passes here: the streams' sizes
         self.baud = baud
@@ -157,77 +225,74 @@ class Protocol:
         return self._att_ned[1:]
 
     def send_message(self, name):
-        m = self.mav
+        send = self.framer.send
         a = self.ap
         v = self.vehicle
-        if name == "HEARTBEAT":
-            status = mav.MAV_STATE_CRITICAL if a.failsafe_since_s is not None else (
-                mav.MAV_STATE_ACTIVE if a.armed else mav.MAV_STATE_STANDBY)
-            m.heartbeat_send(mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4, px4.base_mode(a.mode, a.armed),
-                             px4.custom_mode(a.mode), status)
-        elif name == "SYS_STATUS":
-            health = SENSORS if v.gps_valid else SENSORS & ~mav.MAV_SYS_STATUS_SENSOR_GPS
-            present = SENSORS | mav.MAV_SYS_STATUS_PREARM_CHECK
-            if v.gps_valid and a.pos is not None:
-                health |= mav.MAV_SYS_STATUS_PREARM_CHECK
-            b = v.battery
-            m.sys_status_send(present, present, health, 200, int(b.cell_v * b.CELLS * 1000),
-                              int(b.current_a * 100), int(b.remaining * 100),
-                              0, self.errors + self.transport_errors(), 0, 0, 0, 0)
-        elif name in ("ATTITUDE", "ATTITUDE_QUATERNION"):
+        if name == "ATTITUDE" or name == "ATTITUDE_QUATERNION":
             q, euler = self.attitude_ned()
             rates = frames.flu_to_frd(*v.rate)
             if name == "ATTITUDE":
-                m.attitude_send(self.vehicle.time_boot_ms(), *euler, *rates)
+                send(mav.MAVLink_attitude_message, v.time_boot_ms(), *euler, *rates)
             else:
-                m.attitude_quaternion_send(self.vehicle.time_boot_ms(), *q, *rates)
+                send(mav.MAVLink_attitude_quaternion_message, v.time_boot_ms(), *q, *rates)
         elif name == "LOCAL_POSITION_NED":
-            m.local_position_ned_send(self.vehicle.time_boot_ms(), *frames.enu_to_ned(*v.est_pos),
-                                      *frames.enu_to_ned(*v.est_vel))
-        elif name in ("GLOBAL_POSITION_INT", "GPS_RAW_INT"):
+            send(mav.MAVLink_local_position_ned_message, v.time_boot_ms(),
+                 *frames.enu_to_ned(*v.est_pos), *frames.enu_to_ned(*v.est_vel))
+        elif name == "GLOBAL_POSITION_INT" or name == "GPS_RAW_INT":
             pos, vel = (v.est_pos, v.est_vel) if name == "GLOBAL_POSITION_INT" else (v.gps_pos, v.gps_vel)
             lat, lon, alt = geodetic(pos)
             vn, ve, vd = frames.enu_to_ned(*vel)
             if name == "GLOBAL_POSITION_INT":
                 _, _, yaw_ned = self.attitude_ned()[1]
                 hdg = int(round(math.degrees(yaw_ned) % 360.0 * 100)) % 36000
-                m.global_position_int_send(self.vehicle.time_boot_ms(), lat, lon, int(alt * 1000),
-                                           int(v.est_pos[2] * 1000), int(vn * 100), int(ve * 100),
-                                           int(vd * 100), hdg)
+                send(mav.MAVLink_global_position_int_message, v.time_boot_ms(), lat, lon, int(alt * 1000),
+                     int(v.est_pos[2] * 1000), int(vn * 100), int(ve * 100), int(vd * 100), hdg)
             else:
                 fix = 3 if v.gps_valid else 0
                 cog = int(round(math.degrees(math.atan2(ve, vn)) % 360.0 * 100)) % 36000
-                m.gps_raw_int_send(self.vehicle.time_usec(), fix, lat, lon, int(alt * 1000), 80, 120,
-                                   int(math.hypot(vn, ve) * 100), cog, 14 if v.gps_valid else 0)
+                send(mav.MAVLink_gps_raw_int_message, v.time_usec(), fix, lat, lon, int(alt * 1000), 80, 120,
+                     int(math.hypot(vn, ve) * 100), cog, 14 if v.gps_valid else 0)
         elif name == "HIGHRES_IMU":
             fx, fy, fz = v.specific_force_frd
-            m.highres_imu_send(self.vehicle.time_usec(), fx, fy, fz, *frames.flu_to_frd(*v.rate),
-                               0.2, 0.0, 0.4, 1013.25 - v.est_pos[2] * 0.12, 0.0,
-                               HOME_ALT_M + v.est_pos[2], 25.0, 0x1FFF)
+            send(mav.MAVLink_highres_imu_message, v.time_usec(), fx, fy, fz, *frames.flu_to_frd(*v.rate),
+                 0.2, 0.0, 0.4, 1013.25 - v.est_pos[2] * 0.12, 0.0, HOME_ALT_M + v.est_pos[2], 25.0, 0x1FFF)
+        elif name == "HEARTBEAT":
+            status = mav.MAV_STATE_CRITICAL if a.failsafe_since_s is not None else (
+                mav.MAV_STATE_ACTIVE if a.armed else mav.MAV_STATE_STANDBY)
+            send(mav.MAVLink_heartbeat_message, mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4,
+                 px4.base_mode(a.mode, a.armed), px4.custom_mode(a.mode), status)
+        elif name == "SYS_STATUS":
+            health = SENSORS if v.gps_valid else SENSORS & ~mav.MAV_SYS_STATUS_SENSOR_GPS
+            present = SENSORS | mav.MAV_SYS_STATUS_PREARM_CHECK
+            if v.gps_valid and a.pos is not None:
+                health |= mav.MAV_SYS_STATUS_PREARM_CHECK
+            b = v.battery
+            send(mav.MAVLink_sys_status_message, present, present, health, 200, int(b.cell_v * b.CELLS * 1000),
+                 int(b.current_a * 100), int(b.remaining * 100), 0, self.errors + self.transport_errors(), 0, 0, 0, 0)
         elif name == "BATTERY_STATUS":
             b = v.battery
             cells = [int(b.cell_v * 1000)] * b.CELLS + [65535] * (10 - b.CELLS)
-            m.battery_status_send(0, mav.MAV_BATTERY_FUNCTION_ALL, mav.MAV_BATTERY_TYPE_LIPO, 32767, cells,
-                                  int(b.current_a * 100), int(b.used_mah), -1, int(b.remaining * 100))
+            send(mav.MAVLink_battery_status_message, 0, mav.MAV_BATTERY_FUNCTION_ALL, mav.MAV_BATTERY_TYPE_LIPO,
+                 32767, cells, int(b.current_a * 100), int(b.used_mah), -1, int(b.remaining * 100))
         elif name == "EXTENDED_SYS_STATE":
-            m.extended_sys_state_send(mav.MAV_VTOL_STATE_UNDEFINED, a.landed_state())
+            send(mav.MAVLink_extended_sys_state_message, mav.MAV_VTOL_STATE_UNDEFINED, a.landed_state())
         elif name == "HOME_POSITION":
-            m.home_position_send(int(HOME_LAT_DEG * 1e7), int(HOME_LON_DEG * 1e7), int(HOME_ALT_M * 1000),
-                                 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, self.vehicle.time_usec())
+            send(mav.MAVLink_home_position_message, int(HOME_LAT_DEG * 1e7), int(HOME_LON_DEG * 1e7),
+                 int(HOME_ALT_M * 1000), 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, v.time_usec())
         elif name == "ALTITUDE":
             z = v.est_pos[2]
-            m.altitude_send(self.vehicle.time_usec(), HOME_ALT_M + z, HOME_ALT_M + z, z, z, math.nan, -1.0)
+            send(mav.MAVLink_altitude_message, v.time_usec(), HOME_ALT_M + z, HOME_ALT_M + z, z, z, math.nan, -1.0)
         elif name == "ATTITUDE_TARGET":
             target = a.ctrl.target
             if target is not None and a.armed:  # as PX4, which publishes it once its controllers run
                 q = frames.quat_enu_flu_to_ned_frd(frames.euler_to_quat(target.roll, target.pitch, target.yaw))
-                m.attitude_target_send(self.vehicle.time_boot_ms(), ATT_BODY_RATES_IGNORE, q, 0.0, 0.0, 0.0,
-                                       min(max(target.thrust_n / a.thrust_max_n, 0.0), 1.0))
+                send(mav.MAVLink_attitude_target_message, v.time_boot_ms(), ATT_BODY_RATES_IGNORE, q, 0.0, 0.0, 0.0,
+                     min(max(target.thrust_n / a.thrust_max_n, 0.0), 1.0))
         elif name == "SYSTEM_TIME":
-            m.system_time_send(int((v.unix_at_boot + self.t_s) * 1e6), self.vehicle.time_boot_ms())
+            send(mav.MAVLink_system_time_message, int((v.unix_at_boot + self.t_s) * 1e6), v.time_boot_ms())
         elif name == "AUTOPILOT_VERSION":
-            m.autopilot_version_send(CAPABILITIES, (1 << 24) | (15 << 16) | (0 << 8) | 0xFF, 0, 0, 0,
-                                     [0] * 8, [0] * 8, [0] * 8, 0x26AC, 0x0011, 0x5E17)
+            send(mav.MAVLink_autopilot_version_message, CAPABILITIES, (1 << 24) | (15 << 16) | (0 << 8) | 0xFF,
+                 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0x26AC, 0x0011, 0x5E17)
 
     def announce(self):
         """The autopilot's events as STATUSTEXT; with signing, how many messages were refused."""
@@ -415,10 +480,13 @@ class Protocol:
         self.vehicle.apply_param(name)
 
 
+_EAST_RADIUS_M = EARTH_RADIUS_M * math.cos(math.radians(HOME_LAT_DEG))  # of the circle of latitude at home
+
+
 def geodetic(pos_enu):
     """Flat-earth lat/lon [1e7 deg] and altitude AMSL [m] of a local ENU position."""
     lat = HOME_LAT_DEG + math.degrees(pos_enu[1] / EARTH_RADIUS_M)
-    lon = HOME_LON_DEG + math.degrees(pos_enu[0] / (EARTH_RADIUS_M * math.cos(math.radians(HOME_LAT_DEG))))
+    lon = HOME_LON_DEG + math.degrees(pos_enu[0] / _EAST_RADIUS_M)
     return int(round(lat * 1e7)), int(round(lon * 1e7)), HOME_ALT_M + pos_enu[2]
 
 

@@ -117,3 +117,38 @@ def test_a_parameter_set_is_echoed_and_applied(emu):
     (echo,) = emu.wire.take("PARAM_VALUE")
     assert echo.param_id == "SIM_WIND_GUST" and echo.param_value == 5.0
     assert emu.plant.wind.gust_max == 5.0
+
+
+class Bytes:
+    def __init__(self):
+        self.frames = []
+
+    def write(self, buf):
+        self.frames.append(bytes(buf))
+
+
+@pytest.mark.parametrize("name", [*DEFAULT_INTERVALS, "AUTOPILOT_VERSION"])
+def test_the_streams_framer_writes_the_bytes_pymavlink_writes(name):
+    """sitl_plant.protocol.Framer against pymavlink's own <message>_send, for every message a
+    stream or a request sends: byte for byte, with the same sequence numbers and totals."""
+    sink = Bytes()
+    e = Emulator(load_scenario("paper-lissajous"), out=sink)
+    for _ in range(2000):  # a GPS fix
+        e.step()
+    e.ap.arm_disarm(e.t_s, True)
+    e.ap.takeoff(e.t_s, 2.5)
+    for _ in range(3000):  # in the air, every field away from zero
+        e.step()
+    assert e.ap.armed and e.plant.x[2] > 1.0
+    m = e.protocol.mav
+    seq, packets, total = m.seq, m.total_packets_sent, m.total_bytes_sent
+    sink.frames.clear()
+    e.protocol.send_message(name)
+    framed, after = sink.frames[:], (m.seq, m.total_packets_sent, m.total_bytes_sent)
+    assert len(framed) == 1 and after == (seq + 1, packets + 1, total + len(framed[0]))
+    sink.frames.clear()
+    m.seq, m.total_packets_sent, m.total_bytes_sent = seq, packets, total
+    m.send_callback, m.send_callback_args, m.send_callback_kwargs = (lambda *a, **k: None), (), {}  # pymavlink's path
+    e.protocol.send_message(name)
+    assert sink.frames == framed and (m.seq, m.total_packets_sent, m.total_bytes_sent) == after
+    assert mav.MAVLink(None).decode(bytearray(framed[0])).get_type() == name
