@@ -178,7 +178,7 @@ class Emulator:
             for msg in self.link.receive():
                 self.handle(msg)
             self.announce()
-            self.link.flush()
+            self.link.flush()  # what this pass encoded: at --speed 1 one step's, faster a few steps'
             next_wall = wall0 + (self.plant.step_index + 1) * PLANT_DT_S / self.speed
             sleep(min(0.002, max(0.0, next_wall - clock())))
         self.link.close()

@@ -20,6 +20,7 @@ DEFAULT_URL = "udpout:127.0.0.1:14540"
 DEFAULT_SOURCE_PORT = 14580
 UART_TX_BUFFER_S = 0.25   # the serial transmitter's buffer, in seconds of the line
 UART_BURST_S = 0.01       # credit the paced writer may bank between two drains [wall s]
+MAX_DATAGRAM_B = 1400     # frames sent together stay within one Ethernet frame (1472 B of UDP payload)
 
 
 class Uart:
@@ -93,6 +94,8 @@ class Faults:
 
     def due_out(self):
         """The held packets whose latency has passed, in order."""
+        if not self.out_queue:
+            return ()
         now = self.clock()
         out = []
         while self.out_queue and self.out_queue[0][0] <= now:
@@ -125,7 +128,12 @@ class FaultyLink:
     (added latency is emulator time: at --speed K it is 1/K of it in wall time).
 
     Writes go through here (set as the MAVLink object's file), so that every message, from
-    any encoder, is subject to the same loss and delay."""
+    any encoder, is subject to the same loss and delay. On a network the frames that pass
+    leave together at the next flush (the emulator's clock loop flushes at the end of each
+    pass: at --speed 1 after each plant step, faster after the few steps that a pass catches
+    up), in as few datagrams as fit MAX_DATAGRAM_B. Loss and latency still act on each frame;
+    the system calls are far fewer (a loopback sendto costs about 7 us here, more than any
+    other part of a plant step at --speed 50)."""
 
     def __init__(self, url, loss_pct=0.0, latency_ms=0.0, seed=0, speed=1.0):
         default = url is None
@@ -139,6 +147,7 @@ class FaultyLink:
         self.faults = Faults(loss_pct, latency_ms / 1000.0 / speed, seed)
         self.sent = self.errors = 0
         self.bytes_out = 0  # every byte the emulator encoded, before loss
+        self.outgoing = []  # frames for the next flush (network links)
         serial = isinstance(self.conn, mavutil.mavserial)
         self.baud = int(self.conn.baud) if serial else None
         self.uart = Uart(self.conn.port.fileno(), self.baud, speed) if serial else None
@@ -195,18 +204,32 @@ class FaultyLink:
         if self.uart is not None:
             self.uart.write(bytes(buf))
             self.sent += 1
-            return
-        try:
-            self.conn.write(buf)
-            self.sent += 1
-        except OSError:
-            self.errors += 1
+        else:
+            self.outgoing.append(bytes(buf))
 
     def flush(self):
+        """Out with what is due: the held frames whose latency has passed, then every frame
+        waiting, in order; the serial line drained at its pace."""
         for buf in self.faults.due_out():
             self._write(buf)
         if self.uart is not None:
             self.uart.drain()
+        elif self.outgoing:
+            frames, self.outgoing = self.outgoing, []
+            start, size = 0, 0
+            for i, frame in enumerate(frames):
+                if size + len(frame) > MAX_DATAGRAM_B and i > start:
+                    self._send(frames, start, i)
+                    start, size = i, 0
+                size += len(frame)
+            self._send(frames, start, len(frames))
+
+    def _send(self, frames, start, end):
+        try:
+            self.conn.write(b"".join(frames[start:end]))
+            self.sent += end - start
+        except OSError:
+            self.errors += end - start
 
     def receive(self):
         """Messages that arrived (and whose added latency has passed); never raises."""
@@ -214,6 +237,7 @@ class FaultyLink:
         return self.faults.arrive(arrived)
 
     def close(self):
+        self.flush()
         try:
             self.conn.close()
         except OSError:
