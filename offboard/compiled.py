@@ -29,7 +29,6 @@ import hashlib
 import importlib.util
 import sys
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 
@@ -39,15 +38,6 @@ from sitl_plant import environment, estimate, physics
 N_COLUMNS = 26  # offboard.sim.LOG_COLUMNS but `phase`, in that order
 ATTITUDE_LAWS = (controllers.CismAttitude, controllers.PidAttitude, controllers.LadrcAttitude)
 CISM, PID, LADRC = range(3)
-
-
-class Mixer(NamedTuple):
-    """The fields of physics.VehicleModel that physics.mix reads, as numba can take them."""
-    speed2_min: float
-    speed2_max: float
-    thrust_coeff: float
-    lever: float
-    moment_coeff: float
 
 
 def available():
@@ -104,8 +94,7 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, accel_period, at
     round_trip = float(ctrl.actuation_delay_s)
     control_refs = np.array([np.concatenate(traj.at(i * position_period * dt + round_trip)) for i in range(rows)],
                             dtype=float) if round_trip else refs
-    v = mixer_model
-    mixer = Mixer(float(v.speed2_min), float(v.speed2_max), float(v.thrust_coeff), float(v.lever), float(v.moment_coeff))
+    mixer = physics.mixer_of(mixer_model)
     attitude_only = attitude_target is not None
     hover, stepped = attitude_target if attitude_only else (ctrl.target, ctrl.target)
     targets = np.array([_per_vehicle((t.roll, t.pitch, t.yaw, t.thrust_n), n) for t in (hover, stepped)])

@@ -18,7 +18,6 @@ control allocation (offboard.config.torque_max_nm).
 """
 import math
 
-from offboard import ops
 from offboard.config import ControllerConfig, Limits
 from offboard.controllers import AttitudeTarget, Reference, make_controller
 from sitl_plant import failsafe, multicopter, physics
@@ -74,6 +73,7 @@ def position_loop_config(params):
 class Autopilot:
     def __init__(self, vehicle_cfg, params, gps_dt_s, imu_dt_s, gps_delay_s=0.0, compiled=False):
         self.model = physics.vehicle_model(vehicle_cfg)
+        self.mixer = physics.mixer_of(self.model)
         self.params = params
         self.gps_dt_s, self.imu_dt_s = gps_dt_s, imu_dt_s
         # PX4's EKF2 fuses the GPS at its delay and predicts to now for its own controllers:
@@ -271,21 +271,22 @@ class Autopilot:
             return self.motor_cmd
         idle = (model.motor_min_rad_s,) * 4
         sp = self.setpoint if self.mode == "OFFBOARD" else None
+        loops, unit = self.attitude_rate, self.torque_max
         if sp is not None and sp.kind != "position":
             thrust_n = sp.thrust_norm * self.thrust_max_n
             if self._controller_fresh:
                 self.ctrl.reset(self.pos or (0.0, 0.0, 0.0), self.vel or (0.0, 0.0, 0.0), att)
                 self._controller_fresh = False
             if sp.kind == "torque":
-                torque_norm = sp.torque_norm
-            elif sp.kind == "rates":
-                rate_max = self.attitude_rate.g.rate_max  # as PX4's MC_*RATE_MAX
-                rate_sp = tuple(min(max(r, -lim), lim) for r, lim in zip(sp.rates, rate_max))
-                torque_norm = self.attitude_rate.torque(rate_sp, rate, self.landed)
+                motors = loops.allocate(sp.torque_norm, thrust_n, unit, self.mixer)
             else:
-                self.ctrl.set_target(AttitudeTarget(sp.roll, sp.pitch, sp.yaw, thrust_n))
-                rate_sp = self.attitude_rate.rate_setpoint(att, (sp.roll, sp.pitch, sp.yaw), sp.yaw_rate_ff)
-                torque_norm = self.attitude_rate.torque(rate_sp, rate, self.landed)
+                if sp.kind == "rates":
+                    rate_max = loops.g.rate_max  # as PX4's MC_*RATE_MAX
+                    rate_sp = tuple(min(max(r, -lim), lim) for r, lim in zip(sp.rates, rate_max))
+                else:
+                    self.ctrl.set_target(AttitudeTarget(sp.roll, sp.pitch, sp.yaw, thrust_n))
+                    rate_sp = loops.rate_setpoint(att, (sp.roll, sp.pitch, sp.yaw), sp.yaw_rate_ff)
+                motors = loops.motors(rate_sp, rate, self.landed, thrust_n, unit, self.mixer)
         elif self.landed and self.mode != "AUTO.TAKEOFF" and not (sp is not None and sp.kind == "position"):
             self._controller_fresh = True
             self.motor_cmd = idle
@@ -296,20 +297,15 @@ class Autopilot:
         else:
             self.ctrl.observe_attitude(att, t)  # the position loop's prediction follows the tilt flown
             target = self.ctrl.target
-            rate_sp = self.attitude_rate.rate_setpoint(att, (target.roll, target.pitch, target.yaw))
-            torque_norm = self.attitude_rate.torque(rate_sp, rate, self.landed)
-            thrust_n = target.thrust_n
-        (nx, ny, nz), (unit_x, unit_y, unit_z) = torque_norm, self.torque_max
-        tx, ty, tz = nx * unit_x, ny * unit_y, nz * unit_z
-        self.motor_cmd = physics.mix(thrust_n, tx, ty, tz, model, ops.FLOAT)
-        if not all(map(math.isfinite, self.motor_cmd)):
-            self.motor_cmd = idle  # never let a NaN reach the motors
+            rate_sp = loops.rate_setpoint(att, (target.roll, target.pitch, target.yaw))
+            motors = loops.motors(rate_sp, rate, self.landed, target.thrust_n, unit, self.mixer)
+        if not (math.isfinite(motors[0]) and math.isfinite(motors[1]) and math.isfinite(motors[2])
+                and math.isfinite(motors[3])):
+            motors = idle  # never let a NaN reach the motors
             self._controller_fresh = True  # and start the loops again from the state
-            self.attitude_rate.reset()
-            return self.motor_cmd
-        _, ax, ay, az = physics.wrench_from_motor_speeds(*self.motor_cmd, model)
-        self.attitude_rate.allocated(((tx - ax) / unit_x, (ty - ay) / unit_y, (tz - az) / unit_z))
-        return self.motor_cmd
+            loops.reset()
+        self.motor_cmd = motors
+        return motors
 
     def cascade_params_changed(self, name):
         """A parameter of the onboard cascade was set: its loops fly the new value from now on."""

@@ -22,8 +22,9 @@ rotation between attitudes or an error in the body frame, so it reads the same i
 import functools
 import math
 
-from offboard import frames
+from offboard import floatmath, frames
 from offboard.px4 import CASCADE_PARAMS
+from sitl_plant import physics
 
 AXES = ("ROLL", "PITCH", "YAW")
 INT_LIM_PARAMS = ("MC_RR_INT_LIM", "MC_PR_INT_LIM", "MC_YR_INT_LIM")
@@ -118,7 +119,8 @@ def _axis_integral(integral, e, saturated, i_gain, int_lim, dt_s):
         e = min(e, 0.0)
     elif saturated < 0:
         e = max(e, 0.0)
-    i_factor = max(0.0, 1.0 - (e / I_FACTOR_RATE_RAD_S) ** 2)
+    r = e / I_FACTOR_RATE_RAD_S
+    i_factor = max(0.0, 1.0 - r * r)  # as PX4 writes it; x ** 2 is libm's pow, not always x * x
     value = integral + i_factor * i_gain * e * dt_s
     return min(max(value, -int_lim), int_lim) if math.isfinite(value) else integral
 
@@ -145,14 +147,36 @@ def rate_control(rate_sp, gyro, landed, state, saturated, terms, dt_s):
     return (tx, ty, yaw_torque), ((sx, sy, sz), rate, rate_dot, integral, yaw_torque)
 
 
+def allocate(torque_norm, thrust_n, torque_max, mixer):
+    """PX4's control allocation as the emulator flies it: the normalized torque times the
+    torque of one unit (torque_max, N m), mixed with thrust_n into motor speed commands
+    (physics.mix; mixer: physics.Mixer), and what the mixer could not give, per axis, as
+    the rate loop's saturation flags (+1, -1, 0; see rate_integral): (motors, saturated)."""
+    tx, ty, tz = torque_norm[0] * torque_max[0], torque_norm[1] * torque_max[1], torque_norm[2] * torque_max[2]
+    motors = physics.mix(thrust_n, tx, ty, tz, mixer, floatmath)
+    _, ax, ay, az = physics.wrench_from_motor_speeds(motors[0], motors[1], motors[2], motors[3], mixer)
+    return motors, (_saturation_sign((tx - ax) / torque_max[0]), _saturation_sign((ty - ay) / torque_max[1]),
+                    _saturation_sign((tz - az) / torque_max[2]))
+
+
+def rate_control_and_allocate(rate_sp, gyro, landed, state, saturated, terms, dt_s, thrust_n, torque_max, mixer):
+    """One IMU sample from the rate setpoint to the motors: rate_control, then allocate.
+    (motors, the next state, saturated)."""
+    torque, state = rate_control(rate_sp, gyro, landed, state, saturated, terms, dt_s)
+    motors, saturated = allocate(torque, thrust_n, torque_max, mixer)
+    return motors, state, saturated
+
+
 @functools.lru_cache(maxsize=None)
 def _compiled_laws():
-    """attitude_rate_setpoint and rate_control as numba compiles them from this source (the
-    same floats to the last bit, tests/test_multicopter.py), or None without numba: at
-    --speed 50 the emulator's 250 Hz attitude and rate loops were a third of its step in
-    Python. Their callees are registered as jitable, as sitl_plant.physics does it. numba's
-    on-disk cache is invalidated by a change to this file only, not to offboard/frames.py's
-    quaternion helpers; the parity test fails if a stale cache ever flies."""
+    """(the attitude loop's rate setpoint, rate_control, rate_control_and_allocate, allocate)
+    as numba compiles them from this source (the same floats to the last bit,
+    tests/test_multicopter.py), or None without numba: at --speed 50 the emulator's 250 Hz
+    attitude and rate loops and the mixer were a third of its step in Python, and each call
+    into numba costs a few microseconds, so the rate loop and the allocation are one call.
+    Their callees are registered as jitable, as sitl_plant.physics does it. numba's on-disk
+    cache is invalidated by a change to this file only, not to offboard/frames.py's
+    quaternion helpers nor to physics.mix; the parity test fails if a stale cache ever flies."""
     try:
         import numba
         from numba.extending import register_jitable
@@ -160,16 +184,22 @@ def _compiled_laws():
         return None
     for fn in (frames.quat_multiply, frames.quat_conjugate, frames.quat_normalize, frames.quat_rotate,
                frames.quat_from_two_vectors, frames.euler_to_quat, lowpass2p_apply, _axis_torque, rate_torque,
-               _axis_integral, rate_integral, attitude_rate_setpoint):
+               _axis_integral, rate_integral, attitude_rate_setpoint, rate_control, allocate, _saturation_sign,
+               physics.mix, physics.wrench_from_motor_speeds, floatmath.clip, floatmath.minimum, floatmath.maximum):
         register_jitable(fn)
-    setpoint, control = numba.njit(cache=True)(_rate_setpoint_from_euler), numba.njit(cache=True)(rate_control)
+    laws = tuple(numba.njit(cache=True)(fn) for fn in (_rate_setpoint_from_euler, rate_control,
+                                                       rate_control_and_allocate, allocate))
     # compiled (or loaded from numba's cache, 0.2 s) here, at the emulator's start, not in
     # its loop at the first armed sample (2 s uncached); the types are those flown (floats)
+    setpoint, control, control_and_allocate, allocate_ = laws
     zero, unit_q, no_filter = (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0), _PASS
+    state, terms = (((0.0, 0.0),) * 3, zero, zero, zero, 0.0), (zero, zero, zero, zero, zero, no_filter, 1.0, 1.0)
+    mixer = physics.Mixer(1.0, 2.0, 1.0, 1.0, 1.0)
     setpoint(zero, unit_q, zero, 1.0, 0.0, zero)
-    control(zero, zero, False, (((0.0, 0.0),) * 3, zero, zero, zero, 0.0), (0, 0, 0),
-            (zero, zero, zero, zero, zero, no_filter, 1.0, 1.0), 0.004)
-    return setpoint, control
+    control(zero, zero, False, state, (0, 0, 0), terms, 0.004)
+    control_and_allocate(zero, zero, False, state, (0, 0, 0), terms, 0.004, 1.0, (1.0, 1.0, 1.0), mixer)
+    allocate_(zero, 1.0, (1.0, 1.0, 1.0), mixer)
+    return laws
 
 
 def _rate_setpoint_from_euler(att, q_sp, gain, yaw_weight, yaw_rate_ff, rate_max):
@@ -211,7 +241,8 @@ class AttitudeRateControl:
     def __init__(self, gains, dt_s, compiled=False):
         self.dt_s = dt_s
         laws = _compiled_laws() if compiled else None
-        self._rate_setpoint_from_euler, self._rate_control = laws or (_rate_setpoint_from_euler, rate_control)
+        (self._rate_setpoint_from_euler, self._rate_control, self._rate_control_and_allocate,
+         self._allocate) = laws or (_rate_setpoint_from_euler, rate_control, rate_control_and_allocate, allocate)
         self.set_gains(gains)
         self.reset()
 
@@ -242,15 +273,36 @@ class AttitudeRateControl:
 
     def torque(self, rate_sp, gyro, landed):
         """Normalized torque (roll, pitch, yaw) towards rate_sp from the raw gyro [rad/s]."""
-        if self.gyro_state is None:  # the filters start at the first sample
-            c = self.gyro_lpf
-            self.gyro_state = tuple(lowpass2p_state_at(w, c) for w in gyro)
-            self.rate = tuple(gyro)
+        self._start_filters(gyro)
         torque, state = self._rate_control(rate_sp, gyro, bool(landed), (self.gyro_state, self.rate, self.rate_dot,
                                                                           self.integral, self.yaw_torque),
                                            self.saturated, self._rate_terms, self.dt_s)
         self.gyro_state, self.rate, self.rate_dot, self.integral, self.yaw_torque = state
         return torque
+
+    def motors(self, rate_sp, gyro, landed, thrust_n, torque_max, mixer):
+        """torque, then allocate: the motor speed commands [rad/s] towards rate_sp with
+        thrust_n [N], from the raw gyro; torque_max: the torque of one normalized unit [N m]
+        per axis; mixer: physics.Mixer. What the mixer could not give holds the integrator
+        at the next sample, as allocated does."""
+        self._start_filters(gyro)
+        motors, state, self.saturated = self._rate_control_and_allocate(
+            rate_sp, gyro, bool(landed), (self.gyro_state, self.rate, self.rate_dot, self.integral, self.yaw_torque),
+            self.saturated, self._rate_terms, self.dt_s, thrust_n, torque_max, mixer)
+        self.gyro_state, self.rate, self.rate_dot, self.integral, self.yaw_torque = state
+        return motors
+
+    def allocate(self, torque_norm, thrust_n, torque_max, mixer):
+        """The motor speed commands for a normalized torque (a torque setpoint: no rate
+        loop), with the saturation kept for the rate loop as motors keeps it."""
+        motors, self.saturated = self._allocate(torque_norm, thrust_n, torque_max, mixer)
+        return motors
+
+    def _start_filters(self, gyro):
+        if self.gyro_state is None:  # the filters start at the first sample
+            c = self.gyro_lpf
+            self.gyro_state = tuple(lowpass2p_state_at(w, c) for w in gyro)
+            self.rate = tuple(gyro)
 
     def allocated(self, unallocated):
         """What the mixer could not give (demanded less allocated, normalized): the integrator

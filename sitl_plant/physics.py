@@ -16,6 +16,7 @@ longer); the motor lag itself is integrated exactly.
 """
 import array
 import functools
+from typing import NamedTuple
 
 from offboard import ops
 from offboard.config import motors_thrust_n, roll_pitch_lever
@@ -82,6 +83,20 @@ def wrench_from_motor_speeds(m1, m2, m3, m4, v):
     ty = v.lever * (s1 + s2 - s3 - s4)
     tz = v.moment_coeff * (-s1 + s2 - s3 + s4)
     return thrust, tx, ty, tz
+
+
+class Mixer(NamedTuple):
+    """The fields of a VehicleModel that mix and wrench_from_motor_speeds read, as numba can
+    take them (the compiled flights, the emulator's compiled rate loop)."""
+    speed2_min: float
+    speed2_max: float
+    thrust_coeff: float
+    lever: float
+    moment_coeff: float
+
+
+def mixer_of(v):
+    return Mixer(float(v.speed2_min), float(v.speed2_max), float(v.thrust_coeff), float(v.lever), float(v.moment_coeff))
 
 
 def mix(thrust_n, tx, ty, tz, v, m=ops):

@@ -144,10 +144,11 @@ def test_the_rates_interfaces_time_constants_ask_px4s_rate_loop_for_the_demanded
 
 
 def test_the_compiled_loops_fly_the_same_floats_as_the_source():
-    """With numba, the emulator at --speed > 1 flies the attitude and rate loops as numba
-    compiles them from this source: the same rate setpoints and torques to the last bit, over
-    attitudes, targets, gyros and saturations that exercise every branch (the integrator's
-    cut and clamp, landed, the yaw feedforward, a target opposite the attitude)."""
+    """With numba, the emulator at --speed > 1 flies the attitude and rate loops and the
+    allocation as numba compiles them from this source: the same rate setpoints, torques,
+    motor commands and saturation flags to the last bit, over attitudes, targets, gyros,
+    thrusts and saturations that exercise every branch (the integrator's cut and clamp,
+    landed, the yaw feedforward, a target opposite the attitude, the mixer's limits)."""
     pytest.importorskip("numba")
     import random
     rng = random.Random(7)
@@ -155,7 +156,10 @@ def test_the_compiled_loops_fly_the_same_floats_as_the_source():
     source = multicopter.AttitudeRateControl(gains, IMU_DT_S, compiled=False)
     compiled = multicopter.AttitudeRateControl(gains, IMU_DT_S, compiled=True)
     assert compiled._rate_control is not multicopter.rate_control  # numba's, not the source
-    clamped = False
+    assert compiled._rate_control_and_allocate is not multicopter.rate_control_and_allocate
+    vehicle = load_vehicle("x450")
+    mixer, unit = physics.mixer_of(physics.vehicle_model(vehicle)), vehicle.torque_max_nm
+    clamped, saturated = False, set()
     for k in range(3000):
         att = tuple(rng.uniform(-1.0, 1.0) for _ in range(3))
         target = (math.pi, 0.0, 0.0) if k % 500 == 0 else tuple(rng.uniform(-1.2, 1.2) for _ in range(3))
@@ -163,11 +167,19 @@ def test_the_compiled_loops_fly_the_same_floats_as_the_source():
         gyro = tuple(rng.gauss(0.0, 2.0) for _ in range(3))
         landed = k % 97 < 5
         saturation = tuple(rng.choice((-0.2, 0.0, 0.0, 0.3)) for _ in range(3))
+        thrust_n = rng.uniform(0.0, 1.2) * vehicle.thrust_max_n
+        torque_norm = tuple(rng.uniform(-1.5, 1.5) for _ in range(3))
         outs = []
         for c in (source, compiled):
             rate_sp = c.rate_setpoint(att, target, yaw_ff)
-            outs.append((rate_sp, c.torque(rate_sp, gyro, landed), c.integral, c.rate, c.rate_dot))
-            c.allocated(saturation)
+            if k % 2:  # the torque, then the allocation as the autopilot did it before they were one call
+                outs.append((rate_sp, c.torque(rate_sp, gyro, landed), c.integral, c.rate, c.rate_dot))
+                c.allocated(saturation)
+            else:
+                outs.append((rate_sp, c.motors(rate_sp, gyro, landed, thrust_n, unit, mixer), c.integral, c.rate,
+                             c.rate_dot, c.saturated, c.allocate(torque_norm, thrust_n, unit, mixer), c.saturated))
         assert outs[0] == outs[1], k
         clamped = clamped or abs(source.integral[0]) == 0.05
+        saturated.update(source.saturated)
     assert clamped  # the roll integrator reached its limit on the way
+    assert saturated == {-1, 0, 1}  # and the mixer its limits, both ways
