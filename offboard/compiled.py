@@ -171,7 +171,7 @@ def _compiled_functions():
             laws.leso_initial_state, laws.ladrc_command, laws.drag_acceleration, laws.thrust_attitude_from_acceleration,
             laws.roll_pitch_from_thrust_direction, laws.thrust_direction, controllers.cism_attitude_command,
             controllers.limited_torque, controllers.ladrc_position_command, controllers._drag_at_estimates,
-            controllers.refined_thrust_scale, controllers.thrust_along, controllers.pid_position_command,
+            controllers.refined_thrust_scale, controllers.thrust_along, controllers.position_interval, controllers.pid_position_command,
             controllers._pid_velocity_axis, controllers._drag_at, controllers.pid_rate_setpoint,
             controllers.pid_rate_command, controllers._pid_rate_axis, controllers.lowpass_alpha, laws.pid_command,
             controllers.ladrc_attitude_start, controllers.ladrc_attitude_command, controllers.ladrc_attitude_applied,
@@ -313,7 +313,6 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
     inertia = (limits[10], limits[11], limits[12])
     cap = fifo0.shape[0] + 2
     zero3 = (0.0, 0.0, 0.0)
-    dt_min, dt_max = controllers.POSITION_DT_MIN_S, controllers.POSITION_DT_MAX_S
     alpha, drive = lumped_gains
     estimating, tilting, accel_noise_std, k_pos, k_vel, fusion_period = estimate_params
     accel_aided, accel_period, accel_cutoff_hz, force_std = aid_params
@@ -431,8 +430,7 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
                         times[0] = t_prev - delay
                         meta[0], meta[1] = 1, 0
                         started = True
-                    h = t - t_prev
-                    h = dt_min if h < dt_min else dt_max if h > dt_max else h
+                    h = controllers.position_interval(t, t_prev)
                     t_prev = t
                     tau = t - delay
                     t_acts = t + round_trip

@@ -89,7 +89,7 @@ def ladrc_position_command(z, pos, vel, r, rd, rdd, dt_meas_s, delayed, horizon_
     dv, dp = delayed
     # eq. (13): predict to this measurement's time and correct there (three channels written
     # out: this runs on every position sample); f: the stated drag at the velocity estimate
-    f = _drag_at_estimates(z, c)
+    f = _ZERO3 if c is None else _drag_at_estimates(z, c)
     z0, z1, z2 = (advance(z[0], dt_meas_s, dv[0], dp[0], b0[0], f[0]),
                   advance(z[1], dt_meas_s, dv[1], dp[1], b0[1], f[1]),
                   advance(z[2], dt_meas_s, dv[2], dp[2], b0[2], f[2]))
@@ -102,7 +102,7 @@ def ladrc_position_command(z, pos, vel, r, rd, rdd, dt_meas_s, delayed, horizon_
         z = correct(z0, pos[0], gains[0]), correct(z1, pos[1], gains[1]), correct(z2, pos[2], gains[2])
     if horizon_s:  # then on to when the command acts
         nv, np_ = now
-        f = _drag_at_estimates(z, c)
+        f = _ZERO3 if c is None else _drag_at_estimates(z, c)
         zn = (advance(z[0], horizon_s, nv[0], np_[0], b0[0], f[0]), advance(z[1], horizon_s, nv[1], np_[1], b0[1], f[1]),
               advance(z[2], horizon_s, nv[2], np_[2], b0[2], f[2]))
         if change is not None:  # the disturbance is not held where it was at the measurement
@@ -112,7 +112,7 @@ def ladrc_position_command(z, pos, vel, r, rd, rdd, dt_meas_s, delayed, horizon_
                   (zn[2][0] + cp[2], zn[2][1] + cv[2], zn[2][2] + cd[2]))
     else:
         zn = z
-    f = _drag_at_estimates(zn, c)
+    f = _ZERO3 if c is None else _drag_at_estimates(zn, c)
     return (command(zn[0], r[0], rd[0], rdd[0], wc[0], b0[0], f[0]),
             command(zn[1], r[1], rd[1], rdd[1], wc[1], b0[1], f[1]),
             command(zn[2], r[2], rd[2], rdd[2], wc[2], b0[2], f[2])), z, zn
@@ -149,17 +149,18 @@ class LadrcPosition:
         self.feedforward = feedforward
         self.velocity_aided = velocity_aided
         self.z = self.z_now = None
-        self._gains_dt = None
+        self._gains = self._gains_dt = None
 
     def reset(self, pos, vel, acc_applied):
         self.z = self.z_now = tuple(laws.leso_initial_state(pos[i], vel[i], acc_applied[i], self.b0[i]) for i in range(3))
 
     def _gains_for(self, dt_s):
-        if dt_s != self._gains_dt:  # the interval rarely changes: form the gains once per value
-            m = self.m
-            form = laws.leso_velocity_aided_gains if self.velocity_aided else laws.leso_gains
-            self._gains = [form(w, dt_s, m) for w in self.omega_o]
-            self._gains_dt = dt_s
+        """The observers' gains for the interval dt_s, formed once per value (the interval
+        rarely changes: position_interval counts it in microseconds)."""
+        m = self.m
+        form = laws.leso_velocity_aided_gains if self.velocity_aided else laws.leso_gains
+        self._gains = [form(w, dt_s, m) for w in self.omega_o]
+        self._gains_dt = dt_s
         return self._gains
 
     def command(self, pos, vel, ref, dt_meas_s, delayed, horizon_s, now, change=None):
@@ -168,9 +169,10 @@ class LadrcPosition:
         the accelerometer's disturbance change over that horizon (AccelerationHistory.change),
         or None."""
         rd, rdd = (ref.vel, ref.acc) if self.feedforward else (_ZERO3, _ZERO3)
+        gains = self._gains if dt_meas_s == self._gains_dt else self._gains_for(dt_meas_s)
         accel, self.z, self.z_now = ladrc_position_command(
             self.z, pos, vel, ref.pos, rd, rdd, dt_meas_s, delayed, horizon_s, now, change,
-            self._gains_for(dt_meas_s), self.b0, self.omega_c, self.velocity_aided, self.drag_per_mass)
+            gains, self.b0, self.omega_c, self.velocity_aided, self.drag_per_mass)
         return accel
 
     def applied(self, acc_applied):
@@ -489,13 +491,28 @@ class PidAttitude:
 # a duplicate or a late sample cannot make the observers or integrators jump. 5-100 Hz
 # position rates and a few lost samples fit inside.
 POSITION_DT_MIN_S, POSITION_DT_MAX_S = 0.002, 0.5
+
+
+def position_interval(t_s, t_prev_s):
+    """The position loop's interval [s] from two samples' timestamps: in whole microseconds,
+    as PX4's clock counts (so that one interval is one value and the observers' gains formed
+    for it are formed once, not again for every rounding of a difference of two times), and
+    clamped. Float arithmetic only: a NaN stays NaN, it does not raise."""
+    dt = ((t_s - t_prev_s) * 1e6 + 0.5) // 1.0 / 1e6
+    return POSITION_DT_MIN_S if dt < POSITION_DT_MIN_S else POSITION_DT_MAX_S if dt > POSITION_DT_MAX_S else dt
+
+
 THRUST_SCALE_TAU_S = 2.0          # the hover-thrust refinement is slow beside the observers
 THRUST_SCALE_BOUNDS = (0.5, 2.0)  # a plant from half to twice the model's thrust per unit
 
 
 def refined_thrust_scale(scale, vertical_disturbance, dt_s, m):
-    """CascadeController._refine_thrust_scale's step, pure: the scale after dt_s with this
-    vertical disturbance estimate [m/s^2]."""
+    """CascadeController's hover-thrust refinement, pure: the scale after dt_s with this
+    vertical disturbance estimate d [m/s^2]. If thrust T s (a + g)/g leaves an unmodelled
+    vertical acceleration d = g (s r - 1) in hover (r: true over assumed thrust per unit),
+    then s / (1 + d / g) = 1 / r makes it right, vertically and, as the whole thrust vector
+    scales, horizontally. Low-passed (THRUST_SCALE_TAU_S) so that the observer sees only a
+    slow change, and bounded."""
     goal = scale / m.maximum(1.0 + vertical_disturbance / laws.GRAVITY_M_S2, 0.2)
     s = scale + min(dt_s / THRUST_SCALE_TAU_S, 1.0) * (goal - scale)
     s = m.clip(s, THRUST_SCALE_BOUNDS[0], THRUST_SCALE_BOUNDS[1])
@@ -633,8 +650,7 @@ class CascadeController:
             t_prev = self.t_s
         if t_s is None:
             t_s = t_prev + self.position_dt_s
-        dt = t_s - t_prev
-        dt = POSITION_DT_MIN_S if dt < POSITION_DT_MIN_S else POSITION_DT_MAX_S if dt > POSITION_DT_MAX_S else dt
+        dt = position_interval(t_s, t_prev)
         self.t_s = t_s
         tau = t_s - delay  # when this sample was measured
         t_acts = t_s + self.actuation_delay_s  # when the command made now reaches the vehicle
@@ -648,8 +664,8 @@ class CascadeController:
         if horizon and self.disturbance_history is not None:
             change = self.disturbance_history.change(tau, t_acts)
         ax, ay, az = self.accel_demand = self.position.command(pos, vel, ref, dt, delayed, horizon, now, change)
-        if self.adapt_thrust:
-            self._refine_thrust_scale(dt)
+        if self.adapt_thrust:  # see refined_thrust_scale
+            self.thrust_scale = refined_thrust_scale(self.thrust_scale, self.position.vertical_disturbance(), dt, mm)
         mass = m.mass_kg * self.thrust_scale
         roll, pitch, thrust_n, axa, aya, aza = laws.thrust_attitude_from_acceleration(
             ax, ay, az, ref.yaw, mass, m.thrust_min_n, m.thrust_max_n, self.tilt_max_rad, self.tan_tilt_max, mm)
@@ -660,13 +676,6 @@ class CascadeController:
         t.roll, t.pitch, t.yaw, t.thrust_n = roll, pitch, ref.yaw, thrust_n
         self.target = t
         return t
-
-    def _refine_thrust_scale(self, dt_s):
-        """If thrust T s (a + g)/g leaves an unmodelled vertical acceleration d = g (s r - 1) in
-        hover (r: true over assumed thrust per unit), then s / (1 + d / g) = 1 / r makes it
-        right, vertically and, as the whole thrust vector scales, horizontally. Low-passed
-        (THRUST_SCALE_TAU_S) so that the observer sees only a slow change, and bounded."""
-        self.thrust_scale = refined_thrust_scale(self.thrust_scale, self.position.vertical_disturbance(), dt_s, self.m)
 
     def observe_specific_force(self, f, att, t_s):
         """An accelerometer sample of time t_s (accel_aided): f the specific force [m/s^2],

@@ -46,6 +46,9 @@ class AccelerationHistory:
         if t_s > times[-1]:
             self._append(t_s, tuple(acc))
             return
+        if t_s == times[-1]:  # the last one replaced (an attitude sample at the command's time): no search
+            self.acc[-1] = tuple(acc)
+            return
         if t_s < times[self.first]:
             return
         k = bisect_right(times, t_s) - 1
