@@ -353,6 +353,7 @@ class Plant:
         self.stepper = physics.RigidBodyStepper(vehicle, dt_s, n=self.n, compiled=compiled)
         self.x = initial_state if self.batch else self.stepper.state_buffer(initial_state)
         self.step_index = 0
+        self.t_s = 0.0  # step_index * dt_s, kept with it (read many times a step)
         self.ground = ground
         altitude_m = float(np.max(initial_state[physics.PZ])) if self.batch else initial_state[physics.PZ]
         wind_dt = dt_s * self.WIND_PERIOD_STEPS
@@ -370,10 +371,6 @@ class Plant:
             self.estimate = FusedPosition(est, self.gps.period_steps * dt_s, truth[:3], truth[3:],
                                           NormalStream(seeds, "accel", 3) if est.accel_noise_std_m_s2 > 0 else None)
             self.position_period_steps = int(round(1.0 / (est.rate_hz * dt_s)))
-
-    @property
-    def t_s(self):
-        return self.step_index * self.dt_s
 
     def gps_due(self):
         return self.step_index % self.gps.period_steps == 0
@@ -406,9 +403,10 @@ class Plant:
             self.wind.step(i * self.dt_s)
             self.lumped.step()
         self.stepper.step(self.x, motor_cmd, self.wind.value, self.lumped.value)
-        if self.ground:
+        if self.ground and self.x[physics.PZ] < 0.0:
             physics.ground_contact(self.x)
         self.step_index = i + 1
+        self.t_s = self.step_index * self.dt_s
         self.gps.record(self.step_index, self.x)
         if self.estimate is not None and self.imu_due():
             tilted = None

@@ -146,7 +146,7 @@ class Emulator:
             if fused and self.gps_valid:  # the estimate moves on with the IMU: its streams at their own rate
                 self.est_pos, self.est_vel = p.position()
                 fresh = fresh + SAMPLE_STREAMS["estimate"]
-        self.protocol.send_due_streams(fresh)
+        self.protocol.send_due_streams(fresh, t)
         p.advance(a.motor_cmd)
         if p.step_index % RATE_MULT_PERIOD_STEPS == 0:
             self.protocol.update_rate_mult()
