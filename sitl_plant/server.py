@@ -28,6 +28,11 @@ from sitl_plant.transport import (COMPONENT_ID, DEFAULT_SOURCE_PORT, DEFAULT_URL
 
 PLANT_DT_S = 0.001
 RATE_MULT_PERIOD_STEPS = 100  # PX4 re-derives its stream rate multiplier about 10 times a second
+# numba's physics and PX4 loops (where numba is installed) halve a hovering step (20.6 against
+# 39.7 us here: x49 against x25 on one core) and cost 100 MB and 0.7 s at start (importing
+# numba, loading its cached functions). Slower than this the source's loops take at most 40% of
+# a core, and a process that starts in 0.3 s (every MAVLink test starts one or more) wins.
+COMPILED_FROM_SPEED = 10.0
 Link = FaultyLink  # its name before the transport moved out
 
 
@@ -66,10 +71,8 @@ class Emulator:
         x0 = physics.hover_state(0.0, 0.0, 0.0, scenario.trajectory.yaw_rad, plant_model)
         for i in (physics.M1, physics.M2, physics.M3, physics.M4):
             x0[i] = 0.0
-        # numba's step (where installed) saves 3.6 us of a plant step, a fifth of it at --speed 50,
-        # and costs 100 MB of memory and 0.2 s at start: only faster than real time (in memory, its
-        # caller steps it as fast as it can); the same flight either way, to the last bit
-        compiled = out is not None or speed > 1.0
+        # the same flight either way, to the last bit; in memory its caller steps it as fast as it can
+        compiled = out is not None or speed >= COMPILED_FROM_SPEED
         self.plant = Plant(scenario, plant_model, scenario.wind.seed, PLANT_DT_S, x0, compiled=compiled, ground=True)
         gps_dt = self.plant.gps.period_steps * PLANT_DT_S
         imu_dt = self.plant.imu.period_steps * PLANT_DT_S
