@@ -76,7 +76,7 @@ class Framer:
     """MAVLink 2 frames of pymavlink's message definitions, written as pymavlink's
     MAVLink.send writes them (the header, the payload in wire order with its trailing zeros
     trimmed, the CRC over both and the message's CRC extra) and counted on its MAVLink
-    object (seq, totals): the same bytes (tests/test_sitl_protocol.py), for a fifth of the
+    object (seq, totals): the same bytes (tests/test_protocol.py), for a fifth of the
     CPU per message. At --speed 50 the telemetry streams are the emulator's largest cost,
     and pymavlink's encoding most of theirs. With signing on, or a send callback set, a
     frame goes through pymavlink's own send."""

@@ -144,7 +144,7 @@ def test_the_rates_interfaces_time_constants_ask_px4s_rate_loop_for_the_demanded
 
 
 def test_the_compiled_loops_fly_the_same_floats_as_the_source():
-    """With numba, the emulator at --speed > 1 flies the attitude and rate loops and the
+    """With numba, the emulator from --speed 10 on flies the attitude and rate loops and the
     allocation as numba compiles them from this source: the same rate setpoints, torques,
     motor commands and saturation flags to the last bit, over attitudes, targets, gyros,
     thrusts and saturations that exercise every branch (the integrator's cut and clamp,
