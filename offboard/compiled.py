@@ -27,7 +27,9 @@ again (about 30 s here) rather than flying the old one.
 import functools
 import hashlib
 import importlib.util
+import os
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +40,12 @@ from sitl_plant import environment, estimate, physics
 N_COLUMNS = 26  # offboard.sim.LOG_COLUMNS but `phase`, in that order
 ATTITUDE_LAWS = (controllers.CismAttitude, controllers.PidAttitude, controllers.LadrcAttitude)
 CISM, PID, LADRC = range(3)
+# A batch of at least twice this many flies on as many threads as cores, each a contiguous
+# share of the vehicles (the kernel holds no GIL; the vehicles are independent, so the bits
+# are those of one thread): N=1024 4.7 against 2.5 M vehicle-steps/s on 2 cores here.
+# Plain threads, not numba's prange: its threading layer here (workqueue) may not be entered
+# from two threads at once, as a Dask worker's would, and its parallel loops take no tuples.
+MIN_VEHICLES_PER_THREAD = 8
 
 
 def available():
@@ -124,14 +132,23 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, accel_period, at
     cfg = imu.cfg
     out = np.empty((N_COLUMNS, rows, n))  # a column's (rows, N) contiguous, as simulate's
     effort = np.zeros((2, n))
-    _kernel()(np.array(plant.x, order="F"), np.array(plant.stepper.c, order="F"), mixer, cism, pid_att, att_params,
-              ladrc_att, ladrc, pid_pos, pos_params, drag, limits, targets, float(traj.yaw_rad), flags,
-              float(step_time_s), steps, dt, gps.period_steps, gps.delay_steps, imu.period_steps, position_period,
-              plant.WIND_PERIOD_STEPS, imu_noise, tilt, float(cfg.attitude_noise_std_rad),
-              float(cfg.gyro_noise_std_rad_s), gps_noise, float(gps.cfg.noise_std_m),
-              float(gps.cfg.velocity_noise_std_m_s), estimate_params, accel_noise, aid_params, force_noise,
-              round_trip, fifo, wind0, wind_params, turbulence_noise, gust_draws, gust_state, lumped_noise,
-              (float(lumped_gains[0]), float(lumped_gains[1])), refs, control_refs, out, effort)
+    args = (np.array(plant.x, order="F"), np.array(plant.stepper.c, order="F"), mixer, cism, pid_att, att_params,
+            ladrc_att, ladrc, pid_pos, pos_params, drag, limits, targets, float(traj.yaw_rad), flags,
+            float(step_time_s), steps, dt, gps.period_steps, gps.delay_steps, imu.period_steps, position_period,
+            plant.WIND_PERIOD_STEPS, imu_noise, tilt, float(cfg.attitude_noise_std_rad),
+            float(cfg.gyro_noise_std_rad_s), gps_noise, float(gps.cfg.noise_std_m),
+            float(gps.cfg.velocity_noise_std_m_s), estimate_params, accel_noise, aid_params, force_noise,
+            round_trip, fifo, wind0, wind_params, turbulence_noise, gust_draws, gust_state, lumped_noise,
+            (float(lumped_gains[0]), float(lumped_gains[1])), refs, control_refs, out, effort)
+    kernel = _kernel()
+    threads = min(os.cpu_count() or 1, n // MIN_VEHICLES_PER_THREAD)
+    if threads <= 1:
+        kernel(0, n, *args)
+    else:
+        shares = [(k * n // threads, (k + 1) * n // threads) for k in range(threads)]
+        with ThreadPoolExecutor(threads) as pool:
+            for share in [pool.submit(kernel, first, stop, *args) for first, stop in shares]:
+                share.result()
     return out, effort[0], effort[1]
 
 
@@ -156,7 +173,7 @@ def _kernel():
     global _physics_step
     _physics_step = physics.jitable_step()  # a global of the kernel, read as numba compiles it
     register_jitable(_fly)
-    return numba.njit(cache=True)(_keyed(_fly, _sources_digest()))
+    return numba.njit(cache=True, nogil=True)(_keyed(_fly, _sources_digest()))
 
 
 SOURCES = (floatmath, laws, controllers, prediction, physics, environment, estimate)
@@ -197,10 +214,10 @@ def _keyed(flight, sources_digest):
     """flight as a closure over sources_digest: numba keys its on-disk cache of a closure by
     its free variables too, so a change to any source it compiles (not only to this file,
     which is all numba looks at) compiles the flight again, instead of flying a stale one."""
-    def keyed_flight(*args):
+    def keyed_flight(first, stop, *args):
         if sources_digest < 0:  # never: the digest is there for the cache's key
             return
-        flight(*args)
+        flight(first, stop, *args)
     return keyed_flight
 
 
@@ -296,12 +313,13 @@ def _history_spans(times, acc, a1, a2, meta, t0_s, t1_s, t2_s, both):
 
 # ----------------------------------------------------------------------------- the flight
 
-def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_params, drag, limits, targets,
+def _fly(first, stop, X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_params, drag, limits, targets,
          yaw_ref, flags, step_time_s, steps, dt, gps_period, gps_delay, imu_period, position_period, wind_period,
          imu_noise, tilt, att_std, gyro_std, gps_noise, gps_std, gps_vel_std, estimate_params, accel_noise, aid_params,
          force_noise, round_trip, fifo0, wind0, wind_params, turbulence_noise, gust_draws, gust_state, lumped_noise,
          lumped_gains, refs, control_refs, out, effort):
-    """The flights of X's vehicles, one after another, into out and effort (fly's)."""
+    """The flights of X's vehicles first to stop - 1, one after another, into out and
+    effort (fly's)."""
     m = floatmath
     attitude_only, ladrc_law, att_kind, velocity_aided, feedforward, attitude_aided, adapt_thrust = flags
     att_d_alpha, rate_max = att_params
@@ -317,7 +335,7 @@ def _fly(X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_
     estimating, tilting, accel_noise_std, k_pos, k_vel, fusion_period = estimate_params
     accel_aided, accel_period, accel_cutoff_hz, force_std = aid_params
     turbulent, gusty, gust_max, mean, alpha_turb, out_gain, start_probability, duration_lo, duration_hi = wind_params
-    for v in range(X.shape[1]):
+    for v in range(first, stop):
         x = X[:, v].copy()
         c = C[:, v].copy()
         u = np.zeros(physics.INPUT_SIZE)

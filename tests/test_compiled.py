@@ -57,9 +57,11 @@ FLIGHTS = [(law, name, STEP_RAD) for law in LAWS for name in ("hover-gust", "pap
 
 @pytest.mark.parametrize("law, name, attitude_step_rad", FLIGHTS,
                          ids=[f"{c}-{n}-{'attitude' if a else 'cascade'}" for c, n, a in FLIGHTS])
-def test_compiled_flights_fly_what_floats_and_numpy_fly(law, name, attitude_step_rad, compiled_calls):
+def test_compiled_flights_fly_what_floats_and_numpy_fly(law, name, attitude_step_rad, compiled_calls, monkeypatch):
     """The attitude loop alone towards a step (the tuner's first stage), and the whole
-    cascade (its second stage, sweeps): off its model, at a 10 Hz GPS, told the drag."""
+    cascade (its second stage, sweeps): off its model, at a 10 Hz GPS, told the drag. The
+    three vehicles are shared between threads as a larger batch's are (one per core)."""
+    monkeypatch.setattr(flights, "MIN_VEHICLES_PER_THREAD", 1)
     scenario = _scenarios()[name]
     cfg = load_controller(law)
     seeds = [5, 6, 7]
@@ -81,6 +83,22 @@ def test_compiled_flights_fly_what_floats_and_numpy_fly(law, name, attitude_step
             assert np.array_equal(fast.columns[key][:, i], value), key
         for key, value in one.effort.items():
             assert fast.effort[key][i] == value, key
+
+
+def test_a_batch_shared_between_threads_flies_what_one_thread_flies(monkeypatch):
+    """fly() shares a batch of at least 2 x MIN_VEHICLES_PER_THREAD between threads (one per
+    core): the same bits as the whole batch on one."""
+    scenario, cfg = load_scenario("paper-lissajous"), load_controller("ladrc-cism")
+    kw = dict(seeds=list(range(16)), duration_s=2.0, log_internals=False, log_effort=True)
+    monkeypatch.setattr(flights, "MIN_VEHICLES_PER_THREAD", 3)  # 5 threads' worth: one per core
+    shared = simulate(scenario, cfg, **kw)
+    monkeypatch.setattr(flights, "MIN_VEHICLES_PER_THREAD", 10 ** 6)  # one thread
+    whole = simulate(scenario, cfg, **kw)
+    assert float(np.ptp(whole.columns["thrust_n"])) > 0.3  # it flew
+    for key, value in whole.columns.items():
+        assert np.array_equal(shared.columns[key], value, equal_nan=True), key
+    for key, value in whole.effort.items():
+        assert np.array_equal(shared.effort[key], value), key
 
 
 def test_what_has_no_compiled_path_flies_the_numpy_batch(compiled_calls):
