@@ -6,7 +6,8 @@ printed; not a test.
 
 Runs `offboard sweep` with its defaults (3 controllers x 27 cells x 3 seeds of the 20 s
 paper-lissajous), or with the sweep arguments after `--`, once per worker count (each as
-its own process, the way a user runs it; alternated when repeated), and prints the wall
+its own process, the way a user runs it; alternated when repeated; after one untimed run,
+so that numba compiling what its cache lacks is not timed for one count), and prints the wall
 time of each, the CPU time its processes used, the speedup over the first worker count,
 and whether every sweep.csv is byte-identical to the first. With --tune, the same for a
 short `offboard tune` (population 30, 3 iterations per loop) and `tune --robust`
@@ -73,6 +74,10 @@ def bench(label, args, workers_list, repeats, result_file, tmp):
     walls = {w: [] for w in workers_list}
     texts = {w: [] for w in workers_list}
     top = max(workers_list)
+    # untimed, once: numba compiles what its cache lacks in the first run, which would
+    # otherwise be timed for the first worker count alone
+    run(args, workers_list[0], Path(tmp) / f"{label}-warm-up" / ("" if label == "sweep" else result_file),
+        f"{label} (warm-up, not timed)")
     before = ceiling(top)
     for k in range(repeats):
         for w in (workers_list if k % 2 == 0 else workers_list[::-1]):
