@@ -1,7 +1,8 @@
 """A batch's closed loop compiled: what offboard.sim.simulate flies, as numba compiles it
 from the same sources (the laws, the controller's steps, the plant's physics, wind and
-disturbance, the IMU's measurement, the mixer), one vehicle at a time over the whole flight,
-with none of numpy's per-step overhead on small arrays (a tuning population of 30).
+disturbance, the IMU's measurement, the mixer), one vehicle at a time over the whole flight
+(a batch of 16 or more shared between one thread per core: MIN_VEHICLES_PER_THREAD), with
+none of numpy's per-step overhead on small arrays (a tuning population of 30).
 
 What it flies: every flight of a batch that logs no internals of the laws, for every
 controller (CISM, PID or LADRC attitude law; LADRC or PID position law), on raw GPS or the
