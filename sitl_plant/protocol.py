@@ -193,12 +193,12 @@ class Protocol:
                      if i > 0 and n not in CONST_RATE_STREAMS)
         self.rate_mult = 1.0 if scaled <= 0 else min(1.0, max((budget - const) / scaled, 0.001))
 
-    def send_due_streams(self, fresh=(), t_s=None):
+    def send_due_streams(self, fresh, t):
         """Clock streams whose interval is due, and sample streams (`fresh`: a new sample
-        has just arrived) whose interval is due, at t_s (the vehicle's time: the caller that
-        steps it every millisecond knows it). A stream keeps its long-run rate exactly; a
-        sample stream slower than its sensor skips samples, one faster sends each once."""
-        t = self.t_s if t_s is None else t_s
+        has just arrived) whose interval is due, at t [s] (the vehicle's time: its caller,
+        stepping it every millisecond, has it at hand). A stream keeps its long-run rate
+        exactly; a sample stream slower than its sensor skips samples, one faster sends each
+        once."""
         clock_due = t + 1e-9 >= self._clock_due
         if not (fresh or clock_due):
             return

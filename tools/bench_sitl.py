@@ -130,13 +130,14 @@ def shares(path):
 
     run_s = total((server.Emulator.run,))
     phys = total(PHYSICS)  # inside Plant.advance
-    out = total(SOCKET_OUT)  # inside the streams, mostly
+    out = total(SOCKET_OUT)
+    queued = total(SOCKET_OUT[:1])  # the frames handed to the link inside the streams; flush sends them
     sleep = sum(v for k, v in cum.items() if k[2] == "<built-in method time.sleep>")
     parts = {
         "physics (RK4 step, ground)": phys,
         "wind, GPS, IMU, estimate": total(PLANT) - phys,
         "autopilot (PX4 cascade, rules, battery)": total(AUTOPILOT),
-        "streams (fields, pymavlink encoding)": total(STREAMS) - out,
+        "streams (fields, encoding)": total(STREAMS) - queued,
         "socket writes (loss, latency, sendto)": out,
         "socket reads and handling": total(SOCKET_IN),
         "sleep": sleep,
