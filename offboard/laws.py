@@ -187,11 +187,12 @@ def cism_command(sigma, err, err_dot, ref_ddot, c, m=ops):
     v = -k tanh(s/mu) (eq. 33). This gives s' = -k tanh(s/mu) on the model (eq. 34).
     m: the math functions (offboard.ops, or the namespace a controller picked once).
     """
-    k1 = c.k1
-    s = c.k0 * sigma + k1 * err + err_dot
-    sat = m.tanh(s * c.inv_mu)
-    accel = ref_ddot + c.k0_sq * sigma - c.sat_gain * sat - k1 * err_dot
-    sigma_next = c.decay * sigma + c.sigma_gain * sat
+    # unpacked, not read by name: CPython 3.11 looks a named tuple's fields up unspecialized
+    k0, k1, _, _, decay, _, k0_sq, inv_mu, sat_gain, sigma_gain = c
+    s = k0 * sigma + k1 * err + err_dot
+    sat = m.tanh(s * inv_mu)
+    accel = ref_ddot + k0_sq * sigma - sat_gain * sat - k1 * err_dot
+    sigma_next = decay * sigma + sigma_gain * sat
     return accel, sigma_next, s
 
 

@@ -43,8 +43,12 @@ class AccelerationHistory:
         still on its way over the link) is inserted there; one older than any query may
         still need is ignored."""
         times = self.times
-        if t_s > times[-1]:
-            self._append(t_s, tuple(acc))
+        if t_s > times[-1]:  # appended (every command, and every attitude sample in one process)
+            times.append(t_s)
+            self.acc.append(tuple(acc))
+            self.a1.append(None)
+            self.a2.append(None)
+            self._integrate(len(times) - 1)
             return
         if t_s == times[-1]:  # the last one replaced (an attitude sample at the command's time): no search
             self.acc[-1] = tuple(acc)
@@ -63,13 +67,6 @@ class AccelerationHistory:
             k += 1
         for j in range(max(k, 1), len(times)):  # the integrals from k on (a few pending records)
             self._integrate(j)
-
-    def _append(self, t_s, acc):
-        self.times.append(t_s)
-        self.acc.append(acc)
-        self.a1.append(None)
-        self.a2.append(None)
-        self._integrate(len(self.times) - 1)
 
     def _integrate(self, j):
         """The cumulative integrals at record j from record j - 1's."""
@@ -90,8 +87,14 @@ class AccelerationHistory:
 
     def _integrals_at(self, t_s):
         """(A1, A2) at t_s, inside the segment that holds it (before the first: the first)."""
-        k = self._segment(t_s)
-        s = t_s - self.times[k]
+        times = self.times
+        if t_s >= times[-1]:  # _segment's search, written out: three queries on every position sample
+            k = len(times) - 1
+        else:
+            k = bisect_right(times, t_s, self.first) - 1
+            if k < self.first:
+                k = self.first
+        s = t_s - times[k]
         ax, ay, az = self.acc[k]
         v1x, v1y, v1z = self.a1[k]
         v2x, v2y, v2z = self.a2[k]
