@@ -21,21 +21,17 @@ lists; the span and change arithmetic is its functions'), and FusedPosition's bu
 on a ring (sitl_plant.estimate's on a deque; each step is its functions'), which the tests
 hold to the bit.
 
-numba's on-disk cache would be invalidated by a change to this file only; the flight is
-keyed on a digest of every source it compiles (`_keyed`), so an edit to a law compiles it
-again (about 30 s here) rather than flying the old one.
+numba's on-disk cache is named after a digest of every source the flight compiles
+(offboard.jit), so an edit to a law compiles it again (about 30 s here) rather than flying
+the old one.
 """
 import functools
-import hashlib
 import importlib.util
-import os
 import sys
-from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 
 import numpy as np
 
-from offboard import controllers, floatmath, laws, prediction
+from offboard import controllers, floatmath, jit, laws, parallel, prediction
 from sitl_plant import environment, estimate, physics
 
 N_COLUMNS = 26  # offboard.sim.LOG_COLUMNS but `phase`, in that order
@@ -75,8 +71,8 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, accel_period, at
     n_wind = steps // plant.WIND_PERIOD_STEPS + 1
     w = plant.wind
     wind0 = _per_vehicle(w.value, n)
-    turbulence_noise = w.noise.take(n_wind) if w.noise is not None else np.zeros((n_wind, 3, n))
-    gust_draws = w.gust_draws.take(n_wind) if w.gust_draws is not None else np.zeros((n_wind, 4, n))
+    turbulence_noise = w.noise.take(n_wind) if w.noise is not None else environment.no_draws(n_wind, 3, n)
+    gust_draws = w.gust_draws.take(n_wind) if w.gust_draws is not None else environment.no_draws(n_wind, 4, n)
     gust_state = _per_vehicle(w.gust, n)
     wind_params = (w.noise is not None, w.gust_draws is not None, float(w.gust_max),
                    tuple(float(a) for a in w.mean), tuple(float(a) for a in w.alpha), tuple(float(g) for g in w.out_gain),
@@ -84,17 +80,17 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, accel_period, at
     est = plant.estimate
     estimating = est is not None
     noisy = estimating and est.noise is not None and est.accel_noise > 0.0
-    accel_noise = est.noise.take(n_imu_samples) if noisy else np.zeros((n_imu_samples, 3, n))
+    accel_noise = est.noise.take(n_imu_samples) if noisy else environment.no_draws(n_imu_samples, 3, n)
     estimate_params = (estimating, imu.tilt_noise is not None, *(
         (float(est.accel_noise) if noisy else 0.0, float(est.k_pos), float(est.k_vel), float(est.gps_period_s))
         if estimating else (0.0, 0.0, 0.0, 0.0)))
     n_forces = steps // accel_period + 1
     force_noise = imu.accel_noise.take(n_forces) if ctrl.accel_aided and imu.accel_noise is not None \
-        else np.zeros((n_forces, 3, n))
+        else environment.no_draws(n_forces, 3, n)
     aid_params = (bool(ctrl.accel_aided), accel_period, float(ctrl.accel_cutoff_hz),
                   float(imu.cfg.accel_noise_std_m_s2) if imu.accel_noise is not None else 0.0)
     lumped = plant.lumped
-    lumped_noise = lumped.noise.take(n_wind) if lumped.active else np.zeros((n_wind, 3, n))
+    lumped_noise = lumped.noise.take(n_wind) if lumped.active else environment.no_draws(n_wind, 3, n)
     lumped_gains = (lumped.alpha, lumped.drive) if lumped.active else (0.0, 0.0)
     fifo = np.array([np.array(p, dtype=float) for p in gps.fifo])  # (len, 6, N)
     rows = steps // position_period + 1
@@ -131,7 +127,7 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, accel_period, at
     flags = (attitude_only, ladrc_law, att_kind, ladrc_law and pos_law.velocity_aided, pos_law.feedforward,
              ctrl.attitude_aided, ctrl.adapt_thrust)
     cfg = imu.cfg
-    out = np.empty((N_COLUMNS, rows, n))  # a column's (rows, N) contiguous, as simulate's
+    out = np.empty((n, rows, N_COLUMNS)).transpose(2, 1, 0)  # a vehicle's rows in turn, as the kernel writes them
     effort = np.zeros((2, n))
     args = (np.array(plant.x, order="F"), np.array(plant.stepper.c, order="F"), mixer, cism, pid_att, att_params,
             ladrc_att, ladrc, pid_pos, pos_params, drag, limits, targets, float(traj.yaw_rad), flags,
@@ -142,14 +138,7 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, accel_period, at
             round_trip, fifo, wind0, wind_params, turbulence_noise, gust_draws, gust_state, lumped_noise,
             (float(lumped_gains[0]), float(lumped_gains[1])), refs, control_refs, out, effort)
     kernel = _kernel()
-    threads = min(os.cpu_count() or 1, n // MIN_VEHICLES_PER_THREAD)
-    if threads <= 1:
-        kernel(0, n, *args)
-    else:
-        shares = [(k * n // threads, (k + 1) * n // threads) for k in range(threads)]
-        with ThreadPoolExecutor(threads) as pool:
-            for share in [pool.submit(kernel, first, stop, *args) for first, stop in shares]:
-                share.result()
+    parallel.in_threads(lambda first, stop: kernel(first, stop, *args), n, MIN_VEHICLES_PER_THREAD)
     return out, effort[0], effort[1]
 
 
@@ -166,15 +155,13 @@ _physics_step = None
 
 @functools.lru_cache(maxsize=None)
 def _kernel():
-    import numba
     from numba.extending import register_jitable
 
     for fn in _compiled_functions():
         register_jitable(fn)
     global _physics_step
     _physics_step = physics.jitable_step()  # a global of the kernel, read as numba compiles it
-    register_jitable(_fly)
-    return numba.njit(cache=True, nogil=True)(_keyed(_fly, _sources_digest()))
+    return jit.cached_njit(_fly, _sources(), nogil=True)
 
 
 SOURCES = (floatmath, laws, controllers, prediction, physics, environment, estimate)
@@ -203,23 +190,9 @@ def _compiled_functions():
             prediction.change_since, estimate.measured_acceleration, estimate.rates_at, environment.gps_measurement)
 
 
-def _sources_digest():
-    """A digest of the sources the flight compiles, this file's among them."""
-    h = hashlib.sha256()
-    for module in (*SOURCES, sys.modules[__name__]):
-        h.update(Path(module.__file__).read_bytes())
-    return int(h.hexdigest()[:15], 16)
-
-
-def _keyed(flight, sources_digest):
-    """flight as a closure over sources_digest: numba keys its on-disk cache of a closure by
-    its free variables too, so a change to any source it compiles (not only to this file,
-    which is all numba looks at) compiles the flight again, instead of flying a stale one."""
-    def keyed_flight(first, stop, *args):
-        if sources_digest < 0:  # never: the digest is there for the cache's key
-            return
-        flight(first, stop, *args)
-    return keyed_flight
+def _sources():
+    """The modules whose functions the flight compiles, this one among them."""
+    return (*SOURCES, sys.modules[__name__])
 
 
 # ----------------------------------------------------------------------------- the history
@@ -336,10 +309,21 @@ def _fly(first, stop, X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, 
     estimating, tilting, accel_noise_std, k_pos, k_vel, fusion_period = estimate_params
     accel_aided, accel_period, accel_cutoff_hz, force_std = aid_params
     turbulent, gusty, gust_max, mean, alpha_turb, out_gain, start_probability, duration_lo, duration_hi = wind_params
+    # the work arrays, once for all of this call's vehicles: each flight reads only what it
+    # wrote (the histories below their count, the rings between head and count)
+    u = np.zeros(physics.INPUT_SIZE)
+    ring = np.empty((cap, 6))
+    times = np.empty(HISTORY_CAPACITY)
+    acc, a1, a2 = np.empty((HISTORY_CAPACITY, 3)), np.empty((HISTORY_CAPACITY, 3)), np.empty((HISTORY_CAPACITY, 3))
+    meta = np.zeros(2, np.int64)
+    on_the_way = np.empty((out.shape[1] + 1, 5))  # (when it acts [s], roll, pitch, yaw, thrust) over the link
+    buffer = np.empty((steps // imu_period + 2, 4))
+    d_times = np.empty(HISTORY_CAPACITY)
+    d_acc, d_a1, d_a2 = np.empty((HISTORY_CAPACITY, 3)), np.empty((HISTORY_CAPACITY, 3)), np.empty((HISTORY_CAPACITY, 3))
+    d_meta = np.zeros(2, np.int64)
     for v in range(first, stop):
         x = X[:, v].copy()
         c = C[:, v].copy()
-        u = np.zeros(physics.INPUT_SIZE)
         cc = (laws.CismCoefficients(*_row(cism[0], v)), laws.CismCoefficients(*_row(cism[1], v)),
               laws.CismCoefficients(*_row(cism[2], v)))
         omega_o = (ladrc[0, 0, v], ladrc[0, 1, v], ladrc[0, 2, v])
@@ -360,7 +344,6 @@ def _fly(first, stop, X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, 
         b0_att = (leso_att[0].b0, leso_att[1].b0, leso_att[2].b0)
         z_att = (zero3, zero3, zero3)
         pos_d_alpha = 0.0
-        ring = np.empty((cap, 6))
         count = fifo0.shape[0]
         for k in range(count):
             ring[k] = fifo0[k, :, v]
@@ -374,9 +357,8 @@ def _fly(first, stop, X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, 
         gains = (zero3, zero3, zero3)
         gains_dt = -1.0
         scale = 1.0
-        times = np.empty(HISTORY_CAPACITY)
-        acc, a1, a2 = np.zeros((HISTORY_CAPACITY, 3)), np.zeros((HISTORY_CAPACITY, 3)), np.zeros((HISTORY_CAPACITY, 3))
-        meta = np.zeros(2, np.int64)
+        for i in range(3):  # the first record: no acceleration yet, its integrals 0
+            acc[0, i] = a1[0, i] = a2[0, i] = d_a1[0, i] = d_a2[0, i] = 0.0
         t_prev = 0.0
         started = False
         wx, wy, wz = wind0[0, v], wind0[1, v], wind0[2, v]
@@ -386,7 +368,6 @@ def _fly(first, stop, X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, 
         motor = (0.0, 0.0, 0.0, 0.0)
         target = (targets[0, 0, v], targets[0, 1, v], targets[0, 2, v], targets[0, 3, v])  # what the autopilot flies
         logged = target  # the position loop's last
-        on_the_way = np.empty((out.shape[1] + 1, 5))  # (when it acts [s], roll, pitch, yaw, thrust) over the link
         way_head = way_count = 0
         torque_sq = accel_sq = 0.0
         row = n_gps = n_imu = n_acc = 0
@@ -396,15 +377,11 @@ def _fly(first, stop, X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, 
         true_vel = e_vel
         f_t, f_pos, f_vel = 0.0, e_pos, e_vel
         rates, no_rates, rates_until = (zero3, zero3), (zero3, zero3), 0.0
-        buffer = np.empty((steps // imu_period + 2, 4))
         b_head = b_count = 0
         # the accelerometer aid: the IMU's velocity at its last sample, the low-passed
         # disturbance's history (CascadeController.observe_specific_force)
         force_vel = zero3
         n_force = 0
-        d_times = np.empty(HISTORY_CAPACITY)
-        d_acc, d_a1, d_a2 = np.zeros((HISTORY_CAPACITY, 3)), np.zeros((HISTORY_CAPACITY, 3)), np.zeros((HISTORY_CAPACITY, 3))
-        d_meta = np.zeros(2, np.int64)
         aiding = False
         for i in range(steps + 1):
             if i % gps_period == 0:

@@ -19,7 +19,7 @@ the same kind: a different numba, or none, is a different physics step to the la
 import math
 import multiprocessing
 import os
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 
 CONNECT_TIMEOUT_S = 10.0
 
@@ -44,6 +44,20 @@ def split(n, parts):
         bounds.append((start, stop))
         start = stop
     return bounds
+
+
+def in_threads(fn, n, min_per_thread):
+    """fn(first, stop) over contiguous shares of range(n), one thread per core, each share at
+    least min_per_thread long (else fn(0, n) here). For work that holds no GIL and whose
+    shares are independent, so that the bits do not depend on the split: a numba kernel
+    compiled nogil over independent vehicles, numpy's generators filling their own rows."""
+    threads = min(default_workers(), n // max(1, min_per_thread))
+    if threads <= 1:
+        fn(0, n)
+        return
+    with ThreadPoolExecutor(threads) as pool:
+        for share in [pool.submit(fn, first, stop) for first, stop in split(n, threads)]:
+            share.result()
 
 
 class InProcess:

@@ -4,12 +4,13 @@ Every random process draws from its own stream, derived from the vehicle's seed 
 stream's name, so a batch of N vehicles with seeds s_i draws exactly what N single runs with
 those seeds draw, and one process's draws never shift another's.
 """
+import functools
 import math
 from collections import deque
 
 import numpy as np
 
-from offboard import ops
+from offboard import ops, parallel
 from offboard.laws import GRAVITY_M_S2
 from sitl_plant import physics
 from sitl_plant.estimate import FusedPosition
@@ -17,6 +18,9 @@ from sitl_plant.estimate import FusedPosition
 SQRT3 = math.sqrt(3.0)
 STREAM_IDS = {"turbulence": 1, "gusts": 2, "gps": 3, "imu": 4, "lumped": 5, "accel": 6, "tilt": 7,
               "specific_force": 8}
+
+
+MIN_DRAWS_PER_THREAD = 200_000  # below this a batch's block is drawn on one thread (a thread costs ~0.1 ms)
 
 
 class NormalStream:
@@ -34,19 +38,30 @@ class NormalStream:
         self.width, self.uniform, self.block = width, uniform, block
         self._rows, self._size, self._next = [], 0, 0
 
-    def _draw(self, rng, rows):
-        shape = (rows, self.width)
-        return rng.random(shape) if self.uniform else rng.standard_normal(shape)
-
-    def _refill(self, rows):
+    def _refill(self, rows, into=None):
         """The next `rows` draws of every generator, from which next() and take() read (a
-        generator's draws are one sequence however they are split into calls)."""
+        generator's draws are one sequence however they are split into calls). into: the
+        (N, rows, width) array a batch's draws go to, else a new one."""
         if self.batch:
-            # (N, rows, width): contiguous copies; a row is read as a (width, N) view
-            self._rows = np.stack([self._draw(r, rows) for r in self.rngs]).transpose(1, 2, 0)
+            # (N, rows, width), a generator's draws contiguous; a row is read as a (width, N) view
+            block = np.empty((len(self.rngs), rows, self.width)) if into is None else into
+            parallel.in_threads(functools.partial(self._fill, block), len(self.rngs),
+                                -(-MIN_DRAWS_PER_THREAD // max(1, rows * self.width)))
+            self._rows = block.transpose(1, 2, 0)
         else:
-            self._rows = self._draw(self.rngs[0], rows).tolist()
+            rng, shape = self.rngs[0], (rows, self.width)
+            self._rows = (rng.random(shape) if self.uniform else rng.standard_normal(shape)).tolist()
         self._size, self._next = rows, 0
+
+    def _fill(self, block, first, stop):
+        """Generators first to stop - 1 fill their rows of block (numpy's generators hold no
+        GIL while they fill: a big batch draws on every core)."""
+        for i in range(first, stop):
+            rng = self.rngs[i]
+            if self.uniform:
+                rng.random(out=block[i])
+            else:
+                rng.standard_normal(out=block[i])
 
     def next(self):
         if self._next >= self._size:
@@ -57,9 +72,19 @@ class NormalStream:
 
     def take(self, count):
         """The next `count` draws at once, what `count` calls of next() return: an array
-        (count, width), or (count, width, N) for a batch. What is not drawn yet is drawn
-        in one call per generator."""
+        (count, width), or (count, width, N) for a batch, laid out a vehicle's draws after
+        another's (offboard.compiled reads them vehicle by vehicle). What is not drawn yet
+        is drawn in one call per generator."""
         k = min(count, self._size - self._next)
+        if self.batch:
+            out = np.empty((len(self.rngs), count, self.width))
+            if k:
+                out[:, :k] = self._rows[self._next:self._next + k].transpose(2, 0, 1)
+                self._next += k
+            if count > k:
+                self._refill(count - k, into=out[:, k:])
+                self._rows, self._size, self._next = [], 0, 0  # all drawn is taken: the next call draws anew
+            return out.transpose(1, 2, 0)
         drawn = np.asarray(self._rows[self._next:self._next + k], dtype=float)
         self._next += k
         if count == k:
@@ -68,6 +93,18 @@ class NormalStream:
         self._next = self._size
         rest = np.asarray(self._rows, dtype=float)
         return np.concatenate((drawn, rest)) if k else rest
+
+
+def vehicle_major(a):
+    """A batch's values a (count, width, N), laid out as NormalStream.take lays out its
+    draws: a vehicle's after another's."""
+    return np.ascontiguousarray(np.moveaxis(a, 2, 0)).transpose(1, 2, 0)
+
+
+def no_draws(count, width, n=None):
+    """Zeros where a stream is off, as take() would give its draws: (count, width), or
+    (count, width, N) a vehicle's after another's."""
+    return np.zeros((count, width)) if n is None else np.zeros((n, count, width)).transpose(1, 2, 0)
 
 
 def _zeros_like(like):
@@ -301,13 +338,13 @@ class Imu:
         (noise (count, 6[, N]), tilt error (count, 2[, N]))."""
         if self.tilt_noise is None:
             noise = self.noise.take(count)
-            return noise, np.zeros((count, 2) + noise.shape[2:])
+            return noise, no_draws(count, 2, *noise.shape[2:])
         pairs = [self.next_errors() for _ in range(count)]
         noise = np.stack([np.asarray(n, dtype=float) for n, _ in pairs])
         tilt = np.empty((count, 2) + noise.shape[2:])
         for k, (_, e) in enumerate(pairs):
             tilt[k, 0], tilt[k, 1] = e
-        return noise, tilt
+        return (noise, tilt) if noise.ndim == 2 else (vehicle_major(noise), vehicle_major(tilt))
 
     def next_errors(self):
         """The next sample's white noise (6 standard normals) and slow tilt error (roll,

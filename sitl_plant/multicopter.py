@@ -21,8 +21,9 @@ rotation between attitudes or an error in the body frame, so it reads the same i
 """
 import functools
 import math
+import sys
 
-from offboard import floatmath, frames
+from offboard import floatmath, frames, jit
 from offboard.px4 import CASCADE_PARAMS
 from sitl_plant import physics
 
@@ -174,11 +175,9 @@ def _compiled_laws():
     tests/test_multicopter.py), or None without numba: at --speed 50 the emulator's 250 Hz
     attitude and rate loops and the mixer were a third of its step in Python, and each call
     into numba costs a few microseconds, so the rate loop and the allocation are one call.
-    Their callees are registered as jitable, as sitl_plant.physics does it. numba's on-disk
-    cache is invalidated by a change to this file only, not to offboard/frames.py's
-    quaternion helpers nor to physics.mix; the parity test fails if a stale cache ever flies."""
+    Their callees are registered as jitable, as sitl_plant.physics does it; the cache is
+    named after the digest of the files they come from (offboard.jit)."""
     try:
-        import numba
         from numba.extending import register_jitable
     except ImportError:
         return None
@@ -187,8 +186,9 @@ def _compiled_laws():
                _axis_integral, rate_integral, attitude_rate_setpoint, rate_control, allocate, _saturation_sign,
                physics.mix, physics.wrench_from_motor_speeds, floatmath.clip, floatmath.minimum, floatmath.maximum):
         register_jitable(fn)
-    laws = tuple(numba.njit(cache=True)(fn) for fn in (_rate_setpoint_from_euler, rate_control,
-                                                       rate_control_and_allocate, allocate))
+    sources = (sys.modules[__name__], frames, physics, floatmath)
+    laws = tuple(jit.cached_njit(fn, sources) for fn in (_rate_setpoint_from_euler, rate_control,
+                                                         rate_control_and_allocate, allocate))
     # compiled (or loaded from numba's cache, 0.2 s) here, at the emulator's start, not in
     # its loop at the first armed sample (2 s uncached); the types are those flown (floats)
     setpoint, control, control_and_allocate, allocate_ = laws

@@ -16,9 +16,12 @@ longer); the motor lag itself is integrated exactly.
 """
 import array
 import functools
+import importlib.util
+import math
+import sys
 from typing import NamedTuple
 
-from offboard import ops
+from offboard import jit, ops
 from offboard.config import motors_thrust_n, roll_pitch_lever
 from offboard.laws import GRAVITY_M_S2
 
@@ -172,10 +175,11 @@ def step_coefficients(v, dt_s):
             v.angular_damping_n_m_per_rad_s[2] / v.izz)
 
 
-def _make_physics_step(rates):
+def _make_physics_step(rates, sqrt=ops.sqrt):
     def physics_step(x, u, c, h):
         """Advance state x (17 entries) in place by h seconds; pure arithmetic, no calls out
-        but `rates`, so that the same source runs on floats, numpy rows, or compiled.
+        but `rates` and `sqrt` (ops.sqrt: floats or numpy rows; math.sqrt compiled), so that
+        the same source runs on floats, numpy rows, or compiled.
 
         u: motor speed commands [rad/s] (4), wind [m/s] ENU (3), lumped disturbance
         [m/s^2] ENU (3), then 4 scratch entries this function fills (thrust / m, tau / I).
@@ -223,7 +227,7 @@ def _make_physics_step(rates):
         qx = qx + h6 * (k1[4] + 2.0 * (k2[4] + k3[4]) + k4[4])
         qy = qy + h6 * (k1[5] + 2.0 * (k2[5] + k3[5]) + k4[5])
         qz = qz + h6 * (k1[6] + 2.0 * (k2[6] + k3[6]) + k4[6])
-        inv_norm = (qw * qw + qx * qx + qy * qy + qz * qz) ** -0.5
+        inv_norm = 1.0 / sqrt(qw * qw + qx * qx + qy * qy + qz * qz)  # not ** -0.5: libm's pow was an eighth of a compiled flight
         x[QW] = qw * inv_norm
         x[QX] = qx * inv_norm
         x[QY] = qy * inv_norm
@@ -247,8 +251,8 @@ def jitable_step():
     global _jit_step
     if _jit_step is None:
         from numba.extending import register_jitable
-        register_jitable(_rigid_body_rates)
-        _jit_step = register_jitable(_make_physics_step(_rigid_body_rates))
+        register_jitable(inline="always")(_rigid_body_rates)
+        _jit_step = register_jitable(inline="always")(_make_physics_step(_rigid_body_rates, math.sqrt))
     return _jit_step
 
 
@@ -263,22 +267,20 @@ def _compiled_steps():
     and a dispatcher pickles differently in every process, so each process compiled again
     (and added an entry to the cache); plain functions pickle by name, the same everywhere,
     so a new process (a worker of `tune` or `sweep`, a sitl-plant) loads the compiled step.
+    The cache is named after this file's digest (offboard.jit).
     """
-    try:
-        import numba
-    except ImportError:
+    if importlib.util.find_spec("numba") is None:
         return None
     jitable_step()  # the module's _jit_step, which the steps read as a global
 
-    @numba.njit(cache=True)
     def single_step(x, u, c, h):
         _jit_step(x, u, c, h)
 
-    @numba.njit(cache=True)
     def batch_step(X, U, C, h):
         for i in range(X.shape[1]):
             _jit_step(X[:, i], U[:, i], C[:, i], h)
-    return single_step, batch_step
+    here = (sys.modules[__name__],)
+    return jit.cached_njit(single_step, here), jit.cached_njit(batch_step, here)
 
 
 class RigidBodyStepper:

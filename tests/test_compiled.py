@@ -124,17 +124,20 @@ def test_a_stream_taken_at_once_draws_what_it_draws_one_by_one(seeds):
 
 
 def test_the_compiled_flight_is_keyed_on_every_source_it_compiles(tmp_path, monkeypatch):
-    """numba's cache sees offboard/compiled.py only: the flight is keyed on a digest of every
-    module whose functions it compiles, so an edited law compiles again (no stale flight)."""
-    import sys
+    """numba's cache sees offboard/compiled.py only: the flight's cache is named after a
+    digest of every module whose functions it compiles (offboard.jit), so an edited law
+    compiles again (no stale flight), and a cache another version left is never read."""
     from pathlib import Path
+    from offboard import jit
     modules = {fn.__module__ for fn in flights._compiled_functions()}
-    assert modules <= {m.__name__ for m in flights.SOURCES} | {flights.__name__}
-    before = flights._sources_digest()
-    for module in (*flights.SOURCES, sys.modules[flights.__name__]):
+    sources = flights._sources()
+    assert modules <= {m.__name__ for m in sources}
+    before = jit.sources_digest(sources)
+    assert flights._kernel().py_func.__qualname__ == f"_fly_{before}"
+    for module in sources:
         edited = tmp_path / f"{module.__name__}.py"
         edited.write_bytes(Path(module.__file__).read_bytes() + b"\n# edited\n")
         with monkeypatch.context() as patch:
             patch.setattr(module, "__file__", str(edited))
-            assert flights._sources_digest() != before, module.__name__
-    assert flights._sources_digest() == before
+            assert jit.sources_digest(sources) != before, module.__name__
+    assert jit.sources_digest(sources) == before
