@@ -144,7 +144,10 @@ class Wind:
         zero = _zeros_like(like)
         self.turb = (zero, zero, zero)       # first-order states (unit-variance drive)
         self.turb2 = (zero, zero)            # second lag of v and w
-        self.gust = (zero - 1e9, zero + 1.0, zero, zero)  # start [s], duration [s], x and y amplitude [m/s]
+        # start [s], duration [s], x and y amplitude [m/s]: none blowing, as if one had ended at
+        # t = 0 (a start far back made the phase, and the cosine's argument, 1e9: libm reduces
+        # that the slow way, and compiled, the cosine is taken whether the gust blows or not)
+        self.gust = (zero - 1.0, zero + 1.0, zero, zero)
         self.noise = NormalStream(seeds, "turbulence", 3) if self.turbulent else None
         self.gust_draws = NormalStream(seeds, "gusts", 4, uniform=True) if self.gust_max > 0.0 and cfg.gust_rate_hz > 0.0 else None
         self.value = (self.mean[0] + zero, self.mean[1] + zero, self.mean[2] + zero)
