@@ -47,16 +47,19 @@ def split(n, parts):
 
 
 def in_threads(fn, n, min_per_thread):
-    """fn(first, stop) over contiguous shares of range(n), one thread per core, each share at
-    least min_per_thread long (else fn(0, n) here). For work that holds no GIL and whose
+    """fn(first, stop) over contiguous shares of range(n) on one thread per core, each share
+    at least min_per_thread long (else fn(0, n) here). For work that holds no GIL and whose
     shares are independent, so that the bits do not depend on the split: a numba kernel
-    compiled nogil over independent vehicles, numpy's generators filling their own rows."""
-    threads = min(default_workers(), n // max(1, min_per_thread))
+    compiled nogil over independent vehicles, numpy's generators filling their own rows.
+    Four shares a thread, taken as threads come free: a core that the machine slows does
+    less of the work, instead of the others waiting for its half."""
+    most = n // max(1, min_per_thread)
+    threads = min(default_workers(), most)
     if threads <= 1:
         fn(0, n)
         return
     with ThreadPoolExecutor(threads) as pool:
-        for share in [pool.submit(fn, first, stop) for first, stop in split(n, threads)]:
+        for share in [pool.submit(fn, first, stop) for first, stop in split(n, min(4 * threads, most))]:
             share.result()
 
 
