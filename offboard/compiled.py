@@ -31,7 +31,7 @@ import sys
 
 import numpy as np
 
-from offboard import controllers, floatmath, jit, laws, parallel, prediction
+from offboard import controllers, floatmath, jit, laws, prediction, shares
 from sitl_plant import environment, estimate, physics
 
 N_COLUMNS = 26  # offboard.sim.LOG_COLUMNS but `phase`, in that order
@@ -138,7 +138,7 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, accel_period, at
             round_trip, fifo, wind0, wind_params, turbulence_noise, gust_draws, gust_state, lumped_noise,
             (float(lumped_gains[0]), float(lumped_gains[1])), refs, control_refs, out, effort)
     kernel = _kernel()
-    parallel.in_threads(lambda first, stop: kernel(first, stop, *args), n, MIN_VEHICLES_PER_THREAD)
+    shares.in_threads(lambda first, stop: kernel(first, stop, *args), n, MIN_VEHICLES_PER_THREAD)
     return out, effort[0], effort[1]
 
 

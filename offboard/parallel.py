@@ -19,7 +19,7 @@ the same kind: a different numba, or none, is a different physics step to the la
 import math
 import multiprocessing
 import os
-from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
+from concurrent.futures import ProcessPoolExecutor, as_completed
 
 CONNECT_TIMEOUT_S = 10.0
 
@@ -31,36 +31,6 @@ class ClusterError(Exception):
 def default_workers():
     """All cores of this machine."""
     return os.cpu_count() or 1
-
-
-def split(n, parts):
-    """(start, stop) of at most `parts` contiguous chunks of range(n), sizes within one of
-    each other, the larger first (numpy.array_split's rule); none empty."""
-    parts = max(1, min(int(parts), n))
-    size, extra = divmod(n, parts)
-    bounds, start = [], 0
-    for k in range(parts):
-        stop = start + size + (1 if k < extra else 0)
-        bounds.append((start, stop))
-        start = stop
-    return bounds
-
-
-def in_threads(fn, n, min_per_thread):
-    """fn(first, stop) over contiguous shares of range(n) on one thread per core, each share
-    at least min_per_thread long (else fn(0, n) here). For work that holds no GIL and whose
-    shares are independent, so that the bits do not depend on the split: a numba kernel
-    compiled nogil over independent vehicles, numpy's generators filling their own rows.
-    Four shares a thread, taken as threads come free: a core that the machine slows does
-    less of the work, instead of the others waiting for its half."""
-    most = n // max(1, min_per_thread)
-    threads = min(default_workers(), most)
-    if threads <= 1:
-        fn(0, n)
-        return
-    with ThreadPoolExecutor(threads) as pool:
-        for share in [pool.submit(fn, first, stop) for first, stop in split(n, min(4 * threads, most))]:
-            share.result()
 
 
 class InProcess:

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from offboard import laws, margins, metrics, parallel
+from offboard import laws, margins, metrics, parallel, shares
 from offboard.config import apply_overrides, config_label, controller_from_gains
 from offboard.sim import simulate
 from offboard.sweep import cell_scenario
@@ -202,7 +202,7 @@ def stage_cost(space, scenario, vectors, stage, pool=None, done=None):
     n_chunks = min(pool.slots, flights // MIN_CHUNK_VEHICLES) if pool else 1
     if n_chunks <= 1:
         pool, n_chunks = parallel.InProcess(), 1
-    chunks = parallel.split(len(vectors), n_chunks)
+    chunks = shares.split(len(vectors), n_chunks)
     costs = pool.map(stage_batch, [(space, scenario, vectors[a:b], stage) for a, b in chunks],
                      done and (lambda i, part: done(chunks[i], part)))
     return np.concatenate(costs)
@@ -441,7 +441,7 @@ def robust_cost(space, draws, vectors, seeds, robust_cfg, groups=None, weights=C
     risk()'s. Returns (risk (P,), costs (P, draws))."""
     vectors = np.atleast_2d(vectors)
     pool = pool or parallel.InProcess()
-    chunks = parallel.split(len(vectors), math.ceil(pool.slots / len(draws)))
+    chunks = shares.split(len(vectors), math.ceil(pool.slots / len(draws)))
     tasks = [(chunk, j) for chunk in chunks for j in range(len(draws))]
     costs = np.empty((len(vectors), len(draws)))
     left = {chunk: len(draws) for chunk in chunks}

@@ -10,7 +10,7 @@ from collections import deque
 
 import numpy as np
 
-from offboard import ops, parallel
+from offboard import ops, shares
 from offboard.laws import GRAVITY_M_S2
 from sitl_plant import physics
 from sitl_plant.estimate import FusedPosition
@@ -45,7 +45,7 @@ class NormalStream:
         if self.batch:
             # (N, rows, width), a generator's draws contiguous; a row is read as a (width, N) view
             block = np.empty((len(self.rngs), rows, self.width)) if into is None else into
-            parallel.in_threads(functools.partial(self._fill, block), len(self.rngs),
+            shares.in_threads(functools.partial(self._fill, block), len(self.rngs),
                                 -(-MIN_DRAWS_PER_THREAD // max(1, rows * self.width)))
             self._rows = block.transpose(1, 2, 0)
         else:

@@ -4,7 +4,8 @@ read with `ast`, against what its layer may import.
     core      offboard/ ops, floatmath (ops.FLOAT), frames, laws, controllers, prediction (the controllers' delay
               compensation), config, trajectory, metrics, arguments (CLI argument types), px4
               (PX4's codes on the wire), transport (the MAVLink transport: connection strings,
-              non-blocking reads): imports nothing else of ours
+              non-blocking reads), jit (numba's cache named after its sources), shares (work
+              cut into contiguous shares, threads for GIL-free loops): imports nothing else of ours
     emulator  sitl_plant/*: the core and itself
     bench     offboard/ sim, tuning, margins, sweep, afoa, figures, parallel (where the batches are flown:
               this process, local processes, a Dask cluster): the core, itself, and the
@@ -27,7 +28,8 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("offboard", "sitl_plant")
 
 CORE = {"offboard", "offboard.ops", "offboard.floatmath", "offboard.frames", "offboard.laws", "offboard.controllers",
-        "offboard.prediction", "offboard.config", "offboard.trajectory", "offboard.metrics", "offboard.arguments", "offboard.px4", "offboard.transport"}
+        "offboard.prediction", "offboard.config", "offboard.trajectory", "offboard.metrics", "offboard.arguments", "offboard.px4", "offboard.transport",
+        "offboard.jit", "offboard.shares"}
 BENCH = {"offboard.sim", "offboard.compiled", "offboard.tuning", "offboard.margins", "offboard.sweep", "offboard.afoa", "offboard.figures",
          "offboard.parallel"}
 RUNTIME = {"offboard.link", "offboard.fly", "offboard.check", "offboard.display", "offboard.logs",

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import yaml
 
-from offboard import cli, metrics, parallel, tuning
+from offboard import cli, metrics, parallel, shares, tuning
 from offboard.config import load_controller, load_scenario
 from offboard.sim import simulate
 from offboard.sweep import sweep
@@ -37,12 +37,12 @@ def _robust_scenario(draws=3, duration_s=1.0):
 # ----------------------------------------------------------------------------- a split batch is the batch
 
 def test_split_covers_the_range_in_near_equal_chunks():
-    assert parallel.split(7, 3) == [(0, 3), (3, 5), (5, 7)]
-    assert parallel.split(2, 5) == [(0, 1), (1, 2)]  # never an empty chunk
-    assert parallel.split(5, 1) == [(0, 5)]
+    assert shares.split(7, 3) == [(0, 3), (3, 5), (5, 7)]
+    assert shares.split(2, 5) == [(0, 1), (1, 2)]  # never an empty chunk
+    assert shares.split(5, 1) == [(0, 5)]
     for n in range(1, 12):
         for parts in range(1, 14):
-            chunks = parallel.split(n, parts)
+            chunks = shares.split(n, parts)
             assert chunks[0][0] == 0 and chunks[-1][1] == n and all(a < b for a, b in chunks)
             assert all(b1 == a2 for (_, b1), (a2, _) in zip(chunks, chunks[1:]))
             assert max(b - a for a, b in chunks) - min(b - a for a, b in chunks) <= 1
