@@ -27,14 +27,20 @@ class NormalStream:
     """Standard normal (or uniform [0, 1)) draws, `width` per call, drawn in blocks.
 
     seeds: an int (one vehicle: `next()` returns a list of floats) or a sequence of ints
-    (a batch: `next()` returns a (width, N) array whose column i comes from seed i).
+    (a batch: `next()` returns a (width, N) array whose column i comes from seed i). A seed
+    that recurs in a batch (a tuning population flies every candidate on the same seeds) is
+    drawn once, by one generator, and its draws copied to each of its vehicles.
     """
 
     def __init__(self, seeds, stream, width, uniform=False, block=500):
         self.batch = not isinstance(seeds, (int, np.integer))
-        seed_list = list(seeds) if self.batch else [int(seeds)]
-        self.rngs = [np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(s), STREAM_IDS[stream]])))
-                     for s in seed_list]
+        seed_list = [int(s) for s in seeds] if self.batch else [int(seeds)]
+        distinct = list(dict.fromkeys(seed_list))
+        self.rngs = [np.random.Generator(np.random.PCG64(np.random.SeedSequence([s, STREAM_IDS[stream]])))
+                     for s in distinct]
+        # the generator of each vehicle, where a seed recurs (else each its own)
+        self._of = None if len(distinct) == len(seed_list) else np.array([distinct.index(s) for s in seed_list])
+        self.n = len(seed_list)
         self.width, self.uniform, self.block = width, uniform, block
         self._rows, self._size, self._next = [], 0, 0
 
@@ -44,9 +50,12 @@ class NormalStream:
         (N, rows, width) array a batch's draws go to, else a new one."""
         if self.batch:
             # (N, rows, width), a generator's draws contiguous; a row is read as a (width, N) view
-            block = np.empty((len(self.rngs), rows, self.width)) if into is None else into
-            shares.in_threads(functools.partial(self._fill, block), len(self.rngs),
-                                -(-MIN_DRAWS_PER_THREAD // max(1, rows * self.width)))
+            block = np.empty((self.n, rows, self.width)) if into is None else into
+            drawn = block if self._of is None else np.empty((len(self.rngs), rows, self.width))
+            shares.in_threads(functools.partial(self._fill, drawn), len(self.rngs),
+                              -(-MIN_DRAWS_PER_THREAD // max(1, rows * self.width)))
+            if self._of is not None:
+                block[...] = drawn[self._of]
             self._rows = block.transpose(1, 2, 0)
         else:
             rng, shape = self.rngs[0], (rows, self.width)
@@ -77,7 +86,7 @@ class NormalStream:
         is drawn in one call per generator."""
         k = min(count, self._size - self._next)
         if self.batch:
-            out = np.empty((len(self.rngs), count, self.width))
+            out = np.empty((self.n, count, self.width))
             if k:
                 out[:, :k] = self._rows[self._next:self._next + k].transpose(2, 0, 1)
                 self._next += k

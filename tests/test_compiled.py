@@ -123,6 +123,24 @@ def test_a_stream_taken_at_once_draws_what_it_draws_one_by_one(seeds):
     assert not np.array_equal(got[:60], got[60:120])  # draws, not one row repeated
 
 
+@pytest.mark.parametrize("uniform", [False, True], ids=["normal", "uniform"])
+def test_a_seed_that_recurs_in_a_batch_draws_what_it_draws_once(uniform):
+    """A tuning population flies every candidate on the same seeds: a recurring seed is drawn
+    by one generator and its draws copied, the same numbers for each of its vehicles as a
+    batch of distinct seeds gives it, by next() and take() alike."""
+    from sitl_plant.environment import NormalStream
+
+    def read(stream):
+        return np.concatenate([np.asarray([stream.next() for _ in range(50)], dtype=float), stream.take(130),
+                               np.asarray([stream.next() for _ in range(20)], dtype=float)])
+    recurring = read(NormalStream([3, 5, 3, 3, 7], "gusts", 4, uniform=uniform, block=40))
+    distinct = read(NormalStream([3, 5, 7], "gusts", 4, uniform=uniform, block=40))
+    assert recurring.shape == (200, 4, 5)
+    assert np.array_equal(recurring[:, :, [0, 1, 4]], distinct)
+    assert np.array_equal(recurring[:, :, 2], distinct[:, :, 0]) and np.array_equal(recurring[:, :, 3], distinct[:, :, 0])
+    assert not np.array_equal(recurring[:, :, 0], recurring[:, :, 1])
+
+
 def test_the_compiled_flight_is_keyed_on_every_source_it_compiles(tmp_path, monkeypatch):
     """numba's cache sees offboard/compiled.py only: the flight's cache is named after a
     digest of every module whose functions it compiles (offboard.jit), so an edited law
