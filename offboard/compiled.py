@@ -37,9 +37,10 @@ from sitl_plant import environment, estimate, physics
 N_COLUMNS = 26  # offboard.sim.LOG_COLUMNS but `phase`, in that order
 ATTITUDE_LAWS = (controllers.CismAttitude, controllers.PidAttitude, controllers.LadrcAttitude)
 CISM, PID, LADRC = range(3)
-# A batch of at least twice this many flies on as many threads as cores, each a contiguous
-# share of the vehicles (the kernel holds no GIL; the vehicles are independent, so the bits
-# are those of one thread): N=1024 4.7 against 2.5 M vehicle-steps/s on 2 cores here.
+# A batch of at least twice this many flies on as many threads as cores, in contiguous
+# shares of the vehicles (offboard.shares.in_threads; the kernel holds no GIL, the vehicles
+# are independent, so the bits are those of one thread): N=1024 4.7 against 2.5 M
+# vehicle-steps/s on 2 cores here when it came.
 # Plain threads, not numba's prange: its threading layer here (workqueue) may not be entered
 # from two threads at once, as a Dask worker's would, and its parallel loops take no tuples.
 MIN_VEHICLES_PER_THREAD = 8
