@@ -35,11 +35,11 @@ class NormalStream:
     def __init__(self, seeds, stream, width, uniform=False, block=500):
         self.batch = not isinstance(seeds, (int, np.integer))
         seed_list = [int(s) for s in seeds] if self.batch else [int(seeds)]
-        distinct = list(dict.fromkeys(seed_list))
+        distinct = {s: i for i, s in enumerate(dict.fromkeys(seed_list))}  # seed -> its generator
         self.rngs = [np.random.Generator(np.random.PCG64(np.random.SeedSequence([s, STREAM_IDS[stream]])))
                      for s in distinct]
         # the generator of each vehicle, where a seed recurs (else each its own)
-        self._of = None if len(distinct) == len(seed_list) else np.array([distinct.index(s) for s in seed_list])
+        self._of = None if len(distinct) == len(seed_list) else np.array([distinct[s] for s in seed_list])
         self.n = len(seed_list)
         self.width, self.uniform, self.block = width, uniform, block
         self._rows, self._size, self._next = [], 0, 0
