@@ -123,6 +123,32 @@ def test_a_stream_taken_at_once_draws_what_it_draws_one_by_one(seeds):
     assert not np.array_equal(got[:60], got[60:120])  # draws, not one row repeated
 
 
+def test_a_batch_drawn_on_threads_draws_what_one_thread_draws(monkeypatch):
+    """A big batch's generators fill their rows on one thread per core
+    (offboard.shares.in_threads): the same draws, in the same places, as on one."""
+    from sitl_plant import environment
+
+    def draws():
+        stream = environment.NormalStream([4, 9, 4, 2, 7, 1, 8, 3, 5], "imu", 6, block=30)
+        return np.concatenate([np.asarray([stream.next() for _ in range(40)], dtype=float), stream.take(90)])
+    monkeypatch.setattr(environment, "MIN_DRAWS_PER_THREAD", 1)  # every block on threads
+    threaded = draws()
+    monkeypatch.setattr(environment, "MIN_DRAWS_PER_THREAD", 10 ** 9)  # on this thread
+    assert np.array_equal(threaded, draws())
+
+
+def test_in_threads_covers_every_index_once_in_contiguous_shares(monkeypatch):
+    from offboard import shares
+    monkeypatch.setattr(shares.os, "cpu_count", lambda: 2)
+    seen = []
+    shares.in_threads(lambda first, stop: seen.append((first, stop)), 37, 2)
+    assert sorted(i for first, stop in seen for i in range(first, stop)) == list(range(37))
+    assert len(seen) == 8  # four shares a thread
+    seen.clear()
+    shares.in_threads(lambda first, stop: seen.append((first, stop)), 5, 8)  # too few to share
+    assert seen == [(0, 5)]
+
+
 @pytest.mark.parametrize("uniform", [False, True], ids=["normal", "uniform"])
 def test_a_seed_that_recurs_in_a_batch_draws_what_it_draws_once(uniform):
     """A tuning population flies every candidate on the same seeds: a recurring seed is drawn
