@@ -22,7 +22,7 @@ on a ring (sitl_plant.estimate's on a deque; each step is its functions'), which
 hold to the bit.
 
 numba's on-disk cache is named after a digest of every source the flight compiles
-(offboard.jit), so an edit to a law compiles it again (about 30 s here) rather than flying
+(offboard.jit), so an edit to a law compiles it again (35-50 s here for each kind of flight) rather than flying
 the old one.
 """
 import functools
