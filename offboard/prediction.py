@@ -77,18 +77,11 @@ class AccelerationHistory:
         self.a2[j] = (a2[0] + h * a1[0] + half_h2 * a[0], a2[1] + h * a1[1] + half_h2 * a[1],
                       a2[2] + h * a1[2] + half_h2 * a[2])
 
-    def _segment(self, t_s):
-        """The record whose segment holds t_s (before the first: the first)."""
+    def _integrals_at(self, t_s):
+        """(k, A1, A2) at t_s: k the record whose segment holds t_s (before the first: the
+        first), the integrals inside it."""
         times = self.times
         if t_s >= times[-1]:  # "now" lies past the last record: no search
-            return len(times) - 1
-        k = bisect_right(times, t_s, self.first) - 1
-        return k if k > self.first else self.first
-
-    def _integrals_at(self, t_s):
-        """(A1, A2) at t_s, inside the segment that holds it (before the first: the first)."""
-        times = self.times
-        if t_s >= times[-1]:  # _segment's search, written out: three queries on every position sample
             k = len(times) - 1
         else:
             k = bisect_right(times, t_s, self.first) - 1
@@ -104,24 +97,30 @@ class AccelerationHistory:
 
     def value_at(self, t_s):
         """The acceleration that applies at t_s (before the first record: the first's)."""
-        return self.acc[self._segment(t_s)]
+        return self.acc[self._integrals_at(t_s)[0]]
 
     def change(self, t0_s, t1_s):
         """(dp, dv, da) per axis over [t0, t1] of the history's change since t0, a(t) - a(t0):
         its double and single integrals and its value at t1. What a slowly measured signal
         (offboard.controllers' accelerometer disturbance) adds to a prediction that held it
         at its value of t0."""
-        a0, a1 = self.value_at(t0_s), self.value_at(t1_s)
-        return change_since(t1_s - t0_s, self.increments(t0_s, t1_s), a0, a1)
+        (a0, a1), span = self._span(t0_s, t1_s)
+        return change_since(t1_s - t0_s, span, a0, a1)
 
     def increments(self, t0_s, t1_s):
         """(dv, dp) per axis over [t0, t1]: v(t1) = v(t0) + dv, p(t1) = p(t0) + h v(t0) + dp,
         for the history's acceleration alone. Queries move forward: records before t0 are
         released."""
+        return self._span(t0_s, t1_s)[1]
+
+    def _span(self, t0_s, t1_s):
+        """((a(t0), a(t1)), increments(t0, t1)): each end looked up once; then records before
+        t0 are released."""
         k0, a1_0, a2_0 = self._integrals_at(t0_s)
-        _, a1_1, a2_1 = self._integrals_at(t1_s)
+        k1, a1_1, a2_1 = self._integrals_at(t1_s)
+        ends = self.acc[k0], self.acc[k1]  # read before the release may prune them
         self._release(k0)
-        return span_increments(t1_s - t0_s, a1_0, a2_0, a1_1, a2_1)
+        return ends, span_increments(t1_s - t0_s, a1_0, a2_0, a1_1, a2_1)
 
     def increments_on(self, t0_s, t1_s, t2_s):
         """increments(t0, t1) and increments(t1, t2), t1 looked up once (the position loop's

@@ -110,6 +110,13 @@ def test_what_has_no_compiled_path_flies_the_numpy_batch(compiled_calls):
     assert compiled_calls == []
 
 
+def _read(stream, before, taken, after=0):
+    """A stream's rows: `before` by next(), `taken` at once by take(), `after` by next()."""
+    def one_by_one(count):
+        return np.asarray([stream.next() for _ in range(count)], dtype=float)
+    return np.concatenate([one_by_one(before), stream.take(taken)] + ([one_by_one(after)] if after else []))
+
+
 @pytest.mark.parametrize("seeds", [7, [7, 8, 9]], ids=["one", "batch"])
 def test_a_stream_taken_at_once_draws_what_it_draws_one_by_one(seeds):
     """NormalStream.take (the compiled flight's draws) continues the one sequence that next()
@@ -117,8 +124,7 @@ def test_a_stream_taken_at_once_draws_what_it_draws_one_by_one(seeds):
     from sitl_plant.environment import NormalStream
     one_by_one, at_once = NormalStream(seeds, "imu", 6, block=50), NormalStream(seeds, "imu", 6, block=50)
     expected = np.array([np.asarray(one_by_one.next(), dtype=float) for _ in range(180)])
-    got = np.concatenate([np.asarray([at_once.next() for _ in range(7)], dtype=float), at_once.take(120),
-                          np.asarray([at_once.next() for _ in range(53)], dtype=float)])
+    got = _read(at_once, 7, 120, 53)
     assert got.shape == expected.shape and np.array_equal(got, expected)
     assert not np.array_equal(got[:60], got[60:120])  # draws, not one row repeated
 
@@ -129,8 +135,7 @@ def test_a_batch_drawn_on_threads_draws_what_one_thread_draws(monkeypatch):
     from sitl_plant import environment
 
     def draws():
-        stream = environment.NormalStream([4, 9, 4, 2, 7, 1, 8, 3, 5], "imu", 6, block=30)
-        return np.concatenate([np.asarray([stream.next() for _ in range(40)], dtype=float), stream.take(90)])
+        return _read(environment.NormalStream([4, 9, 4, 2, 7, 1, 8, 3, 5], "imu", 6, block=30), 40, 90)
     monkeypatch.setattr(environment, "MIN_DRAWS_PER_THREAD", 1)  # every block on threads
     threaded = draws()
     monkeypatch.setattr(environment, "MIN_DRAWS_PER_THREAD", 10 ** 9)  # on this thread
@@ -155,12 +160,8 @@ def test_a_seed_that_recurs_in_a_batch_draws_what_it_draws_once(uniform):
     by one generator and its draws copied, the same numbers for each of its vehicles as a
     batch of distinct seeds gives it, by next() and take() alike."""
     from sitl_plant.environment import NormalStream
-
-    def read(stream):
-        return np.concatenate([np.asarray([stream.next() for _ in range(50)], dtype=float), stream.take(130),
-                               np.asarray([stream.next() for _ in range(20)], dtype=float)])
-    recurring = read(NormalStream([3, 5, 3, 3, 7], "gusts", 4, uniform=uniform, block=40))
-    distinct = read(NormalStream([3, 5, 7], "gusts", 4, uniform=uniform, block=40))
+    recurring = _read(NormalStream([3, 5, 3, 3, 7], "gusts", 4, uniform=uniform, block=40), 50, 130, 20)
+    distinct = _read(NormalStream([3, 5, 7], "gusts", 4, uniform=uniform, block=40), 50, 130, 20)
     assert recurring.shape == (200, 4, 5)
     assert np.array_equal(recurring[:, :, [0, 1, 4]], distinct)
     assert np.array_equal(recurring[:, :, 2], distinct[:, :, 0]) and np.array_equal(recurring[:, :, 3], distinct[:, :, 0])
