@@ -96,10 +96,11 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, accel_period, at
     fifo = np.array([np.array(p, dtype=float) for p in gps.fifo])  # (len, 6, N)
     rows = steps // position_period + 1
     refs = np.array([np.concatenate(traj.at(i * position_period * dt)) for i in range(rows)], dtype=float)
-    # over a link the position loop tracks the reference of when its command acts (simulate's)
+    # over a link the position loop tracks the reference of when its command acts, with the
+    # entry's catch-up (simulate's)
     round_trip = float(ctrl.actuation_delay_s)
-    control_refs = np.array([np.concatenate(traj.at(i * position_period * dt + round_trip)) for i in range(rows)],
-                            dtype=float) if round_trip else refs
+    control_refs = np.array([np.concatenate(traj.command_at(i * position_period * dt + round_trip))
+                             for i in range(rows)], dtype=float) if round_trip or traj.eases else refs
     mixer = physics.mixer_of(mixer_model)
     attitude_only = attitude_target is not None
     hover, stepped = attitude_target if attitude_only else (ctrl.target, ctrl.target)

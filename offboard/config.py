@@ -357,6 +357,7 @@ class TrajectoryConfig:
     yaw_rad: float
     step_time_s: float
     attitude_step_rad: object = None  # (roll, pitch, yaw): `sim` flies the attitude loop alone (Fig. 5)
+    entry_accel_m_s2: float = 0.0     # > 0: the commanded reference catches the trajectory up from rest at most this hard (offboard.trajectory)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -660,6 +661,7 @@ def _trajectory(t):
         yaw_rad=t.number("yaw_rad", default=0.0),
         step_time_s=t.number("step_time_s", default=1.0, lo=0.0),
         attitude_step_rad=t.vector("attitude_step_rad") if t.has("attitude_step_rad") else None,
+        entry_accel_m_s2=t.number("entry_accel_m_s2", default=0.0, lo=0.0),
     )
     t.done()
     return traj

@@ -126,16 +126,19 @@ class Mission:
             self._next_phase(t_ms, "return")
         return ref
 
-    def reference_at(self, t_ms):
+    def reference_at(self, t_ms, command=False):
         """The current phase's reference at t_ms (a time ahead: when a command acts), the
-        phase left as it is; None once the mission is over."""
+        phase left as it is; None once the mission is over. command: in track, the reference
+        the controllers fly (the trajectory's entry included: Trajectory.command_at); else
+        the trajectory, the one scored."""
         elapsed = (t_ms - self.phase_start_ms) / 1000.0
         if self.phase in ("takeoff", "return"):
             return Reference(*ramp(self.ramp_from, self.start_point, elapsed, self.transit_speed_m_s)[:3], self.yaw)
         if self.phase == "settle":
             return Reference(self.start_point, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), self.yaw)
         if self.phase == "track":
-            return Reference(*self.traj.at(min((t_ms - self.track_start_ms) / 1000.0, self.duration_s)), self.yaw)
+            along = self.traj.command_at if command else self.traj.at
+            return Reference(*along(min((t_ms - self.track_start_ms) / 1000.0, self.duration_s)), self.yaw)
         return None
 
     def _next_phase(self, t_ms, phase):

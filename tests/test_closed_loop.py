@@ -229,3 +229,22 @@ def test_the_drag_is_left_to_the_observers_unless_the_scenario_says_it_is_known(
     told = make_controller(load_controller("ladrc-cism"), x450, 0.02, 0.004, drag_known=True).model.drag_per_mass
     assert [quadratic for _, quadratic in told] == pytest.approx([k / x450.mass_kg for k in x450.drag_coeff])
     assert [linear for linear, _ in told] == [0.0, 0.0, 0.0]
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_the_entry_is_flown_and_the_trajectory_scored(name):
+    """With trajectory.entry_accel_m_s2 each controller flies the entry's catch-up from the
+    hover at the first point, the log's reference stays the trajectory, and the start's error
+    to it falls (calm, first 3 s, x rms: ladrc-cism 0.121 -> 0.071 m, ladrc 0.149 -> 0.094,
+    pid 0.122 -> 0.070 at 3 m/s^2; measured 2026-12-23)."""
+    from offboard.trajectory import Trajectory
+    calm = load_scenario(CALM)
+    start_errors = []
+    for accel in (0.0, 3.0):
+        s = dataclasses.replace(calm, trajectory=dataclasses.replace(calm.trajectory, entry_accel_m_s2=accel))
+        cols = simulate(s, load_controller(name), duration_s=6.0, log_internals=False).columns
+        traj = Trajectory(s.trajectory)
+        assert np.array_equal(cols["x_ref"], [traj.at(t)[0][0] for t in cols["t"]])
+        start = cols["t"] < 3.0
+        start_errors.append(np.sqrt(np.mean((cols["x"][start] - cols["x_ref"][start]) ** 2)))
+    assert start_errors[1] < 0.75 * start_errors[0], start_errors

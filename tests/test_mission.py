@@ -1,8 +1,11 @@
 """The mission's state machine (offboard.mission.Mission) on synthetic samples: no socket, no
 clock but the timestamps it is given. Phase order, the ramps' continuity, the settle rules,
 the track's length and the return."""
+import dataclasses
 import math
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from offboard.config import TrajectoryConfig
@@ -185,3 +188,66 @@ def test_reference_at_a_later_time_is_the_phases_own_and_leaves_the_phase():
     assert m.reference_at(m.track_start_ms + 60_000).pos == pytest.approx(traj.at(5.0)[0])  # held at the end
     m.phase = "land"
     assert m.reference_at(t) is None
+
+
+# ----------------------------------------------------------------------------- the entry (offboard.trajectory)
+
+def _with_entry(accel_m_s2, cfg=LISSAJOUS):
+    return Trajectory(dataclasses.replace(cfg, entry_accel_m_s2=accel_m_s2))
+
+
+def test_the_entry_leaves_the_first_point_at_rest_and_catches_the_trajectory_up():
+    """The commanded reference starts where the trajectory does, at rest, with the
+    trajectory's own acceleration; it asks at most entry_accel_m_s2 more than the trajectory
+    does (the peak is reached); its velocity and acceleration are its position's derivatives;
+    and it has joined the trajectory within a few entry time constants."""
+    traj = _with_entry(3.0)
+    pos0, vel0, acc0 = traj.command_at(0.0)
+    assert traj.eases and pos0 == pytest.approx(traj.at(0.0)[0], abs=1e-12)
+    assert vel0 == pytest.approx((0.0, 0.0, 0.0), abs=1e-12) and acc0 == pytest.approx(traj.at(0.0)[2], abs=1e-12)
+    ts = np.linspace(0.0, 4.0, 40_001)
+    eased = np.array([np.concatenate(traj.command_at(t)) for t in ts])
+    plain = np.array([np.concatenate(traj.at(t)) for t in ts])
+    catch_up = eased - plain
+    assert np.linalg.norm(catch_up[:, 6:], axis=1).max() == pytest.approx(3.0, rel=1e-4)
+    assert np.linalg.norm(catch_up[:, :3], axis=1).max() == pytest.approx(0.84 * math.hypot(0.5, 0.25) / traj.entry_rad_s,
+                                                                          rel=1e-3)
+    for deriv in (0, 3):  # velocity from position, acceleration from velocity
+        numeric = np.gradient(eased[:, deriv:deriv + 3], ts, axis=0)[1:-1]
+        assert np.abs(numeric - eased[1:-1, deriv + 3:deriv + 6]).max() < 1e-5
+    assert np.abs(catch_up[ts >= 20.0 / traj.entry_rad_s]).max() < 1e-5
+
+
+def test_no_entry_or_a_start_at_rest_commands_the_trajectory_itself():
+    step = dataclasses.replace(LISSAJOUS, type="step", amplitude_m=(1.0, 0.0, 0.0), step_time_s=1.0)
+    for traj in (_with_entry(0.0), _with_entry(3.0, step)):
+        assert not traj.eases
+        for t in (0.0, 0.3, 1.7):
+            assert traj.command_at(t) == traj.at(t)
+
+
+def test_the_mission_commands_the_entry_and_scores_the_trajectory():
+    """In track, update() gives the trajectory (what fly logs and scores) and
+    reference_at(command=True) the entry's catch-up (what the controllers fly)."""
+    traj = _with_entry(3.0)
+    m = Mission(traj, 5.0, 1.0, 1.0)
+    m.start(0, GROUND)
+    t, pos = 0, GROUND
+    while m.phase != "track":
+        pos = m.update(t, pos).pos
+        t += PERIOD_MS
+    start = m.track_start_ms
+    commanded = m.reference_at(start, command=True)
+    assert commanded.pos == pytest.approx(m.start_point) and commanded.vel == pytest.approx((0.0, 0.0, 0.0))
+    assert m.update(start + 100, pos).vel == pytest.approx(traj.at(0.1)[1])
+    assert m.reference_at(start + 100, command=True).vel == pytest.approx(traj.command_at(0.1)[1])
+    assert traj.command_at(0.1)[1][0] < 0.5 * traj.at(0.1)[1][0]  # setting off
+
+
+def test_a_negative_entry_acceleration_is_refused(tmp_path):
+    from offboard.config import ConfigError, load_scenario
+    path = tmp_path / "bad.yaml"
+    text = (Path(__file__).parents[1] / "configs" / "scenarios" / "paper-lissajous.yaml").read_text()
+    path.write_text(text.replace("  yaw_rad: 0.0\n", "  yaw_rad: 0.0\n  entry_accel_m_s2: -1.0\n", 1))
+    with pytest.raises(ConfigError, match="trajectory.entry_accel_m_s2"):
+        load_scenario(path)
