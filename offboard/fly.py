@@ -413,24 +413,26 @@ class Flight:
             return  # a duplicate or out-of-order sample
         self.last_pos_ms = t_ms
         phase = self.phase
-        ref = self.mission.update(t_ms, tel.pos)
+        # what flies this sample: its phase's reference at when the command acts (our law
+        # predicts to then), with the trajectory's entry; asked before update() moves the phase
+        ahead_ms = 0.0 if self.position_setpoint else 1000.0 * self.ctrl.actuation_delay_s
+        command = self.mission.reference_at(t_ms + ahead_ms, command=True) if ahead_ms or self.traj.eases else None
+        ref = self.mission.update(t_ms, tel.pos)  # the one logged and scored
+        command = command or ref
         if self.phase != phase:
             self.link.send_statustext(f"offboard: phase {self.phase}")  # the tlog's phases (offboard.logs)
         if self.position_setpoint:
-            values = ref.pos + ref.vel + ref.acc + (ref.yaw,)
+            values = command.pos + command.vel + command.acc + (command.yaw,)
             if not all(map(math.isfinite, values)):
                 raise Aborted("non-finite position setpoint (not sent)")
-            self.link.send_position(t_ms, frames.enu_to_ned(*ref.pos), frames.yaw_enu_to_ned(ref.yaw),
-                                    frames.enu_to_ned(*ref.vel), frames.enu_to_ned(*ref.acc))
+            self.link.send_position(t_ms, frames.enu_to_ned(*command.pos), frames.yaw_enu_to_ned(command.yaw),
+                                    frames.enu_to_ned(*command.vel), frames.enu_to_ned(*command.acc))
             self.setpoints_sent += 1
             self.latencies_ms.append((self.clock() - tel.rx_wall) * 1000.0)
             target, self.thrust_norm = self._autopilot_target(t_ms)
         else:
             self.ctrl.adapt_thrust = tel.pos[2] > HOVER_REFINE_MIN_ALT_M
-            # the law acts on the state predicted to when its command arrives: so does its reference
-            lead = self.mission.reference_at(t_ms + 1000.0 * self.ctrl.actuation_delay_s) \
-                if self.ctrl.actuation_delay_s else None
-            target = self.ctrl.update_position(tel.pos, tel.vel, lead or ref, t_ms / 1000.0)  # dt from the timestamps
+            target = self.ctrl.update_position(tel.pos, tel.vel, command, t_ms / 1000.0)  # dt from the timestamps
             self.thrust_norm = self._thrust_norm(target.thrust_n)
         if self.args.setpoint == "attitude":
             q = frames.quat_enu_flu_to_ned_frd(frames.euler_to_quat(target.roll, target.pitch, target.yaw))

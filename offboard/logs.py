@@ -27,8 +27,10 @@ What each format gives (the reference minus the measurement is eq. (46)'s l_i):
   "offboard: phase NAME" (and controller, scenario) are in it, at PX4's time of arrival.
   Then the phases are the companion's, as in its tlog (PX4's nav state stays OFFBOARD from
   the climb to the landing and returns to it after the disarm). In an attitude or rate
-  flight PX4 logs no trajectory_setpoint: the position reference of the track phase is then
-  the announced scenario's trajectory from the "phase track" text's time, as `fly` flies it
+  flight PX4 logs no trajectory_setpoint, and in a `position` flight of a trajectory with an
+  entry (offboard.trajectory) its setpoint is the catch-up, not the reference scored: the
+  position reference of the track phase is then the announced scenario's trajectory from
+  the "phase track" text's time, as `fly` flies it
   (`fly` starts the trajectory at the sample whose setpoint carried that text, so the text
   arrives within a few ms of it; at 0.5 m/s, 4 ms is 2 mm).
 """
@@ -430,11 +432,13 @@ def read_ulog(path):
 def _mission_reference(ref_pos, t, phases, marks, scenario):
     """Where PX4 logged no position reference in the track phase (an attitude or rate
     flight), fill it in place (NED) from the announced scenario's trajectory, timed from the
-    "phase track" text; left NaN when the scenario is not a shipped one or the track phase
-    already has PX4's own reference."""
+    "phase track" text; left NaN when the scenario is not a shipped one. Where PX4 logged
+    its own (a `position` flight), that is kept, unless the trajectory has an entry: PX4
+    then flew the entry's catch-up, and the trajectory is the reference scored, as `fly`
+    scores it."""
     track = np.array([p == "track" for p in phases])
     starts = [ts for ts, name in marks if name == "track"]
-    if not starts or not track.any() or np.isfinite(ref_pos[0][track]).any() or not scenario:
+    if not starts or not track.any() or not scenario:
         return
     from offboard.config import ConfigError, load_scenario
     from offboard.trajectory import Trajectory
@@ -443,6 +447,8 @@ def _mission_reference(ref_pos, t, phases, marks, scenario):
     except ConfigError:
         return
     traj = Trajectory(sc.trajectory)
+    if np.isfinite(ref_pos[0][track]).any() and not traj.eases:
+        return
     starts = np.array(starts)
     for i in np.nonzero(track)[0]:  # each row from the latest "phase track" at or before it
         since = starts[max(np.searchsorted(starts, t[i], side="right") - 1, 0)]

@@ -24,6 +24,7 @@ from offboard.fly import LOG_COLUMNS
 from offboard.link import Link
 from offboard.logfile import read_csv_log
 from offboard.sim import simulate
+from offboard.trajectory import Trajectory
 
 from pymavlink import mavutil  # noqa: E402  (MAVLINK20 set by inprocess)
 
@@ -354,3 +355,41 @@ def test_fly_feeds_the_accelerometer_to_the_prediction(tmp_path, monkeypatch):
     kept = [entry for entry in seen if len(entry) == 3]
     assert kept, "the controller never kept an accelerometer sample"
     assert np.median([f[2] for _, f, _ in kept]) == pytest.approx(9.81, abs=0.3)
+
+
+@pytest.mark.parametrize("setpoint", ["attitude", "position"])
+def test_fly_commands_the_entry_and_logs_the_trajectory(tmp_path, monkeypatch, setpoint):
+    """With the trajectory's entry, what flies the track (our controller in `attitude`, the
+    autopilot's cascade on SET_POSITION_TARGET_LOCAL_NED in `position`) sets off at rest from
+    the first point, while the CSV and the tlog's references keep the trajectory, the one
+    scored (x east: 0.5 m/s at the start of track)."""
+    scenario = scenario_file(tmp_path, "entry", "duration_s: 20", "duration_s: 4")
+    scenario.write_text(scenario.read_text().replace("  yaw_rad: 0.0\n", "  yaw_rad: 0.0\n  entry_accel_m_s2: 3.0\n", 1))
+    flown = {}  # time_boot_ms -> east velocity commanded
+    if setpoint == "attitude":
+        update = CascadeController.update_position
+
+        def spy(self, pos, vel, ref, t_s):
+            flown[round(t_s * 1000.0)] = ref.vel[0]
+            return update(self, pos, vel, ref, t_s)
+        monkeypatch.setattr(CascadeController, "update_position", spy)
+    log = tmp_path / "entry.csv"
+    assert fly_in_process(scenario, None if setpoint == "position" else "ladrc-cism", setpoint, log=log)[0] == 0
+    meta, cols, phases = read_csv_log(log)
+    t_ms = np.round(1000.0 * cols["t"]).astype(int)
+    # track starts on the last settle sample (logged as settle: a sample's row is its phase's)
+    start_ms = int(t_ms[[p == "settle" for p in phases]][-1])
+    tracked = t_ms[[p == "track" for p in phases]]
+    traj = Trajectory(load_scenario(scenario).trajectory)
+    scored = {m.time_boot_ms: m.vy for m in tlog_messages(log, "POSITION_TARGET_LOCAL_NED")}
+    if setpoint == "position":
+        flown = {m.time_boot_ms: m.vy for m in tlog_messages(log, "SET_POSITION_TARGET_LOCAL_NED")}
+    # `attitude` flies the reference of when its command acts, a few ms on (the link's round trip)
+    ahead = 1e-6 if setpoint == "position" else 0.02
+    assert flown[start_ms] == pytest.approx(0.0, abs=ahead)  # at rest at the start of track
+    for when in (int(tracked[0]), int(tracked[5]), int(tracked[-1])):
+        elapsed_s = (when - start_ms) / 1000.0
+        assert scored[when] == pytest.approx(traj.at(elapsed_s)[1][0], abs=1e-6)
+        assert flown[when] == pytest.approx(traj.command_at(elapsed_s)[1][0], abs=ahead)
+    assert flown[int(tracked[5])] < 0.8 * scored[int(tracked[5])]  # still catching up 0.12 s on
+    assert cols["x_ref"][t_ms == tracked[5]][0] == pytest.approx(traj.at((tracked[5] - start_ms) / 1000.0)[0][0], abs=1e-6)

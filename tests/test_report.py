@@ -175,6 +175,34 @@ def test_ulog_of_an_attitude_flight_takes_the_companions_phases_and_mission(run_
     _bad(run_offboard("report", plain), "plain.ulg", "x_ref", "never given")
 
 
+def test_ulog_of_a_position_flight_with_an_entry_scores_the_trajectory(run_offboard, sim_log, tmp_path):
+    """In a `position` flight of a trajectory with an entry PX4 logs the catch-up it flew as
+    its trajectory_setpoint; the report scores the announced scenario's trajectory instead,
+    as the CSV does. Announcing a scenario without the entry, PX4's setpoint is scored."""
+    meta, columns, phases = read_csv_log(sim_log)
+    n = len(columns["t"])
+    scenario = tmp_path / "entry.yaml"
+    text = (ROOT / "configs" / "scenarios" / "paper-lissajous.yaml").read_text()
+    scenario.write_text(text.replace("  yaw_rad: 0.0\n", "  yaw_rad: 0.0\n  entry_accel_m_s2: 3.0\n", 1))
+    from offboard.config import load_scenario
+    from offboard.trajectory import Trajectory
+    traj = Trajectory(load_scenario(scenario).trajectory)
+    flown = dict(columns)  # PX4's setpoint: the catch-up, from the first row (the "phase track" text's)
+    for axis, name in enumerate(("x_ref", "y_ref", "z_ref")):
+        flown[name] = np.array([traj.command_at(t - columns["t"][0])[0][axis] for t in columns["t"]])
+    assert np.abs(flown["x_ref"] - columns["x_ref"]).max() > 0.05
+    entries = []
+    for announced in (scenario, "paper-lissajous"):
+        texts = [(0, "offboard: controller autopilot"), (0, f"offboard: scenario {announced}"),
+                 (0, "offboard: phase track"), (n - 100, "offboard: phase return")]
+        ulg = write_flight_ulog(tmp_path / "position.ulg", flown, texts=texts)
+        entries.append(_json(run_offboard("report", ulg, "--json"))["logs"][0])
+    to = float(columns["t"][n - 101])
+    csv_entry = _json(run_offboard("report", sim_log, "--json", "--to", to))["logs"][0]
+    _assert_same_axes(entries[0]["axes"], csv_entry["axes"])
+    assert entries[1]["axes"]["x"]["e_mse"] != pytest.approx(csv_entry["axes"]["x"]["e_mse"], abs=1e-3)
+
+
 @pytest.mark.skipif(PX4_SAMPLE is None, reason="PX4_SAMPLE_ULOG is not set (the path of a PX4 SITL .ulg, "
                     "px4-sitl-sample.ulg; CI sets it)")
 def test_px4_sample_ulog(run_offboard):
