@@ -27,8 +27,11 @@ draws): three attitude flights x 0.064-0.077 / 0.166-0.212, y 0.052-0.056 / 0.15
 0.008-0.011 / 0.023-0.036; one rates flight 0.068 / 0.185, 0.060 / 0.173, 0.012 / 0.032.
 With the drag told to the controllers and the ekf2 gains tuned again (2026-12-21, night):
 three attitude flights x 0.047-0.055 / 0.174-0.227, y 0.044-0.047 / 0.107-0.132, z
-0.005-0.007 / 0.014-0.025; one rates flight 0.057 / 0.243, 0.047 / 0.113, 0.005 / 0.019. The
-test allows 1.5 x the worst plus 0.02 m (e_mse) and 0.1 m (e_max). The ULog's score of the attitude flight (PX4's
+0.005-0.007 / 0.014-0.025; one rates flight 0.057 / 0.243, 0.047 / 0.113, 0.005 / 0.019.
+With the scenario's entry (2026-12-23), seven attitude flights x 0.038-0.045 / 0.145-0.174,
+y 0.035-0.048 / 0.078-0.173, z 0.005-0.008 / 0.016-0.022; two rates flights 0.048-0.050 /
+0.186-0.209, 0.041-0.056 / 0.091-0.158, 0.006-0.009 / 0.019-0.037. The bounds below are kept
+from the flights before it, the larger. The test allows 1.5 x the worst plus 0.02 m (e_mse) and 0.1 m (e_max). The ULog's score of the attitude flight (PX4's
 vehicle_local_position at 125 Hz against the mission, offboard.logs) is the CSV's within
 5% per position axis (measured: the same to 0.5%).
 

@@ -14,6 +14,12 @@ trajectory:
   omega_rad_s: [0.5, 0.25, 0.0]
   phase_rad: [0.0, 0.0, 0.0]
   yaw_rad: 0.0
+  # The Lissajous sets off at 0.5 m/s in x from the hover at its first point. The controllers
+  # (and PX4's own, in `fly --setpoint position`) are given a reference that leaves that point
+  # at rest and catches the Lissajous up at most this hard: PX4's MPC_ACC_HOR default, its
+  # acceleration for autonomous flight. The error is still scored against the Lissajous
+  # itself from the start of track (offboard.trajectory; 0 or absent: the paper's step start).
+  entry_accel_m_s2: 3.0
 environment:
   wind: {mean_m_s: [0, 0, 0], gust_max_m_s: 0.0, turbulence: none, seed: 1}
   # SIH's own sensors fused as EKF2 does (docs/px4-sitl.md). SIH's GPS as PX4 simulates it
