@@ -32,6 +32,7 @@ import sys
 import numpy as np
 
 from offboard import controllers, floatmath, jit, laws, prediction, shares
+from offboard.trajectory import Trajectory
 from sitl_plant import environment, estimate, physics
 
 N_COLUMNS = 26  # offboard.sim.LOG_COLUMNS but `phase`, in that order
@@ -95,12 +96,12 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, accel_period, at
     lumped_gains = (lumped.alpha, lumped.drive) if lumped.active else (0.0, 0.0)
     fifo = np.array([np.array(p, dtype=float) for p in gps.fifo])  # (len, 6, N)
     rows = steps // position_period + 1
-    refs = np.array([np.concatenate(traj.at(i * position_period * dt)) for i in range(rows)], dtype=float)
+    refs = _reference_table(traj.cfg, False, rows, position_period * dt)
     # over a link the position loop tracks the reference of when its command acts, with the
     # entry's catch-up (simulate's)
     round_trip = float(ctrl.actuation_delay_s)
-    control_refs = np.array([np.concatenate(traj.command_at(i * position_period * dt + round_trip))
-                             for i in range(rows)], dtype=float) if round_trip or traj.eases else refs
+    control_refs = _reference_table(traj.cfg, True, rows, position_period * dt, round_trip) \
+        if round_trip or traj.eases else refs
     mixer = physics.mixer_of(mixer_model)
     attitude_only = attitude_target is not None
     hover, stepped = attitude_target if attitude_only else (ctrl.target, ctrl.target)
@@ -142,6 +143,25 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, accel_period, at
     kernel = _kernel()
     shares.in_threads(lambda first, stop: kernel(first, stop, *args), n, MIN_VEHICLES_PER_THREAD)
     return out, effort[0], effort[1]
+
+
+def _reference_table(trajectory_cfg, command, rows, period_s, lead_s=0.0):
+    """(rows, 9): position, velocity and acceleration of the trajectory (command: its
+    command_at) at i period_s + lead_s; a copy of the table kept for these arguments (a tune
+    or a sweep flies the same few trajectories hundreds of times, and the table took a
+    third of a small batch's time)."""
+    return _kept_reference_table(trajectory_cfg, command, rows, period_s, lead_s).copy()
+
+
+@functools.lru_cache(maxsize=32)
+def _kept_reference_table(trajectory_cfg, command, rows, period_s, lead_s):
+    traj = Trajectory(trajectory_cfg)
+    reference_at = traj.command_at if command else traj.at
+    table = []
+    for i in range(rows):
+        p, v, a = reference_at(i * period_s + lead_s)
+        table.append((*p, *v, *a))
+    return np.array(table, dtype=float)
 
 
 def _per_vehicle(values, n):
