@@ -17,6 +17,7 @@ error peaks at 0.84 |v0| / w.
 import math
 
 ENTRY_PEAK = 0.7995092389617057  # max over u of u (3 - u) exp(-u): the catch-up's acceleration over w |v0|
+AT_REST_M_S = 1e-9  # a start slower than this is at rest (a sine's cosine at pi/2 is 6e-17, not 0): no entry
 
 
 class Trajectory:
@@ -30,8 +31,8 @@ class Trajectory:
         self.start_velocity = self.at(0.0)[1]
         speed = math.sqrt(sum(v * v for v in self.start_velocity))
         # the entry's rate w [rad/s]; None: the trajectory starts at rest, or has no entry
-        self.entry_rad_s = cfg.entry_accel_m_s2 / (ENTRY_PEAK * speed) if cfg.entry_accel_m_s2 > 0.0 and speed > 0.0 \
-            else None
+        self.entry_rad_s = cfg.entry_accel_m_s2 / (ENTRY_PEAK * speed) \
+            if cfg.entry_accel_m_s2 > 0.0 and speed > AT_REST_M_S else None
 
     @property
     def eases(self):

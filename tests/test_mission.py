@@ -219,8 +219,12 @@ def test_the_entry_leaves_the_first_point_at_rest_and_catches_the_trajectory_up(
 
 
 def test_no_entry_or_a_start_at_rest_commands_the_trajectory_itself():
+    """At rest includes a start at rest up to rounding: a tiny |v0| would make the entry's
+    rate w enormous, and w^2 t^2 overflow to inf against exp(-w t)'s 0 (NaN)."""
     step = dataclasses.replace(LISSAJOUS, type="step", amplitude_m=(1.0, 0.0, 0.0), step_time_s=1.0)
-    for traj in (_with_entry(0.0), _with_entry(3.0, step)):
+    at_a_turn = dataclasses.replace(LISSAJOUS, amplitude_m=(1e-150, 0.0, 0.0), phase_rad=(math.pi / 2, math.pi / 2, 0.0))
+    assert 0.0 < math.hypot(*Trajectory(at_a_turn).at(0.0)[1]) < 1e-9
+    for traj in (_with_entry(0.0), _with_entry(3.0, step), _with_entry(3.0, at_a_turn)):
         assert not traj.eases
         for t in (0.0, 0.3, 1.7):
             assert traj.command_at(t) == traj.at(t)
