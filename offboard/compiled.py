@@ -148,8 +148,8 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, accel_period, at
 def _reference_table(trajectory_cfg, command, rows, period_s, lead_s=0.0):
     """(rows, 9): position, velocity and acceleration of the trajectory (command: its
     command_at) at i period_s + lead_s; a copy of the table kept for these arguments (a tune
-    or a sweep flies the same few trajectories hundreds of times, and the table took a
-    third of a small batch's time)."""
+    or a sweep flies the same few trajectories hundreds of times, and building the table
+    was about a quarter of a small batch's call)."""
     return _kept_reference_table(trajectory_cfg, command, rows, period_s, lead_s).copy()
 
 
