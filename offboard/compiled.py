@@ -100,8 +100,7 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, accel_period, at
     # over a link the position loop tracks the reference of when its command acts, with the
     # entry's catch-up (simulate's)
     round_trip = float(ctrl.actuation_delay_s)
-    control_refs = _reference_table(traj.cfg, True, rows, position_period * dt, round_trip) \
-        if round_trip or traj.eases else refs
+    control_refs = _reference_table(traj.cfg, True, rows, position_period * dt, round_trip)
     mixer = physics.mixer_of(mixer_model)
     attitude_only = attitude_target is not None
     hover, stepped = attitude_target if attitude_only else (ctrl.target, ctrl.target)

@@ -416,9 +416,8 @@ class Flight:
         # what flies this sample: its phase's reference at when the command acts (our law
         # predicts to then), with the trajectory's entry; asked before update() moves the phase
         ahead_ms = 0.0 if self.position_setpoint else 1000.0 * self.ctrl.actuation_delay_s
-        command = self.mission.reference_at(t_ms + ahead_ms, command=True) if ahead_ms or self.traj.eases else None
+        command = self.mission.reference_at(t_ms + ahead_ms, command=True)
         ref = self.mission.update(t_ms, tel.pos)  # the one logged and scored
-        command = command or ref
         if self.phase != phase:
             self.link.send_statustext(f"offboard: phase {self.phase}")  # the tlog's phases (offboard.logs)
         if self.position_setpoint:

@@ -125,8 +125,7 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
             if attitude_step_rad is None:
                 # the reference of when this sample's command acts (the position loop predicts to
                 # then), with the entry's catch-up; the log keeps the trajectory, the one scored
-                ref = Reference(*traj.command_at(t + round_trip_s), yaw0) if round_trip_s or traj.eases \
-                    else Reference(rp, rv, ra, yaw0)
+                ref = Reference(*traj.command_at(t + round_trip_s), yaw0)
                 target = ctrl.update_position(pos, vel, ref, t)
                 if round_trip_s:
                     in_flight.append((t + round_trip_s, AttitudeTarget(target.roll, target.pitch, target.yaw,
