@@ -95,6 +95,7 @@ def plot_sweep(rows, out_dir):
     """One heatmap figure per controller: a panel per gust strength (columns) and GPS rate
     (rows), mass scale against GPS delay, colour the 3D true e_mse on one log scale for all; broken cells crossed out."""
     from matplotlib.colors import LogNorm
+    from matplotlib.ticker import LogLocator, StrMethodFormatter
     plt = _pyplot()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -106,8 +107,12 @@ def plot_sweep(rows, out_dir):
     written = []
     rates = sorted({r.get("gps_rate_hz") for r in rows}, key=lambda v: (v is None, v))
     for controller in dict.fromkeys(r["controller"] for r in rows):
-        fig, axes = plt.subplots(len(rates), len(gusts), figsize=(3.2 * len(gusts) + 1.2, 3.4 * len(rates)),
-                                 squeeze=False)
+        width_in, height_in = 3.2 * len(gusts) + 1.6, 3.4 * len(rates) + 0.4
+        fig, axes = plt.subplots(len(rates), len(gusts), figsize=(width_in, height_in), squeeze=False)
+        # margins in inches for the labels, titles and the colour bar (fixed, not measured
+        # from the drawn text as bbox_inches="tight" does, which draws the figure twice)
+        fig.subplots_adjust(left=0.75 / width_in, right=1.0 - 0.3 / width_in, bottom=0.6 / height_in,
+                            top=1.0 - 0.6 / height_in, wspace=0.25, hspace=0.45)
         for row_axes, rate in zip(axes, rates):
             for ax, gust in zip(row_axes, gusts):
                 grid = np.full((len(masses), len(delays)), np.nan)
@@ -116,8 +121,8 @@ def plot_sweep(rows, out_dir):
                         i, j = masses.index(r["mass_scale"]), delays.index(r["gps_delay_s"])
                         grid[i, j] = r["e_mse_xyz_m"]
                         text = "broke" if r["broken"] else f"{r['e_mse_xyz_m']:.3f}"
-                        ax.text(j, i, text, ha="center", va="center", fontsize=8,
-                                color="white" if r["broken"] else "black")
+                        dark = r["broken"] or not norm(r["e_mse_xyz_m"]) < 0.6  # viridis_r darkens upwards
+                        ax.text(j, i, text, ha="center", va="center", fontsize=8, color="white" if dark else "black")
                         if r["broken"]:
                             ax.plot([j - 0.5, j + 0.5], [i - 0.5, i + 0.5], "w-", linewidth=0.8)
                 image = ax.imshow(np.where(np.isfinite(grid), grid, norm.vmax), norm=norm, cmap="viridis_r",
@@ -127,10 +132,15 @@ def plot_sweep(rows, out_dir):
                 ax.set_xlabel("GPS delay [s]")
                 ax.set_title(f"gusts up to {gust:g} m/s" + (f", GPS {rate:g} Hz" if rate else ""), fontsize=10)
             row_axes[0].set_ylabel("plant mass / model mass")
-        fig.colorbar(image, ax=list(axes[0]), label="3D true e_mse [m]")
+        bar = fig.colorbar(image, ax=axes.ravel().tolist(), label="3D true e_mse [m]")
+        # ticks labelled as plain numbers: the log axis' own labels are mathtext, whose
+        # parsing was a large part of a heatmap's drawing time
+        bar.locator = LogLocator(subs=(1.0, 2.0, 5.0) if norm.vmax >= 5.0 * norm.vmin else "all")
+        bar.formatter = StrMethodFormatter("{x:g}")
+        bar.minorticks_off()
         fig.suptitle(f"{controller}: robustness sweep", fontsize=11)
         path = out / f"sweep-{controller.replace('/', '_')}.png"
-        fig.savefig(path, dpi=110, bbox_inches="tight")
+        fig.savefig(path, dpi=110)
         plt.close(fig)
         written.append(path)
     return written
