@@ -444,11 +444,12 @@ def test_a_controller_never_asks_more_than_the_model_can_give_at_hover():
 def test_the_autopilots_attitude_gains_are_px4s_in_angular_acceleration():
     """MC_*RATE_P/I/D act on normalized torque: x K x torque unit / I gives the `pid` law's
     angular acceleration gains. x450's autopilot_params are nominal/pid.yaml's gains converted
-    the other way (their comments); SIH's quadrotor flies PX4's defaults, whose P rate loop's
-    time constant is 1 / kp_rate (VehicleConfig.rate_loop_time_constants_s)."""
+    the other way (their comments), but for the roll and pitch attitude P; SIH's quadrotor
+    flies PX4's defaults, whose P rate loop's time constant is 1 / kp_rate
+    (VehicleConfig.rate_loop_time_constants_s)."""
     x450 = load_vehicle("x450")
     gains, rate_max = x450.autopilot_attitude_gains()
-    assert gains["roll"]["kp_att"] == 16.175 and gains["roll"]["kp_rate"] == pytest.approx(34.41, rel=1e-3)
+    assert gains["roll"]["kp_att"] == 6.5 and gains["roll"]["kp_rate"] == pytest.approx(34.41, rel=1e-3)
     assert gains["yaw"]["ki_rate"] == pytest.approx(0.24622, rel=1e-3)
     assert rate_max == pytest.approx((3.8, 3.8, 3.8), rel=1e-3)
     sih = load_vehicle("px4-sih-quadx")

@@ -7,8 +7,9 @@ import pytest
 
 from offboard import metrics
 from offboard.config import load_controller, load_scenario
-from offboard.controllers import AttitudeTarget, make_controller
-from offboard.margins import attitude_responses, least_phase_margin_deg, phase_margin_deg, plant_box
+from offboard.controllers import PID_ATTITUDE_D_CUTOFF_HZ, AttitudeTarget, make_controller
+from offboard.margins import (FREQUENCIES_RAD_S, attitude_responses, least_phase_margin_deg, phase_margin_deg,
+                              pid_response, plant_box)
 from offboard.sim import simulate
 from offboard.tuning import GainSpace, drawn_scenario, margin_cost
 
@@ -113,3 +114,25 @@ def test_the_shipped_gains_keep_their_margin_and_fly_the_weakest_slowest_plant(n
     assert max(float(np.max(e_mse)) for _, e_mse in errors.values()) < 0.2
     assert max(float(np.max(e)) for e in metrics.true_attitude_errors(result.columns).values()) < \
         WEAK_PLANT_ATTITUDE_E_MSE_MAX[name]
+
+
+def test_the_x450s_onboard_attitude_loop_keeps_a_margin_and_flies_slow_motors():
+    """x450's autopilot_params (what flies `fly --setpoint attitude` in sitl-plant, and `sim`
+    behind the autopilot): its roll/pitch attitude P keeps 20 degrees over the box of
+    paper-lissajous's plants (the nominal tune's 16.2 kept none at 60 ms), and behind it a
+    plant with 80 ms motors, beyond the ranges, is flown without an attitude limit cycle
+    (at 16.2, 1.3 rad rms and 4.4 m in x in 10 s)."""
+    scenario = load_scenario("paper-lissajous")
+    gains, _ = scenario.vehicle.autopilot_attitude_gains()
+    shares, motors = plant_box(scenario)
+    dt_s = 1.0 / scenario.imu.rate_hz
+    for axis, g in gains.items():
+        response = pid_response(g["kp_att"], g["kp_rate"], g["ki_rate"], g["kd_rate"], 1j * FREQUENCIES_RAD_S,
+                                PID_ATTITUDE_D_CUTOFF_HZ)
+        assert min(phase_margin_deg(response, share, tau, 0.5 * dt_s) for share in shares[axis] for tau in motors) >= 20.0
+    slow = drawn_scenario(scenario, {"attitude_loop": "autopilot", "motor_time_constant_s": 0.08}, None,
+                          scenario.trajectory)
+    result = simulate(slow, load_controller("ladrc-cism"), seeds=[1], duration_s=10.0, log_internals=False)
+    errors, finite = metrics.true_position_errors(result.columns)
+    assert finite.all() and max(float(np.max(e_mse)) for _, e_mse in errors.values()) < 0.15
+    assert max(float(np.max(e)) for e in metrics.true_attitude_errors(result.columns).values()) < 0.05

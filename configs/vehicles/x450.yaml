@@ -12,15 +12,22 @@ motor_min_rad_s: 100.0
 motor_time_constant_s: 0.03
 # The onboard PX4's parameters for this airframe (PX4's names and units; the rest PX4's
 # defaults): the emulator's nominal-tuned `pid` gains (configs/controllers/nominal/pid.yaml),
-# converted to PX4's units. A rate gain in rad/s^2 per rad/s is PX4's times the torque of one
-# normalized unit over the inertia, so MC_ROLLRATE_P = kp_rate I_xx / (2 k_t L w_max^2) =
-# kp_rate x 0.0211 / 11.914 and MC_YAWRATE_P = kp_rate I_zz / (4 k_m w_max^2) = kp_rate x
-# 0.0366 / 0.6262 (offboard.config.torque_max_nm); I and D alike. The attitude and position
-# gains are in PX4's units already.
+# converted to PX4's units, but for the roll and pitch attitude P. The nominal tune's 16.2
+# left that loop 21 deg of phase margin on the model and none with 60 ms motors
+# (offboard.margins): behind it, every controller's `fly --setpoint attitude` went into a
+# roll/pitch limit cycle at 60 ms and diverged at 80 ms. 6.5 is about the largest P that keeps
+# 20 deg over the plants of paper-lissajous's tuning ranges (arms 0.225-0.63 m, inertia
+# 0.8-1.3, motors 20-60 ms): 39 deg on the model, 14 at 80 ms. PX4's default, 4, keeps more
+# (44 / 27 / 21) but lags the setpoint by 0.25 s, which cost x e_mse 0.071 -> 0.079 m over a
+# 30 ms link. A rate gain in rad/s^2 per rad/s is PX4's times the torque of one normalized
+# unit over the inertia, so MC_ROLLRATE_P = kp_rate I_xx / (2 k_t L w_max^2) = kp_rate x
+# 0.0211 / 11.914 and MC_YAWRATE_P = kp_rate I_zz / (4 k_m w_max^2) = kp_rate x 0.0366 /
+# 0.6262 (offboard.config.torque_max_nm); I and D alike. The attitude and position gains are
+# in PX4's units already.
 autopilot_params:
-  MC_ROLL_P: 16.175         # kp_att
-  MC_PITCH_P: 16.175
-  MC_YAW_P: 1.717
+  MC_ROLL_P: 6.5            # kp_att 16.175 in the nominal tune (above)
+  MC_PITCH_P: 6.5
+  MC_YAW_P: 1.717           # kp_att (yaw: 51 deg on the model, 43 at 80 ms)
   MC_ROLLRATE_P: 0.06094    # kp_rate 34.41
   MC_ROLLRATE_I: 0.01288    # ki_rate 7.2728
   MC_ROLLRATE_D: 0.000214   # kd_rate 0.12076
