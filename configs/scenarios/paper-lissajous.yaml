@@ -32,7 +32,7 @@ tuning:            # `offboard tune --robust`: the tracking cost's risk over dra
     ranges:
       gps_delay_s: [0.05, 0.3]
       delay_error_s: [-0.02, 0.02]        # the delay the companion is told is off by this
-      autopilot_attitude_p: [4.0, 16.0]   # PX4's default MC_ROLL_P to the x450's tuned one
+      autopilot_attitude_p: [4.0, 16.0]   # PX4's default MC_ROLL_P to the nominal tune's (x450: 6.5)
       start_yaw_error_rad: [-0.5, 0.5]    # the heading it starts at less the reference's: the yaw loop must turn it
       mass_scale: [0.7, 1.3]
       inertia_scale: [0.8, 1.3]
