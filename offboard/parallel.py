@@ -21,6 +21,8 @@ import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
+from offboard import shares
+
 CONNECT_TIMEOUT_S = 10.0
 
 
@@ -61,11 +63,15 @@ class InProcess:
 
 class LocalProcesses(InProcess):
     """`workers` processes of this machine (concurrent.futures), started fresh ('spawn': no
-    fork of a process that may hold threads), each kept for the life of the pool."""
+    fork of a process that may hold threads), each kept for the life of the pool. The cores
+    are shared out between them: a big batch flies on threads (offboard.shares.in_threads),
+    and two workers each with a thread per core had run four threads on two cores."""
 
     def __init__(self, workers):
         self.slots = workers
-        self._executor = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+        threads = max(1, default_workers() // workers)
+        self._executor = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                                             initializer=shares.limit_threads, initargs=(threads,))
 
     def describe(self):
         return f"on {self.slots} local processes"

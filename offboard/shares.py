@@ -18,6 +18,21 @@ def split(n, parts):
     return bounds
 
 
+_thread_limit = None  # in_threads' most threads in this process (None: one per core)
+
+
+def limit_threads(count):
+    """At most `count` threads for in_threads in this process from now on: a pool's worker
+    process, which shares the machine's cores with the other workers (offboard.parallel)."""
+    global _thread_limit
+    _thread_limit = max(1, int(count))
+
+
+def threads_available():
+    """How many threads in_threads may use in this process."""
+    return _thread_limit or os.cpu_count() or 1
+
+
 def in_threads(fn, n, min_per_thread):
     """fn(first, stop) over contiguous shares of range(n) on one thread per core, each share
     at least min_per_thread long (else fn(0, n) here). For work that holds no GIL and whose
@@ -26,7 +41,7 @@ def in_threads(fn, n, min_per_thread):
     Four shares a thread, taken as threads come free: a core that the machine slows does
     less of the work, instead of the others waiting for its half."""
     most = n // max(1, min_per_thread)
-    threads = min(os.cpu_count() or 1, most)
+    threads = min(threads_available(), most)
     if threads <= 1:
         fn(0, n)
         return

@@ -130,6 +130,16 @@ def test_the_pool_keeps_the_order_of_the_tasks_and_reports_each():
     assert seen == [(0, (3, 1)), (1, (2, 1))]
 
 
+@pytest.mark.slow
+def test_local_workers_share_the_cores_out_between_their_threads():
+    """A big batch flies on a thread per core (shares.in_threads); on N workers each gets
+    its share of the cores, not all of them (two workers on two cores had run four threads),
+    and this process keeps its own."""
+    with parallel.open_pool(workers=2) as pool:
+        assert pool.map(shares.threads_available, [(), ()]) == [max(1, (os.cpu_count() or 1) // 2)] * 2
+    assert shares.threads_available() == (os.cpu_count() or 1)
+
+
 def test_progress_writes_a_line_each_tenth_crossed_in_steps_of_any_size():
     stream = io.StringIO()
     progress = cli.Progress("best F", stream=stream)
