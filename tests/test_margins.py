@@ -1,5 +1,6 @@
 """offboard.margins: the attitude laws' small-signal responses, measured on the laws
 themselves, and the phase margin that `tune --robust` asks for."""
+import dataclasses
 import math
 
 import numpy as np
@@ -7,9 +8,8 @@ import pytest
 
 from offboard import metrics
 from offboard.config import load_controller, load_scenario
-from offboard.controllers import PID_ATTITUDE_D_CUTOFF_HZ, AttitudeTarget, make_controller
-from offboard.margins import (FREQUENCIES_RAD_S, attitude_responses, least_phase_margin_deg, phase_margin_deg,
-                              pid_response, plant_box)
+from offboard.controllers import AttitudeTarget, make_controller
+from offboard.margins import attitude_responses, least_phase_margin_deg, phase_margin_deg, plant_box
 from offboard.sim import simulate
 from offboard.tuning import GainSpace, drawn_scenario, margin_cost
 
@@ -121,15 +121,11 @@ def test_the_x450s_onboard_attitude_loop_keeps_a_margin_and_flies_slow_motors():
     behind the autopilot): its roll/pitch attitude P keeps 20 degrees over the box of
     paper-lissajous's plants (the nominal tune's 16.2 kept none at 60 ms), and behind it a
     plant with 80 ms motors, beyond the ranges, is flown without an attitude limit cycle
-    (at 16.2, 1.3 rad rms and 4.4 m in x in 10 s)."""
+    (at 16.2, 1.3 rad rms and a 4.4 m position e_mse in 10 s)."""
     scenario = load_scenario("paper-lissajous")
     gains, _ = scenario.vehicle.autopilot_attitude_gains()
-    shares, motors = plant_box(scenario)
-    dt_s = 1.0 / scenario.imu.rate_hz
-    for axis, g in gains.items():
-        response = pid_response(g["kp_att"], g["kp_rate"], g["ki_rate"], g["kd_rate"], 1j * FREQUENCIES_RAD_S,
-                                PID_ATTITUDE_D_CUTOFF_HZ)
-        assert min(phase_margin_deg(response, share, tau, 0.5 * dt_s) for share in shares[axis] for tau in motors) >= 20.0
+    autopilot = dataclasses.replace(load_controller("pid"), attitude=gains)  # its law is the pid's attitude law
+    assert least_phase_margin_deg(autopilot, scenario) >= 20.0
     slow = drawn_scenario(scenario, {"attitude_loop": "autopilot", "motor_time_constant_s": 0.08}, None,
                           scenario.trajectory)
     result = simulate(slow, load_controller("ladrc-cism"), seeds=[1], duration_s=10.0, log_internals=False)
