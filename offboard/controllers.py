@@ -16,6 +16,8 @@ picks its math functions once for that kind of value (offboard.ops.math_for) and
 to its laws as `m`.
 """
 
+from collections import deque
+
 from offboard import floatmath, laws, ops
 from offboard.config import ACCEL_CUTOFF_HZ, ATTITUDE_AXES, POSITION_AXES
 from offboard.prediction import AccelerationHistory
@@ -502,6 +504,11 @@ def position_interval(t_s, t_prev_s):
     return POSITION_DT_MIN_S if dt < POSITION_DT_MIN_S else POSITION_DT_MAX_S if dt > POSITION_DT_MAX_S else dt
 
 
+# a command made at t acts at t + actuation_delay_s; an attitude sample of that time (to
+# rounding of the two sums) already flies it
+ACTS_TOLERANCE_S = 1e-9
+THRUSTS_ON_THE_WAY_MAX = 256  # far more position samples than a command is on its way for (0.25 s at 100 Hz: 25)
+
 THRUST_SCALE_TAU_S = 2.0          # the hover-thrust refinement is slow beside the observers
 THRUST_SCALE_BOUNDS = (0.5, 2.0)  # a plant from half to twice the model's thrust per unit
 
@@ -634,6 +641,11 @@ class CascadeController:
         self._position_target = AttitudeTarget(att[0], att[1], att[2], self.target.thrust_n)
         self.accel_demand = (zero, zero, zero)  # the position law's last output [m/s^2]
         self.history = None                     # started at the first position sample
+        # thrusts commanded and the time each acts from (t_s + actuation_delay_s), oldest
+        # first, until an attitude sample reaches that time; the thrust that acts until then
+        # (bounded: without attitude samples the oldest go, which a newer one supersedes)
+        self._thrusts_on_the_way = deque(maxlen=THRUSTS_ON_THE_WAY_MAX)
+        self._thrust_acting_n = self.target.thrust_n
         self.disturbance_history = None         # accel_aided: started at the first accelerometer sample after it
         self.t_s = None
 
@@ -672,6 +684,8 @@ class CascadeController:
         applied = (axa, aya, aza)
         self.position.applied(applied)
         hist.record(t_acts, applied)
+        if self.attitude_aided:
+            self._thrusts_on_the_way.append((t_acts, thrust_n))
         t = self._position_target  # one object, refilled: this runs on every position sample
         t.roll, t.pitch, t.yaw, t.thrust_n = roll, pitch, ref.yaw, thrust_n
         self.target = t
@@ -700,11 +714,18 @@ class CascadeController:
 
     def observe_attitude(self, att, t_s):
         """An attitude sample of time t_s: from then on the applied acceleration is what the
-        commanded thrust makes along the measured body z axis (the position loop's own
-        command stands until then)."""
+        thrust acting then makes along the measured body z axis (the position loop's own
+        command stands until then). Over a link the thrust acting is the last one commanded
+        at least actuation_delay_s before t_s: a newer one is still on its way, and crediting
+        it early fed each thrust change back 2 x the link's delay too soon (with a 5 Hz GPS
+        and a 20 ms link the thrust then swung between its limits at every sample)."""
         if self.history is None or not self.attitude_aided:
             return
-        self.history.record(t_s, thrust_along(att, self.target.thrust_n, self.model.mass_kg * self.thrust_scale, self.m))
+        on_the_way = self._thrusts_on_the_way
+        while on_the_way and on_the_way[0][0] <= t_s + ACTS_TOLERANCE_S:
+            self._thrust_acting_n = on_the_way.popleft()[1]
+        self.history.record(t_s, thrust_along(att, self._thrust_acting_n, self.model.mass_kg * self.thrust_scale,
+                                              self.m))
 
     def update_attitude(self, att, rate, t_s=None):
         """Attitude loop towards the last target (from update_position or set_target); t_s:

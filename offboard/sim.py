@@ -11,7 +11,7 @@ import numpy as np
 
 from offboard import compiled as flights
 from offboard.config import ACCEL_RATE_HZ, PLANT_RATE_HZ
-from offboard.controllers import AttitudeTarget, Reference, controller_for
+from offboard.controllers import ACTS_TOLERANCE_S, AttitudeTarget, Reference, controller_for
 from offboard.trajectory import Trajectory
 from sitl_plant import physics
 from sitl_plant.environment import Plant
@@ -149,7 +149,7 @@ def simulate(scenario, controller_cfg, seeds=None, duration_s=None, log_internal
             if i == steps:
                 break
         if plant.imu_due():
-            while in_flight and in_flight[0][0] <= plant.t_s + 1e-9:  # arrived at the autopilot
+            while in_flight and in_flight[0][0] <= plant.t_s + ACTS_TOLERANCE_S:  # arrived at the autopilot
                 acting = in_flight.popleft()[1]
                 ctrl.set_target(acting)
             att, rate = imu.sample(x)

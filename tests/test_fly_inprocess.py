@@ -246,6 +246,21 @@ def test_30_ms_latency_each_way_is_measured_and_predicted_over(tmp_path):
 
 
 
+def test_a_slow_late_gps_over_a_latent_link_holds_the_altitude(tmp_path):
+    """A 5 Hz GPS 0.3 s late and 20 ms each way: the attitude samples that arrive while a
+    command is on its way are credited with the thrust still acting, not the new one. When
+    they were credited with the new one, each thrust change was fed back early and the
+    thrust swung between its limits at every sample: z e_mse / e_max 0.571 / 1.08 m here (0.42
+    m between processes over MAVLink; `sim` of the same flight 0.04). Now 0.040 / 0.111."""
+    scenario = scenario_file(tmp_path, "gps5", "gps: {rate_hz: 50, noise_std_m: 0.02, delay_s: 0.1}",
+                             "gps: {rate_hz: 5, noise_std_m: 0.02, delay_s: 0.3}")
+    log = tmp_path / "gps5.csv"
+    code, _ = fly_in_process(scenario=str(scenario), log=log, latency_ms=20, seed=3)
+    assert code == 0
+    m, _ = track_metrics(log)
+    assert m["z"]["e_mse"] <= 0.1 and m["z"]["e_max"] <= 0.3, m["z"]
+
+
 # px4-sih-lissajous in `attitude` on the emulator flying PX4's own loops at PX4's defaults, as
 # real PX4 flies SIH (it aborted before: the X450's gains limit-cycled on SIH's 50 ms motor
 # lag). Measured (2026-12-15, deterministic, SIH's GPS fused by the EKF-like estimate with 2 s
