@@ -466,7 +466,7 @@ class Autopilot:
         return MAV_RESULT_ACCEPTED
 
     def land(self, t):
-        if self.landed:
-            return MAV_RESULT_ACCEPTED
+        """Land mode, in the air or on the ground: there, as PX4, it disarms COM_DISARM_LAND
+        after it was last found landed (a companion that aborts before take-off lands)."""
         self._user_mode("AUTO.LAND", t)
         return MAV_RESULT_ACCEPTED

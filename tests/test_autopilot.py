@@ -307,6 +307,18 @@ def test_land_then_auto_disarm_after_com_disarm_land(disarm_after_s):
     assert any(text.startswith("Disarmed") for _, text in sim.ap.events)
 
 
+def test_land_on_the_ground_disarms_as_after_a_landing():
+    """A land command before take-off (a companion that aborts on the ground) is PX4's land
+    mode there too, and its auto-disarm (it had stayed armed on the ground in Hold)."""
+    sim = Sim()
+    sim.run(1.0)
+    assert sim.command(ARM, 1) == ACCEPTED
+    sim.run(0.5)
+    assert sim.command(mav.MAV_CMD_NAV_LAND) == ACCEPTED
+    assert sim.ap.mode == "AUTO.LAND"
+    assert sim.run(sim.ap.params["COM_DISARM_LAND"] + 1.0, until=lambda: not sim.ap.armed)
+
+
 def test_no_auto_disarm_with_com_disarm_land_minus_one():
     sim = Sim(COM_DISARM_LAND=-1.0)
     sim.take_off(2.5)
