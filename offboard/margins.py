@@ -120,3 +120,11 @@ def least_phase_margin_deg(cfg, scenario):
                 m = phase_margin_deg(response, share, tau, 0.5 * attitude_dt_s)
                 worst = m if worst is None else np.minimum(worst, m)
     return worst if np.ndim(worst) else float(worst)
+
+
+def link_margin_deg(cfg, vehicle, attitude_dt_s, round_trip_s):
+    """The least phase margin [deg] of cfg's attitude loop on any axis on the vehicle's model
+    (its arm, inertia and motors) when each demand acts round_trip_s after its measurement,
+    on top of the sample's hold: the attitude loop run over a link (`fly --setpoint torque`)."""
+    return min(float(phase_margin_deg(response, 1.0, vehicle.motor_time_constant_s, 0.5 * attitude_dt_s + round_trip_s))
+               for response in attitude_responses(cfg, attitude_dt_s).values())
