@@ -41,12 +41,13 @@ TIMESYNC_PERIOD_MS = 500        # how often the link's delay is measured (autopi
 LINK_DELAY_SAMPLES = 9          # its median over the last few
 LINK_DELAY_MAX_S = 0.25         # beyond this, a link too slow to fly offboard on; not predicted further
 # `torque`: the companion's attitude loop runs over the link, whose round trip is a delay
-# inside it. Where that leaves the loop unstable on the vehicle's model (a phase margin below
-# this on any axis, offboard.margins.link_margin_deg) it is not flown. Against sitl-plant
-# (round trip measured as `fly` does): ladrc-cism at 16 ms (least margin 4 deg, yaw's) flew
-# as at 4 ms; at 25 ms (-14) roll and pitch shook at 0.06-0.09 rad; at 45 ms (-54) it left
-# the geofence in the take-off
-TORQUE_LINK_MARGIN_MIN_DEG = 0.0
+# inside it; below this phase margin on the vehicle's model (roll and pitch,
+# offboard.margins.link_margin_deg) it is not flown. Against sitl-plant (the round trip
+# measured as `fly` does, at --speed 4): ladrc-cism at 16 ms (17 deg) flew as at 4 ms; at
+# 25 ms (5 deg) roll and pitch shook at 0.06-0.09 rad; at 45 ms (-23) it left the geofence
+# in the take-off
+TORQUE_LINK_MARGIN_MIN_DEG = 8.0
+TORQUE_LINK_REPLIES_MIN = 3  # judged on the median of at least this many (the first can be late)
 AUTOPILOT_LOST_S = 0.5
 ATTITUDE_TARGET_STALE_S = 0.5  # `position`: an autopilot attitude target older than this is not logged as the reference
 GEOFENCE_ALT_MIN_M = 1.0  # once at the start point, below this is a breach
@@ -402,7 +403,7 @@ class Flight:
                 self.ctrl.observe_specific_force(tel.specific_force, tel.att, tel.specific_force_time_ms / 1000.0)
             elif kind == "timesync":  # the link's delay, into the prediction horizon
                 self.ctrl.actuation_delay_s = min(statistics.median(tel.link_delays_s), LINK_DELAY_MAX_S)
-                if self.args.setpoint == "torque":
+                if self.args.setpoint == "torque" and len(tel.link_delays_s) >= TORQUE_LINK_REPLIES_MIN:
                     self._check_torque_link()
             elif kind == "attitude":
                 if self.args.setpoint in POSITION_RATE_SETPOINTS:  # the autopilot flies it; the history hears it
@@ -413,14 +414,15 @@ class Flight:
                 self.display.update(self, now)
 
     def _check_torque_link(self):
-        """`torque`: abort (landing) when the link's round trip leaves the attitude loop
-        unstable on the vehicle's model (TORQUE_LINK_MARGIN_MIN_DEG)."""
+        """`torque`: abort (landing) when the link's round trip leaves the attitude loop less
+        than TORQUE_LINK_MARGIN_MIN_DEG of phase margin on the vehicle's model."""
         round_trip_s = self.ctrl.actuation_delay_s
         margin = margins.link_margin_deg(self.ctrl.cfg, self.scenario.vehicle, 1.0 / ATTITUDE_RATE_HZ, round_trip_s)
         if margin < TORQUE_LINK_MARGIN_MIN_DEG:
             raise Aborted(f"--setpoint torque: the link's round trip of {1000.0 * round_trip_s:.0f} ms leaves "
-                          f"{self.ctrl.name}'s attitude loop unstable on the model ({margin:.0f} deg of phase margin): "
-                          f"fly --setpoint attitude or rates, whose inner loops the autopilot closes", land=True)
+                          f"{self.ctrl.name}'s attitude loop {margin:.0f} deg of phase margin on the model (at least "
+                          f"{TORQUE_LINK_MARGIN_MIN_DEG:g}): fly --setpoint attitude or rates, whose inner loops the "
+                          f"autopilot closes", land=True)
 
     def on_position(self, now):
         tel = self.tel

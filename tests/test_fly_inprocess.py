@@ -264,13 +264,13 @@ def test_a_slow_late_gps_over_a_latent_link_holds_the_altitude(tmp_path):
 def test_torque_over_a_link_too_slow_for_its_attitude_loop_lands_and_says_why(tmp_path, capsys):
     """In `torque` the companion's attitude loop closes over the link: at 20 ms each way
     ladrc-cism's is unstable on the model (and flying on, it left the geofence in the
-    take-off); `fly` lands at the first measurement of the round trip, still on the ground
+    take-off); `fly` lands on the third measurement of the round trip, still on the ground
     (and disarms there), exit 3, one line naming it. At 5 ms each way the mission completes."""
     log = tmp_path / "slow-link.csv"
     code, wire = fly_in_process(setpoint="torque", log=log, latency_ms=20)
     assert code == 3
     aborted = [line for line in capsys.readouterr().out.splitlines() if "aborted" in line]
-    assert len(aborted) == 1 and "round trip" in aborted[0] and "unstable" in aborted[0], aborted
+    assert len(aborted) == 1 and "round trip" in aborted[0] and "phase margin" in aborted[0], aborted
     _, _, phases = read_csv_log(log)
     assert "track" not in phases and phases[-1] == "land" and not wire.emu.ap.armed  # landed where it stood
     code, _ = fly_in_process(setpoint="torque", log=tmp_path / "fast-link.csv", latency_ms=5)
