@@ -72,8 +72,12 @@ def phase_margin_deg(response, share, motor_time_constant_s, delay_s, s=1j * FRE
     loop = response * share * np.exp(-s * delay_s) / (s * s * (motor_time_constant_s * s + 1.0))
     above = np.abs(loop) >= 1.0
     crossing = above[..., :-1] != above[..., 1:]
-    margin = (np.angle(loop[..., :-1], deg=True) + 360.0) % 360.0 - 180.0
-    return np.where(crossing, margin, 180.0).min(axis=-1)
+    # the phase followed along the frequencies, from (-360, 0] at the lowest (a double
+    # integrator under a controller of less than 180 degrees of lead or lag), so that a long
+    # delay's lag counts in full instead of wrapping round to a large margin
+    phase = np.unwrap(np.angle(loop[..., :-1]), axis=-1)
+    phase = np.degrees(phase - 2.0 * np.pi * np.ceil(phase[..., :1] / (2.0 * np.pi)))
+    return np.where(crossing, 180.0 + phase, 180.0).min(axis=-1)
 
 
 def attitude_responses(cfg, attitude_dt_s, s=1j * FREQUENCIES_RAD_S):

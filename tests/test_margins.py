@@ -61,6 +61,11 @@ def test_phase_margin_of_a_pd_loop_on_a_double_integrator_is_the_textbook_one():
     assert margin == pytest.approx(math.degrees(math.atan(kd * w / kp)), abs=0.01)
     # a motor lag and a sample delay only take phase away
     assert phase_margin_deg(kd * s + kp, 1.0, 0.05, 0.002, s) < margin - 10.0
+    # a pure delay d takes w d at the crossover, in full: past -180 degrees too, where the
+    # margin had wrapped round to a large positive one (a 60 ms round trip read as stable)
+    for delay_s in (0.1, 0.4, 0.8):
+        assert phase_margin_deg(kd * s + kp, 1.0, 0.0, delay_s, s) == pytest.approx(
+            margin - math.degrees(w * delay_s), abs=0.05)
 
 
 def test_the_box_spans_the_ranges_authority_and_motors():
