@@ -5,9 +5,11 @@ read with `ast`, against what its layer may import.
               compensation), config, trajectory, metrics, arguments (CLI argument types), px4
               (PX4's codes on the wire), transport (the MAVLink transport: connection strings,
               non-blocking reads), jit (numba's cache named after its sources), shares (work
-              cut into contiguous shares, threads for GIL-free loops): imports nothing else of ours
+              cut into contiguous shares, threads for GIL-free loops), margins (the attitude
+              laws' linear responses and phase margins: the tuner asks them of candidates,
+              `fly` of the torque interface's link): imports nothing else of ours
     emulator  sitl_plant/*: the core and itself
-    bench     offboard/ sim, tuning, margins, sweep, afoa, figures, parallel (where the batches are flown:
+    bench     offboard/ sim, tuning, sweep, afoa, figures, parallel (where the batches are flown:
               this process, local processes, a Dask cluster): the core, itself, and the
               emulator's physics and environment (its estimate too: the Plant's published
               position; never its autopilot or its endpoint)
@@ -29,8 +31,8 @@ PACKAGES = ("offboard", "sitl_plant")
 
 CORE = {"offboard", "offboard.ops", "offboard.floatmath", "offboard.frames", "offboard.laws", "offboard.controllers",
         "offboard.prediction", "offboard.config", "offboard.trajectory", "offboard.metrics", "offboard.arguments", "offboard.px4", "offboard.transport",
-        "offboard.jit", "offboard.shares"}
-BENCH = {"offboard.sim", "offboard.compiled", "offboard.tuning", "offboard.margins", "offboard.sweep", "offboard.afoa", "offboard.figures",
+        "offboard.jit", "offboard.shares", "offboard.margins"}
+BENCH = {"offboard.sim", "offboard.compiled", "offboard.tuning", "offboard.sweep", "offboard.afoa", "offboard.figures",
          "offboard.parallel"}
 RUNTIME = {"offboard.link", "offboard.fly", "offboard.check", "offboard.display", "offboard.logs",
            "offboard.logfile", "offboard.mission"}
