@@ -220,6 +220,7 @@ class Flight:
         self.rate_per_torque = None  # `rates`: rate setpoint offset per N m [rad/s per N m], set in prepare
         self.last_pos_ms = None
         self.last_timesync_ms = None
+        self.attitude_responses = None  # `torque`: the attitude law's, for the link's margin
         self.start_pos = None
         self.thrust_norm = 0.0
         self.latencies_ms = []
@@ -417,7 +418,10 @@ class Flight:
         """`torque`: abort (landing) when the link's round trip leaves the attitude loop less
         than TORQUE_LINK_MARGIN_MIN_DEG of phase margin on the vehicle's model."""
         round_trip_s = self.ctrl.actuation_delay_s
-        margin = margins.link_margin_deg(self.ctrl.cfg, self.scenario.vehicle, 1.0 / ATTITUDE_RATE_HZ, round_trip_s)
+        if self.attitude_responses is None:  # the law's, once (LADRC's takes 5 ms)
+            self.attitude_responses = margins.attitude_responses(self.ctrl.cfg, 1.0 / ATTITUDE_RATE_HZ)
+        margin = margins.link_margin_deg(self.attitude_responses, self.scenario.vehicle, 1.0 / ATTITUDE_RATE_HZ,
+                                         round_trip_s)
         if margin < TORQUE_LINK_MARGIN_MIN_DEG:
             raise Aborted(f"--setpoint torque: the link's round trip of {1000.0 * round_trip_s:.0f} ms leaves "
                           f"{self.ctrl.name}'s attitude loop {margin:.0f} deg of phase margin on the model (at least "

@@ -126,12 +126,12 @@ def least_phase_margin_deg(cfg, scenario):
     return worst if np.ndim(worst) else float(worst)
 
 
-def link_margin_deg(cfg, vehicle, attitude_dt_s, round_trip_s):
-    """The least phase margin [deg] of cfg's roll and pitch loops on the vehicle's model
-    (its arm, inertia and motors) when each demand acts round_trip_s after its measurement,
-    on top of the sample's hold: the attitude loop run over a link (`fly --setpoint torque`).
-    Yaw is left out: its plant here has no rotor-inertia reaction, and against sitl-plant
-    ladrc-cism's yaw held 0.002-0.006 rad where this model gave it 4 to -14 deg."""
-    responses = attitude_responses(cfg, attitude_dt_s)
+def link_margin_deg(responses, vehicle, attitude_dt_s, round_trip_s):
+    """The least phase margin [deg] of an attitude law's roll and pitch loops (responses:
+    attitude_responses of its config) on the vehicle's model (its arm, inertia and motors)
+    when each demand acts round_trip_s after its measurement, on top of the sample's hold:
+    the attitude loop run over a link (`fly --setpoint torque`). Yaw is left out: its plant
+    here has no rotor-inertia reaction, and against sitl-plant ladrc-cism's yaw held
+    0.002-0.006 rad where this model gave it 4 to -14 deg."""
     return min(float(phase_margin_deg(responses[axis], 1.0, vehicle.motor_time_constant_s,
                                       0.5 * attitude_dt_s + round_trip_s)) for axis in ("roll", "pitch"))
