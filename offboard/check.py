@@ -18,10 +18,10 @@ import statistics
 import time
 from dataclasses import dataclass, field
 
-from offboard import px4
-from offboard.config import load_scenario
+from offboard import margins, px4
+from offboard.config import ConfigError, load_controller, load_scenario
 from offboard.link import LinkError, mav
-from offboard.mission import POSITION_RATE_SETPOINTS, setpoint_rate_hz, stream_rates
+from offboard.mission import ATTITUDE_RATE_HZ, POSITION_RATE_SETPOINTS, setpoint_rate_hz, stream_rates
 
 GO, WARN, NO_GO = "GO", "WARN", "NO-GO"
 OF_LOSS_T_MAX_S = 2.0
@@ -78,6 +78,7 @@ class Facts:
     setpoint_bytes: int = 0                        # one setpoint message as sent
     serial_baud: int = None                        # our side, when the link is serial
     rtt_ms: list = field(default_factory=list)
+    link_margin_deg: float = None                  # `torque` with a controller: its attitude loop over the round trip
     gps_fix: int = None
     satellites: int = None
     position_valid: bool = False
@@ -356,7 +357,22 @@ def _budget_lines(f):
                         else "", "shorten the link (a wire, not a radio)" if rtt > RTT_WARN_MS else ""))
     else:
         out.append(Line(WARN, "round trip", "unknown", "no TIMESYNC reply"))
+    if f.setpoint == "torque":
+        out.append(_torque_link_line(f.link_margin_deg))
     return out
+
+
+def _torque_link_line(margin_deg):
+    """`torque` closes the companion's attitude loop over the link: its phase margin there."""
+    item = "attitude loop over the link"
+    if margin_deg is None:
+        return Line(WARN, item, "not judged", "--setpoint torque closes the companion's attitude loop over this "
+                    "link", "give --controller and --scenario (the vehicle) to judge it, as fly does in flight")
+    if margin_deg < margins.TORQUE_LINK_MARGIN_MIN_DEG:
+        return Line(NO_GO, item, f"{margin_deg:.0f} deg of phase margin with the round trip",
+                    f"at least {margins.TORQUE_LINK_MARGIN_MIN_DEG:g}: fly would land at once",
+                    "fly --setpoint attitude or rates, or a faster link")
+    return Line(GO, item, f"{margin_deg:.0f} deg of phase margin with the round trip", "")
 
 
 def _position_lines(f):
@@ -525,7 +541,13 @@ def run_check(args):
     from offboard.transport import serial_baud
     url = args.connect or DEFAULT_URL
     # what the flight will ask of the link beyond the interface's streams (ConfigError: bad input)
-    accel_aided = args.scenario is not None and load_scenario(args.scenario).estimator.accel_aided
+    scenario = load_scenario(args.scenario) if args.scenario is not None else None
+    accel_aided = scenario is not None and scenario.estimator.accel_aided
+    torque_law = None
+    if args.controller is not None:
+        if scenario is None:
+            raise ConfigError("--controller needs --scenario: the vehicle whose model its attitude loop is judged on")
+        torque_law = load_controller(args.controller)
     link = Link(url, signing_key=args.signing_key)
     try:
         try:
@@ -535,6 +557,10 @@ def run_check(args):
             return 1
     finally:
         link.close()
+    if args.setpoint == "torque" and torque_law is not None and torque_law.attitude is not None and facts.rtt_ms:
+        responses = margins.attitude_responses(torque_law, 1.0 / ATTITUDE_RATE_HZ)
+        facts.link_margin_deg = margins.link_margin_deg(responses, scenario.vehicle, 1.0 / ATTITUDE_RATE_HZ,
+                                                        statistics.median(facts.rtt_ms) / 1000.0)
     lines = judge(facts)
     ok, summary = verdict(lines)
     print(f"offboard check: {url}, --setpoint {args.setpoint}, {facts.window_s:.1f} s of autopilot time measured")

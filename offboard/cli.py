@@ -73,6 +73,8 @@ def build_parser():
     c.add_argument("--signing-key", type=signing_key, metavar="HEX", help="MAVLink 2 signing key, 64 hex digits")
     c.add_argument("--scenario", metavar="NAME|PATH",
                    help="the scenario `fly` will fly: where its estimator is accel_aided, HIGHRES_IMU is needed too")
+    c.add_argument("--controller", metavar="NAME|PATH",
+                   help="with --setpoint torque (and --scenario): judge the round trip against its attitude loop")
 
     r = sub.add_parser("report", help="e_max / e_mse of eq. (46) from flight logs (CSV, .tlog, .ulg); "
                        "two or more: a Table 3 comparison against the first")

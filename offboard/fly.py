@@ -40,13 +40,6 @@ POSITION_LOST_S = 0.5
 TIMESYNC_PERIOD_MS = 500        # how often the link's delay is measured (autopilot clock)
 LINK_DELAY_SAMPLES = 9          # its median over the last few
 LINK_DELAY_MAX_S = 0.25         # beyond this, a link too slow to fly offboard on; not predicted further
-# `torque`: the companion's attitude loop runs over the link, whose round trip is a delay
-# inside it; below this phase margin on the vehicle's model (roll and pitch,
-# offboard.margins.link_margin_deg) it is not flown. Against sitl-plant (the round trip
-# measured as `fly` does, at --speed 4): ladrc-cism at 16 ms (17 deg) flew as at 4 ms; at
-# 25 ms (5 deg) roll and pitch shook at 0.06-0.09 rad; at 45 ms (-23) it left the geofence
-# in the take-off
-TORQUE_LINK_MARGIN_MIN_DEG = 8.0
 TORQUE_LINK_REPLIES_MIN = 3  # judged on the median of at least this many (the first can be late)
 AUTOPILOT_LOST_S = 0.5
 ATTITUDE_TARGET_STALE_S = 0.5  # `position`: an autopilot attitude target older than this is not logged as the reference
@@ -416,17 +409,17 @@ class Flight:
 
     def _check_torque_link(self):
         """`torque`: abort (landing) when the link's round trip leaves the attitude loop less
-        than TORQUE_LINK_MARGIN_MIN_DEG of phase margin on the vehicle's model."""
+        than margins.TORQUE_LINK_MARGIN_MIN_DEG of phase margin on the vehicle's model."""
         round_trip_s = self.ctrl.actuation_delay_s
         if self.attitude_responses is None:  # the law's, once (LADRC's takes 5 ms)
             self.attitude_responses = margins.attitude_responses(self.ctrl.cfg, 1.0 / ATTITUDE_RATE_HZ)
         margin = margins.link_margin_deg(self.attitude_responses, self.scenario.vehicle, 1.0 / ATTITUDE_RATE_HZ,
                                          round_trip_s)
-        if margin < TORQUE_LINK_MARGIN_MIN_DEG:
+        if margin < margins.TORQUE_LINK_MARGIN_MIN_DEG:
             raise Aborted(f"--setpoint torque: the link's round trip of {1000.0 * round_trip_s:.0f} ms leaves "
-                          f"{self.ctrl.name}'s attitude loop {margin:.0f} deg of phase margin on the model (at least "
-                          f"{TORQUE_LINK_MARGIN_MIN_DEG:g}): fly --setpoint attitude or rates, whose inner loops the "
-                          f"autopilot closes", land=True)
+                          f"{self.ctrl.name}'s attitude loop {margin:.0f} deg of phase margin on the model (at "
+                          f"least {margins.TORQUE_LINK_MARGIN_MIN_DEG:g}): fly --setpoint attitude or rates, whose inner "
+                          f"loops the autopilot closes", land=True)
 
     def on_position(self, now):
         tel = self.tel

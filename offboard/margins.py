@@ -26,6 +26,12 @@ from offboard import laws
 from offboard.controllers import PID_ATTITUDE_D_CUTOFF_HZ
 
 FREQUENCIES_RAD_S = np.logspace(-1.0, 3.3, 1500)  # 0.1 to 2000 rad/s
+# `torque` closes the companion's attitude loop over the link, whose round trip is a delay
+# inside it; below this margin (link_margin_deg) `fly` does not fly it and `check` says no-go.
+# Against sitl-plant (the round trip measured as `fly` does, at --speed 4): ladrc-cism at
+# 16 ms (17 deg) flew as at 4 ms; at 25 ms (5 deg) roll and pitch shook at 0.06-0.09 rad;
+# at 45 ms (-23) it left the geofence in the take-off
+TORQUE_LINK_MARGIN_MIN_DEG = 8.0
 
 
 def cism_response(k0, k1, k, mu, s):

@@ -169,6 +169,22 @@ def test_torque_without_the_capability_is_a_no_go():
     assert not no_go(judge(good_facts("rates", capabilities=px4.CAP_SET_ATTITUDE_TARGET)))
 
 
+def test_torque_judges_the_companions_attitude_loop_over_the_round_trip():
+    """`torque` closes the companion's attitude loop over the link: its phase margin with the
+    round trip is a no-go below fly's limit, a warning where no controller was given, and
+    nothing in the interfaces whose inner loops the autopilot closes."""
+    item = "attitude loop over the link"
+    assert statuses(judge(good_facts("torque", link_margin_deg=-20.0)))[item] == NO_GO
+    assert statuses(judge(good_facts("torque", link_margin_deg=30.0)))[item] == GO
+    assert statuses(judge(good_facts("torque")))[item] == WARN
+    assert item not in statuses(judge(good_facts("rates"))) and item not in statuses(judge(good_facts("attitude")))
+
+
+def test_check_with_a_controller_needs_the_scenario_of_its_vehicle(run_offboard):
+    r = run_offboard("check", "--setpoint", "torque", "--controller", "ladrc-cism")
+    assert r.returncode == 2 and "--scenario" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
 def position_facts(**changes):
     rates = {"LOCAL_POSITION_NED": 50.0, "ATTITUDE": 50.0, "ATTITUDE_TARGET": 50.0, "EXTENDED_SYS_STATE": 5.0,
              "GPS_RAW_INT": 5.0}
