@@ -558,9 +558,8 @@ def run_check(args):
     finally:
         link.close()
     if args.setpoint == "torque" and torque_law is not None and torque_law.attitude is not None and facts.rtt_ms:
-        responses = margins.attitude_responses(torque_law, 1.0 / ATTITUDE_RATE_HZ)
-        facts.link_margin_deg = margins.link_margin_deg(responses, scenario.vehicle, 1.0 / ATTITUDE_RATE_HZ,
-                                                        statistics.median(facts.rtt_ms) / 1000.0)
+        margin_at = margins.link_margin(torque_law, scenario.vehicle, 1.0 / ATTITUDE_RATE_HZ)
+        facts.link_margin_deg = margin_at(statistics.median(facts.rtt_ms) / 1000.0)
     lines = judge(facts)
     ok, summary = verdict(lines)
     print(f"offboard check: {url}, --setpoint {args.setpoint}, {facts.window_s:.1f} s of autopilot time measured")

@@ -213,7 +213,9 @@ class Flight:
         self.rate_per_torque = None  # `rates`: rate setpoint offset per N m [rad/s per N m], set in prepare
         self.last_pos_ms = None
         self.last_timesync_ms = None
-        self.attitude_responses = None  # `torque`: the attitude law's, for the link's margin
+        # `torque`: the attitude loop's margin over the link, by its round trip
+        self.torque_link_margin = margins.link_margin(controller_cfg, v, 1.0 / ATTITUDE_RATE_HZ) \
+            if args.setpoint == "torque" and controller_cfg.attitude is not None else None
         self.start_pos = None
         self.thrust_norm = 0.0
         self.latencies_ms = []
@@ -397,7 +399,7 @@ class Flight:
                 self.ctrl.observe_specific_force(tel.specific_force, tel.att, tel.specific_force_time_ms / 1000.0)
             elif kind == "timesync":  # the link's delay, into the prediction horizon
                 self.ctrl.actuation_delay_s = min(statistics.median(tel.link_delays_s), LINK_DELAY_MAX_S)
-                if self.args.setpoint == "torque" and len(tel.link_delays_s) >= TORQUE_LINK_REPLIES_MIN:
+                if self.torque_link_margin is not None and len(tel.link_delays_s) >= TORQUE_LINK_REPLIES_MIN:
                     self._check_torque_link()
             elif kind == "attitude":
                 if self.args.setpoint in POSITION_RATE_SETPOINTS:  # the autopilot flies it; the history hears it
@@ -411,10 +413,7 @@ class Flight:
         """`torque`: abort (landing) when the link's round trip leaves the attitude loop less
         than margins.TORQUE_LINK_MARGIN_MIN_DEG of phase margin on the vehicle's model."""
         round_trip_s = self.ctrl.actuation_delay_s
-        if self.attitude_responses is None:  # the law's, once (LADRC's takes 5 ms)
-            self.attitude_responses = margins.attitude_responses(self.ctrl.cfg, 1.0 / ATTITUDE_RATE_HZ)
-        margin = margins.link_margin_deg(self.attitude_responses, self.scenario.vehicle, 1.0 / ATTITUDE_RATE_HZ,
-                                         round_trip_s)
+        margin = self.torque_link_margin(round_trip_s)
         if margin < margins.TORQUE_LINK_MARGIN_MIN_DEG:
             raise Aborted(f"--setpoint torque: the link's round trip of {1000.0 * round_trip_s:.0f} ms leaves "
                           f"{self.ctrl.name}'s attitude loop {margin:.0f} deg of phase margin on the model (at "

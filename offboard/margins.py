@@ -27,7 +27,7 @@ from offboard.controllers import PID_ATTITUDE_D_CUTOFF_HZ
 
 FREQUENCIES_RAD_S = np.logspace(-1.0, 3.3, 1500)  # 0.1 to 2000 rad/s
 # `torque` closes the companion's attitude loop over the link, whose round trip is a delay
-# inside it; below this margin (link_margin_deg) `fly` does not fly it and `check` says no-go.
+# inside it; below this margin (link_margin) `fly` does not fly it and `check` says no-go.
 # Against sitl-plant (the round trip measured as `fly` does, at --speed 4): ladrc-cism at
 # 16 ms (17 deg) flew as at 4 ms; at 25 ms (5 deg) roll and pitch shook at 0.06-0.09 rad;
 # at 45 ms (-23) it left the geofence in the take-off
@@ -132,12 +132,16 @@ def least_phase_margin_deg(cfg, scenario):
     return worst if np.ndim(worst) else float(worst)
 
 
-def link_margin_deg(responses, vehicle, attitude_dt_s, round_trip_s):
-    """The least phase margin [deg] of an attitude law's roll and pitch loops (responses:
-    attitude_responses of its config) on the vehicle's model (its arm, inertia and motors)
-    when each demand acts round_trip_s after its measurement, on top of the sample's hold:
-    the attitude loop run over a link (`fly --setpoint torque`). Yaw is left out: its plant
-    here has no rotor-inertia reaction, and against sitl-plant ladrc-cism's yaw held
-    0.002-0.006 rad where this model gave it 4 to -14 deg."""
-    return min(float(phase_margin_deg(responses[axis], 1.0, vehicle.motor_time_constant_s,
-                                      0.5 * attitude_dt_s + round_trip_s)) for axis in ("roll", "pitch"))
+def link_margin(cfg, vehicle, attitude_dt_s):
+    """margin_at(round_trip_s): the least phase margin [deg] of cfg's roll and pitch loops on
+    the vehicle's model (its arm, inertia and motors) when each demand acts round_trip_s
+    after its measurement, on top of the sample's hold: the attitude loop run over a link
+    (`fly --setpoint torque`). The law's responses are formed here, once (LADRC's take 5
+    ms). Yaw is left out: its plant here has no rotor-inertia reaction, and against
+    sitl-plant ladrc-cism's yaw held 0.002-0.006 rad where this model gave it 4 to -14 deg."""
+    responses = attitude_responses(cfg, attitude_dt_s)
+
+    def margin_at(round_trip_s):
+        return min(float(phase_margin_deg(responses[axis], 1.0, vehicle.motor_time_constant_s,
+                                          0.5 * attitude_dt_s + round_trip_s)) for axis in ("roll", "pitch"))
+    return margin_at
