@@ -283,3 +283,21 @@ def euler_rates_from_body_rates(roll, pitch, p, q, r, m=ops):
     sr, cr = m.sin(roll), m.cos(roll)
     yaw_rate = (sr * q + cr * r) / m.cos(pitch)
     return (p + yaw_rate * m.sin(pitch), cr * q - sr * r, yaw_rate)
+
+
+def body_acceleration_from_euler(roll, pitch, euler_rates, euler_accel, m=ops):
+    """The FLU body angular acceleration that gives the ZYX Euler angles the accelerations
+    euler_accel at these angles and Euler rates: the time derivative of the body rates'
+    kinematics p = roll' - sin(pitch) yaw', q = cos(roll) pitch' + sin(roll) cos(pitch) yaw',
+    r = -sin(roll) pitch' + cos(roll) cos(pitch) yaw' (exact, no singularity). The Euler-angle
+    laws demand each angle's acceleration; taken as the body's own it is right only near
+    level, and a 60 deg step tumbled the vehicle where the arms were short."""
+    sr, cr = m.sin(roll), m.cos(roll)
+    sp, cp = m.sin(pitch), m.cos(pitch)
+    d_roll, d_pitch, d_yaw = euler_rates
+    a_roll, a_pitch, a_yaw = euler_accel
+    # q and r are (pitch', cos(pitch) yaw') turned by the roll: so are their derivatives,
+    # with the roll's own rate crossing them
+    along = a_pitch + cp * d_roll * d_yaw
+    across = cp * a_yaw - d_pitch * (d_roll + sp * d_yaw)
+    return (a_roll - sp * a_yaw - cp * d_pitch * d_yaw, cr * along + sr * across, cr * across - sr * along)

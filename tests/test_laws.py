@@ -644,6 +644,41 @@ def test_euler_rates_match_numerical_differentiation():
         np.testing.assert_allclose(exact, numeric, rtol=0.0, atol=1e-5)
 
 
+def _euler_after(q, w, w_dot, t, steps=400):
+    """The Euler angles after t [s] of body rates w + w_dot t' from attitude q (midpoint
+    rotations, exact for a constant rate within each step to O(dt^2))."""
+    dt = t / steps
+    for i in range(steps):
+        rate = [a + b * (i + 0.5) * dt for a, b in zip(w, w_dot)]
+        n = math.sqrt(sum(c * c for c in rate))
+        half = 0.5 * n * dt
+        q = _quat_mul(q, np.array([math.cos(half)] + [math.sin(half) * c / n for c in rate]))
+    return np.array(_euler_from_quat(q))
+
+
+def test_body_acceleration_from_euler_inverts_the_kinematics():
+    """Rotate with a constant body angular acceleration from a general attitude: the second
+    difference of the Euler angles is the Euler acceleration it gives, and the function turns
+    that back into the body's acceleration."""
+    h = 1e-3
+    for angles, w, w_dot in [((0.3, -0.4, 1.0), (0.5, -1.2, 0.8), (3.0, -5.0, 1.5)),
+                             ((1.0, -1.0, 0.5), (2.0, 0.3, -0.6), (-4.0, 2.0, 6.0))]:
+        q = _quat_from_euler(*angles)
+        before, after = _euler_after(q, w, w_dot, -h), _euler_after(q, w, w_dot, h)
+        euler_rates = laws.euler_rates_from_body_rates(angles[0], angles[1], *w)
+        euler_accel = (after - 2.0 * np.array(angles) + before) / (h * h)
+        body = laws.body_acceleration_from_euler(angles[0], angles[1], euler_rates, tuple(euler_accel))
+        np.testing.assert_allclose(body, w_dot, rtol=0.0, atol=2e-3)  # the second difference's O(h^2) and rounding
+
+
+def test_body_acceleration_from_euler_is_the_demand_when_level_and_still():
+    assert laws.body_acceleration_from_euler(0.0, 0.0, (0.0, 0.0, 0.0), (3.0, -2.0, 0.5)) == (3.0, -2.0, 0.5)
+    # rolled 60 deg, a yaw acceleration is mostly the body's pitch and yaw, none of its roll
+    p, q, r = laws.body_acceleration_from_euler(math.radians(60.0), 0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0))
+    assert p == pytest.approx(0.0, abs=1e-15)
+    assert (q, r) == pytest.approx((math.sin(math.radians(60.0)), 0.5), abs=1e-15)
+
+
 def test_pid_command_pd_and_integral():
     u, integral = laws.pid_command(0.0, 0.5, -2.0, kp=3.0, ki=0.0, kd=0.25, dt_s=0.01,
                                    saturation_excess=0.0, anti_windup_gain=1.0)
