@@ -5,6 +5,7 @@ stderr naming what is wrong and exit code 2, never a traceback.
 """
 import dataclasses
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -405,6 +406,9 @@ def main(argv=None):
     except (ConfigError, LogError, ClusterError) as exc:
         print(f"offboard {args.command}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except BrokenPipeError:  # `offboard sim ... | head`: the reader has what it wanted (`fly` flies on)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # Python's exit flush: not again
+        return 1
 
 
 if __name__ == "__main__":

@@ -32,6 +32,18 @@ def position_rate_hz(arrivals):
     return (n - 1) * 1000.0 / span_ms if span_ms > 0 else None
 
 
+def say(text, stream=None):
+    """Print a line of the flight's own (stdout by default), never raising: a closed pipe or
+    terminal must not stop the code that lands the vehicle. Where stdout is gone the line
+    goes to stderr, and where that is gone too, nowhere."""
+    for out in (stream or sys.stdout, sys.stderr):
+        try:
+            print(text, file=out, flush=True)
+            return
+        except (OSError, ValueError):  # ValueError: a closed file
+            continue
+
+
 class StatusDisplay:
     def __init__(self, stream=None, tty=None):
         self.stream = stream or sys.stdout
@@ -47,11 +59,18 @@ class StatusDisplay:
             return
         self.next_draw = now + self.period_s
         self.last_phase = flight.phase
-        if self.tty:
-            self._redraw(self.lines(flight))
-        else:
-            self.stream.write(self.plain(flight) + "\n")
-            self.stream.flush()
+        if self.stream is None:
+            return
+        try:
+            if self.tty:
+                self._redraw(self.lines(flight))
+            else:
+                self.stream.write(self.plain(flight) + "\n")
+                self.stream.flush()
+        except (OSError, ValueError) as exc:  # a closed pipe, terminal or file: the flight goes on without it
+            self.stream = None
+            say(f"offboard fly: the status display is off ({type(exc).__name__}: {exc}); the flight goes on",
+                sys.stderr)
 
     def detach(self):
         """Something else was printed: the next block starts below it."""

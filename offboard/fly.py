@@ -22,11 +22,14 @@ import json
 import math
 import signal
 import statistics
+import sys
 import time
+import traceback
 from pathlib import Path
 
 from offboard import frames, margins, metrics, px4
 from offboard.controllers import AttitudeTarget, controller_for
+from offboard.display import StatusDisplay, say
 from offboard.link import Link, LinkError, mav
 from offboard.logfile import CsvLogWriter
 from offboard.mission import (ATTITUDE_RATE_HZ, AUTOPILOT_CONTROLLER, POSITION_RATE_HZ, POSITION_RATE_SETPOINTS,
@@ -617,39 +620,42 @@ def fly(args, scenario, controller_cfg, connect=Link, clock=time.monotonic):
             writer = flight.log = CsvLogWriter(log_path, columns, {
                 "controller": flight.ctrl.name, "scenario": scenario.name, "source": "fly",
                 "setpoint": args.setpoint})
-        from offboard.display import StatusDisplay
         flight.display = StatusDisplay()
         flight.prepare()
         if not flight.arm_into_offboard():
             flight.set_mode(PX4_MAIN_POSCTL)  # --no-arm: back to POSCTL, as we found it
-            print("offboard fly: rehearsal done (--no-arm): link, streams, checks and OFFBOARD all good")
+            say("offboard fly: rehearsal done (--no-arm): link, streams, checks and OFFBOARD all good")
             return EXIT_COMPLETED
         try:
             flight.run()
             flight.land()
             code = EXIT_COMPLETED
         except Aborted as exc:
-            flight.display.detach()
-            print(f"offboard fly: aborted: {exc}", flush=True)
-            flight.hand_over()
             code = EXIT_ABORTED
-            if exc.land and flight.tel.armed:
-                try:
-                    flight.land()
-                except (LinkError, Aborted) as exc2:
-                    print(f"offboard fly: landing not confirmed: {exc2}", flush=True)
+            _abort(flight, str(exc), exc.land)
         return code
     except LinkError as exc:
-        print(f"offboard fly: failed: {exc}", flush=True)
+        say(f"offboard fly: failed: {exc}")
         return EXIT_FAILED
     except KeyboardInterrupt:
-        print("offboard fly: interrupted twice, exiting at once", flush=True)
+        say("offboard fly: interrupted twice, exiting at once")
         return EXIT_ABORTED
+    except Exception as exc:  # a fault of ours (or of the log's disk): the vehicle first, then the report
+        why = f"{type(exc).__name__}: {exc}"
+        if flight is not None and flight.tel.armed:
+            _abort(flight, why, land=True)
+        else:
+            say(f"offboard fly: failed: {why}")
+        say("".join(traceback.format_exception(exc)).rstrip(), sys.stderr)
+        return EXIT_FAILED
     finally:
         for s, h in old.items():
             signal.signal(s, h)
         if writer is not None:
-            writer.close()
+            try:
+                writer.close()
+            except OSError as exc:
+                say(f"offboard fly: the log {log_path} did not close: {exc}", sys.stderr)
         link.close()
         if flight is not None and log_path:
             stats = flight.stats()
@@ -657,14 +663,28 @@ def fly(args, scenario, controller_cfg, connect=Link, clock=time.monotonic):
             _print_stats(stats)
 
 
+def _abort(flight, why, land):
+    """Hand the vehicle to the autopilot, saying why, and have it land if `land` (bounded:
+    Flight.land's own limits)."""
+    if flight.display is not None:
+        flight.display.detach()
+    say(f"offboard fly: aborted: {why}")
+    flight.hand_over()
+    if land and flight.tel.armed:
+        try:
+            flight.land()
+        except Exception as exc:  # the land command went first: the autopilot lands whatever broke here
+            say(f"offboard fly: landing not confirmed: {exc}")
+
+
 def _print_stats(s):
     def f(v, unit):
         return "n/a" if v is None else f"{v:.3f}{unit}"
-    print(f"loop: {s['position_samples']} position samples at {f(s['loop_rate_hz'], ' Hz')}, "
-          f"jitter p50 {f(s['jitter_ms_p50'], ' ms')} p99 {f(s['jitter_ms_p99'], ' ms')}, "
-          f"telemetry-to-setpoint latency p50 {f(s['latency_ms_p50'], ' ms')} p99 {f(s['latency_ms_p99'], ' ms')}")
+    say(f"loop: {s['position_samples']} position samples at {f(s['loop_rate_hz'], ' Hz')}, "
+        f"jitter p50 {f(s['jitter_ms_p50'], ' ms')} p99 {f(s['jitter_ms_p99'], ' ms')}, "
+        f"telemetry-to-setpoint latency p50 {f(s['latency_ms_p50'], ' ms')} p99 {f(s['latency_ms_p99'], ' ms')}")
     if "track" in s:
-        print("track: " + ", ".join(f"{a} e_max {v['e_max']:.4f} e_mse {v['e_mse']:.4f} m" for a, v in s["track"].items()))
+        say("track: " + ", ".join(f"{a} e_max {v['e_max']:.4f} e_mse {v['e_mse']:.4f} m" for a, v in s["track"].items()))
 
 
 class _NullWriter:

@@ -457,3 +457,21 @@ def test_sim_flies_behind_the_autopilots_attitude_loop_when_asked(run_offboard):
     assert behind_axes["x"]["e_mse"] < 0.1 and behind_axes["roll"]["e_mse"] != own_axes["roll"]["e_mse"]
     bad = run_offboard("sim", "--controller", "ladrc-cism", "--scenario", "paper-lissajous", "--attitude-loop", "px4")
     assert bad.returncode == 2 and "--attitude-loop" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_a_reader_that_stops_early_gets_no_traceback(tmp_path):
+    """`offboard sim ... | head -3`: the pipe closes under the report; exit 1, no traceback
+    (Python's own advice for SIGPIPE in a CLI)."""
+    import subprocess
+    import sys
+    from conftest import ROOT, _env
+    proc = subprocess.Popen([sys.executable, "-m", "offboard.cli", "sim", "--controller", "pid", "--scenario",
+                             "paper-lissajous-calm"], cwd=str(ROOT), env=_env(), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        proc.stdout.close()  # as `head` exits, here before the first line (the report fits in the pipe's buffer)
+        err = proc.communicate(timeout=120)[1]
+    finally:
+        proc.kill()
+    assert proc.returncode == 1
+    assert "Traceback" not in err and "BrokenPipe" not in err, err

@@ -424,3 +424,66 @@ def test_fly_commands_the_entry_and_logs_the_trajectory(tmp_path, monkeypatch, s
         assert flown[when] == pytest.approx(traj.command_at(elapsed_s)[1][0], abs=ahead)
     assert flown[int(tracked[5])] < 0.8 * scored[int(tracked[5])]  # still catching up 0.12 s on
     assert cols["x_ref"][t_ms == tracked[5]][0] == pytest.approx(traj.at((tracked[5] - start_ms) / 1000.0)[0][0], abs=1e-6)
+
+
+class _PipeClosedAfter:
+    """A non-terminal stdout that a reader closes after `lines` writes (`fly ... | head -2`)."""
+
+    def __init__(self, lines):
+        self.lines = lines
+
+    def isatty(self):
+        return False
+
+    def write(self, text):
+        if self.lines <= 0:
+            raise BrokenPipeError(32, "Broken pipe")
+        self.lines -= 1
+        return len(text)
+
+    def flush(self):
+        pass
+
+
+def test_a_closed_stdout_does_not_stop_the_flight(tmp_path, monkeypatch):
+    """`offboard fly ... | head -2`: the status display's third line met the closed pipe, and
+    the exception ended the flight in its take-off with the vehicle left in OFFBOARD, armed,
+    and no setpoints (found 2026-12-24). The display goes off, says so on stderr, and the
+    mission completes and lands."""
+    import io
+    import sys
+    err = io.StringIO()
+    monkeypatch.setattr(sys, "stdout", _PipeClosedAfter(2))
+    monkeypatch.setattr(sys, "stderr", err)
+    log = tmp_path / "piped.csv"
+    code, wire = fly_in_process(log=log)
+    assert code == 0 and not wire.emu.ap.armed and wire.emu.ap.landed
+    _, _, phases = read_csv_log(log)
+    assert phase_runs(phases) == PHASES
+    assert "status display is off" in err.getvalue()
+
+
+def test_a_fault_of_ours_in_flight_lands_and_keeps_the_log(tmp_path, monkeypatch, capsys):
+    """An exception the flight does not expect (a bug, a full disk) in the middle of the
+    track: the vehicle is handed to the autopilot and landed before anything else, exit 1,
+    one line naming it, the log kept to the end."""
+    calls = []
+    original = CascadeController.update_position
+
+    def faulty(self, *args, **kwargs):
+        calls.append(None)
+        if len(calls) == 1200:  # in the track (take-off and settle ~860 samples here, the track 1000)
+            raise RuntimeError("a fault of ours")
+        return original(self, *args, **kwargs)
+    monkeypatch.setattr(CascadeController, "update_position", faulty)
+    log = tmp_path / "fault.csv"
+    code, wire = fly_in_process(log=log)
+    assert code == 1
+    assert not wire.emu.ap.armed and wire.emu.ap.landed
+    out = capsys.readouterr()
+    assert [line for line in out.out.splitlines() if "aborted" in line] == [
+        "offboard fly: aborted: RuntimeError: a fault of ours"]
+    assert "Traceback" in out.err
+    _, _, phases = read_csv_log(log)
+    assert "track" in phases and phases[-1] == "land"
+    assert log.with_suffix(".stats.json").exists()
