@@ -177,6 +177,14 @@ def cmd_fly(args):
         raise ConfigError(f"{scenario.path}: attitude steps (trajectory.attitude_step_rad) are flown by `offboard sim` "
                           "only: a mission needs a position reference")
     controller = fly_controller(args)
+    if args.log:  # before the link opens its .tlog beside it, and long before the vehicle flies
+        log = Path(args.log)
+        try:
+            log.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ConfigError(f"--log {args.log}: cannot make its folder ({exc.strerror or exc})") from None
+        if log.is_dir() or not os.access(log.parent, os.W_OK):
+            raise ConfigError(f"--log {args.log}: cannot write a log there")
     from offboard.fly import fly
     from offboard.link import LinkError
     try:

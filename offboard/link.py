@@ -52,7 +52,7 @@ class Link:
     def __init__(self, url=None, signing_key=None, tlog_path=None, baud=SERIAL_DEFAULT_BAUD, clock=time.monotonic):
         try:
             self.conn = open_connection(url or DEFAULT_URL, COMPANION_SYSTEM_ID, COMPANION_COMPONENT_ID, baud)
-        except (OSError, ValueError) as exc:
+        except (OSError, ValueError, OverflowError) as exc:  # OverflowError: a port past 65535
             raise LinkError(f"cannot open {url or DEFAULT_URL}: {exc}") from None
         self._attach(self.conn.mav, self.conn.write, tlog_path, clock)
         if signing_key is not None:

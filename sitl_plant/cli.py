@@ -37,7 +37,7 @@ def main(argv=None):
     try:
         emu = Emulator(scenario, url=args.mavlink, speed=args.speed, signing_key=args.signing_key,
                        loss_pct=args.loss, latency_ms=args.latency_ms)
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, OverflowError) as exc:  # OverflowError: a port past 65535
         print(f"sitl-plant: cannot open the link {args.mavlink or DEFAULT_URL}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
 

@@ -283,6 +283,24 @@ def test_bad_unknown_scenario_name(run_offboard):
     _assert_bad_input(run_offboard("sim", "--controller", "pid", "--scenario", "nowhere"), "nowhere")
 
 
+def test_bad_fly_log_path_is_refused_before_connecting(run_offboard, tmp_path):
+    """A --log whose folder cannot be made (a file stands in its way): one line, exit 2, before
+    any link opens (the link had opened the .tlog beside it first and died with a
+    traceback). No autopilot answers on this port, so getting past the check would hang."""
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    proc = run_offboard("fly", "--controller", "pid", "--scenario", "paper-lissajous", "--log", blocker / "f.csv",
+                        "--connect", "udpout:127.0.0.1:9", timeout_s=30)
+    _assert_bad_input(proc, "--log", "a-file")
+
+
+@pytest.mark.parametrize("command", [["fly", "--controller", "pid", "--scenario", "paper-lissajous"], ["check"]],
+                         ids=["fly", "check"])
+def test_bad_connect_port_is_one_line(run_offboard, command):
+    """A port past 65535 (pymavlink's bind raised OverflowError, a traceback)."""
+    _assert_bad_input(run_offboard(*command, "--connect", "udpin:127.0.0.1:99999", timeout_s=30), "99999")
+
+
 def test_bad_malformed_scenario(run_offboard, tmp_path):
     path = tmp_path / "malformed.yaml"
     path.write_text("duration_s: 20\ntrajectory: {type: lissajous, center_m: [0, 0\n")

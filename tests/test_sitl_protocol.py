@@ -690,8 +690,8 @@ def test_sigterm_ends_it_cleanly(sitl, client):
 @pytest.mark.parametrize("args", [
     ["--speed", "-1"], ["--signing-key", "xyz"], ["--scenario", "no-such-scenario"], ["--loss", "101"],
     ["--speed", "inf"],
-    ["--latency-ms", "inf"],
-], ids=["speed -1", "signing-key xyz", "unknown scenario", "loss 101", "speed inf", "latency inf"])
+    ["--latency-ms", "inf"], ["--mavlink", "udpin:127.0.0.1:99999"],
+], ids=["speed -1", "signing-key xyz", "unknown scenario", "loss 101", "speed inf", "latency inf", "port 99999"])
 def test_bad_arguments_exit_2_with_one_line(args):
     try:
         r = subprocess.run([sys.executable, "-m", "sitl_plant.cli", "--mavlink", "udpout:127.0.0.1:9", *args],
