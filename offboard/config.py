@@ -6,6 +6,7 @@ names the key and the file; the CLI prints it as one line and exits 2.
 import dataclasses
 import math
 import os
+import re
 from pathlib import Path
 from typing import Optional, Tuple
 
@@ -83,6 +84,16 @@ def resolve(kind, name_or_path):
     return path
 
 
+def _yaml_text_hint(value):
+    """Why YAML gave text where a number was meant: PyYAML reads an exponent without a point
+    or a sign (1e9) as a string."""
+    match = re.fullmatch(r"([-+]?\d+)(?:\.(\d*))?[eE]([-+]?)(\d+)", value.strip()) if isinstance(value, str) else None
+    if match is None:
+        return ""
+    whole, fraction, sign, exponent = match.groups()
+    return f" (YAML reads {value} as text: write it {whole}.{fraction or '0'}e{sign or '+'}{exponent})"
+
+
 class _Reader:
     """Reads one mapping, tracking which keys were used so unknown ones are reported."""
 
@@ -109,7 +120,8 @@ class _Reader:
     def number(self, key, default=dataclasses.MISSING, lo=None, hi=None, lo_open=False):
         value = self.raw(key, default)
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise ConfigError(f"{self.path}: '{self._key(key)}' must be a finite number, got {value!r}")
+            raise ConfigError(f"{self.path}: '{self._key(key)}' must be a finite number, got {value!r}"
+                              f"{_yaml_text_hint(value)}")
         value = float(value)
         if lo is not None and (value < lo or (lo_open and value == lo)):
             rel = ">" if lo_open else ">="

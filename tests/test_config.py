@@ -467,3 +467,15 @@ def test_a_bad_tilt_error_is_one_line_naming_it(tmp_path, key, value):
     data["environment"]["imu"][key] = value
     message = _error(load_scenario, _write(tmp_path, "tilt.yaml", data))
     assert f"environment.imu.{key}" in message
+
+
+def test_an_exponent_yaml_reads_as_text_is_named_with_how_to_write_it(tmp_path):
+    """PyYAML reads 1e9 (no point, no sign) as a string: the line says so and gives the
+    spelling it reads as a number."""
+    text = (ROOT / "configs" / "scenarios" / "paper-lissajous.yaml").read_text().replace("duration_s: 20", "duration_s: 2e1", 1)
+    path = tmp_path / "exp.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=r"'duration_s' must be a finite number, got '2e1' \(YAML reads 2e1 as text: "
+                                          r"write it 2\.0e\+1\)"):
+        load_scenario(str(path))
+    assert yaml.safe_load("x: 2.0e+1") == {"x": 20.0}
