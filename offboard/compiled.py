@@ -192,8 +192,9 @@ def _compiled_functions():
     """What the flight calls, registered as jitable for numba (the modules of SOURCES and
     this one)."""
     return (floatmath.clip, floatmath.minimum, floatmath.maximum, floatmath.where, floatmath.wrap_pi,
-            floatmath.asin_clamped, laws.cism_command, laws.euler_rates_from_body_rates, laws.body_acceleration_from_euler,
-            laws.leso_advance, laws.leso_correct_with, laws.leso_correct_velocity_aided, laws.leso_gains, laws.leso_velocity_aided_gains,
+            floatmath.asin_clamped, laws.cism_command, laws.euler_rates_from_body_rates,
+            laws.body_acceleration_from_euler, laws.leso_advance, laws.leso_correct_with,
+            laws.leso_correct_velocity_aided, laws.leso_gains, laws.leso_velocity_aided_gains,
             laws.leso_initial_state, laws.ladrc_command, laws.drag_acceleration, laws.thrust_attitude_from_acceleration,
             laws.roll_pitch_from_thrust_direction, laws.thrust_direction, controllers.cism_attitude_command,
             controllers.limited_torque, controllers.ladrc_position_command, controllers._drag_at_estimates,
