@@ -193,7 +193,7 @@ def _compiled_functions():
     this one)."""
     return (floatmath.clip, floatmath.minimum, floatmath.maximum, floatmath.where, floatmath.wrap_pi,
             floatmath.asin_clamped, laws.cism_command, laws.euler_rates_from_body_rates,
-            laws.body_acceleration_from_euler, laws.leso_advance, laws.leso_correct_with,
+            laws.body_acceleration_tilt_first, laws.leso_advance, laws.leso_correct_with,
             laws.leso_correct_velocity_aided, laws.leso_gains, laws.leso_velocity_aided_gains,
             laws.leso_initial_state, laws.ladrc_command, laws.drag_acceleration, laws.thrust_attitude_from_acceleration,
             laws.roll_pitch_from_thrust_direction, laws.thrust_direction, controllers.cism_attitude_command,

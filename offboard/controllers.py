@@ -303,14 +303,15 @@ def cism_attitude_command(sigma, att, rate, roll_ref, pitch_ref, yaw_ref, coeffs
     """CISM on the three Euler angles towards the references [rad]: errors angle - ref (yaw
     wrapped) and their rates, the reference rates taken as 0 (the references change in steps
     at the position rate). Returns (body angular acceleration demand, sigma next, surface s),
-    per axis: the law's Euler-angle accelerations turned into the body's by the exact
-    kinematics. Pure, so that offboard.compiled flies it compiled from this source."""
+    per axis: the law's Euler-angle accelerations turned into the body's tilt first
+    (laws.body_acceleration_tilt_first). Pure, so that offboard.compiled flies it compiled
+    from this source."""
     e0, e1, e2 = att[0] - roll_ref, att[1] - pitch_ref, m.wrap_pi(att[2] - yaw_ref)
-    d = laws.euler_rates_from_body_rates(att[0], att[1], rate[0], rate[1], rate[2], m)
-    ax, s0, q0 = laws.cism_command(sigma[0], e0, d[0], 0.0, coeffs[0], m)
-    ay, s1, q1 = laws.cism_command(sigma[1], e1, d[1], 0.0, coeffs[1], m)
-    az, s2, q2 = laws.cism_command(sigma[2], e2, d[2], 0.0, coeffs[2], m)
-    return laws.body_acceleration_from_euler(att[0], att[1], d, (ax, ay, az), m), (s0, s1, s2), (q0, q1, q2)
+    d0, d1, d2 = laws.euler_rates_from_body_rates(att[0], att[1], rate[0], rate[1], rate[2], m)
+    ax, s0, q0 = laws.cism_command(sigma[0], e0, d0, 0.0, coeffs[0], m)
+    ay, s1, q1 = laws.cism_command(sigma[1], e1, d1, 0.0, coeffs[1], m)
+    az, s2, q2 = laws.cism_command(sigma[2], e2, d2, 0.0, coeffs[2], m)
+    return laws.body_acceleration_tilt_first(att[0], att[1], (ax, ay, az), m), (s0, s1, s2), (q0, q1, q2)
 
 
 class CismAttitude:

@@ -285,19 +285,17 @@ def euler_rates_from_body_rates(roll, pitch, p, q, r, m=ops):
     return (p + yaw_rate * m.sin(pitch), cr * q - sr * r, yaw_rate)
 
 
-def body_acceleration_from_euler(roll, pitch, euler_rates, euler_accel, m=ops):
-    """The FLU body angular acceleration that gives the ZYX Euler angles the accelerations
-    euler_accel at these angles and Euler rates: the time derivative of the body rates'
-    kinematics p = roll' - sin(pitch) yaw', q = cos(roll) pitch' + sin(roll) cos(pitch) yaw',
-    r = -sin(roll) pitch' + cos(roll) cos(pitch) yaw' (exact, no singularity). The Euler-angle
-    laws demand each angle's acceleration; taken as the body's own it is right only near
-    level, and a 60 deg step tumbled the vehicle where the arms were short."""
+def body_acceleration_tilt_first(roll, pitch, euler_accel, m=ops):
+    """The FLU body angular acceleration for an Euler-angle law's demand (roll'', pitch'',
+    yaw''), tilt first as PX4's attitude loop is: the roll and pitch demands act on the
+    body's x and y axes, and the yaw demand, an acceleration about the world's vertical, on
+    the body axes that vertical is, (-sin(pitch), sin(roll) cos(pitch), cos(roll) cos(pitch)).
+    At level it is the demand itself. Taken as the body's own, a yaw demand 60 deg from level
+    turned the vehicle about its tilted z axis and tumbled it (the paper's attitude steps on
+    a real 450 frame's 0.225 m arms). The exact inverse kinematics would also send the pitch
+    demand into the body's yaw, sin(roll) of it, whose authority is a tenth of pitch's: it
+    sat on the yaw limit and broke the nominal-tuned CISM on 3 of 15 held-out draws."""
     sr, cr = m.sin(roll), m.cos(roll)
     sp, cp = m.sin(pitch), m.cos(pitch)
-    d_roll, d_pitch, d_yaw = euler_rates
     a_roll, a_pitch, a_yaw = euler_accel
-    # q and r are (pitch', cos(pitch) yaw') turned by the roll: so are their derivatives,
-    # with the roll's own rate crossing them
-    along = a_pitch + cp * d_roll * d_yaw
-    across = cp * a_yaw - d_pitch * (d_roll + sp * d_yaw)
-    return (a_roll - sp * a_yaw - cp * d_pitch * d_yaw, cr * along + sr * across, cr * across - sr * along)
+    return (a_roll - sp * a_yaw, a_pitch + sr * cp * a_yaw, cr * cp * a_yaw)

@@ -644,39 +644,25 @@ def test_euler_rates_match_numerical_differentiation():
         np.testing.assert_allclose(exact, numeric, rtol=0.0, atol=1e-5)
 
 
-def _euler_after(q, w, w_dot, t, steps=400):
-    """The Euler angles after t [s] of body rates w + w_dot t' from attitude q (midpoint
-    rotations, exact for a constant rate within each step to O(dt^2))."""
-    dt = t / steps
-    for i in range(steps):
-        rate = [a + b * (i + 0.5) * dt for a, b in zip(w, w_dot)]
-        n = math.sqrt(sum(c * c for c in rate))
-        half = 0.5 * n * dt
-        q = _quat_mul(q, np.array([math.cos(half)] + [math.sin(half) * c / n for c in rate]))
-    return np.array(_euler_from_quat(q))
+def test_body_acceleration_tilt_first_is_the_demand_at_level():
+    assert laws.body_acceleration_tilt_first(0.0, 0.0, (3.0, -2.0, 0.5)) == (3.0, -2.0, 0.5)
+    a = np.array([0.1, -2.0])
+    out = laws.body_acceleration_tilt_first(np.zeros(2), np.zeros(2), (a, 2 * a, 3 * a))
+    np.testing.assert_array_equal(np.array(out), [a, 2 * a, 3 * a])
 
 
-def test_body_acceleration_from_euler_inverts_the_kinematics():
-    """Rotate with a constant body angular acceleration from a general attitude: the second
-    difference of the Euler angles is the Euler acceleration it gives, and the function turns
-    that back into the body's acceleration."""
-    h = 1e-3
-    for angles, w, w_dot in [((0.3, -0.4, 1.0), (0.5, -1.2, 0.8), (3.0, -5.0, 1.5)),
-                             ((1.0, -1.0, 0.5), (2.0, 0.3, -0.6), (-4.0, 2.0, 6.0))]:
-        q = _quat_from_euler(*angles)
-        before, after = _euler_after(q, w, w_dot, -h), _euler_after(q, w, w_dot, h)
-        euler_rates = laws.euler_rates_from_body_rates(angles[0], angles[1], *w)
-        euler_accel = (after - 2.0 * np.array(angles) + before) / (h * h)
-        body = laws.body_acceleration_from_euler(angles[0], angles[1], euler_rates, tuple(euler_accel))
-        np.testing.assert_allclose(body, w_dot, rtol=0.0, atol=2e-3)  # the second difference's O(h^2) and rounding
-
-
-def test_body_acceleration_from_euler_is_the_demand_when_level_and_still():
-    assert laws.body_acceleration_from_euler(0.0, 0.0, (0.0, 0.0, 0.0), (3.0, -2.0, 0.5)) == (3.0, -2.0, 0.5)
-    # rolled 60 deg, a yaw acceleration is mostly the body's pitch and yaw, none of its roll
-    p, q, r = laws.body_acceleration_from_euler(math.radians(60.0), 0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0))
-    assert p == pytest.approx(0.0, abs=1e-15)
-    assert (q, r) == pytest.approx((math.sin(math.radians(60.0)), 0.5), abs=1e-15)
+def test_body_acceleration_tilt_first_turns_the_yaw_demand_about_the_world_vertical():
+    """Roll and pitch demands stay on the body's x and y axes; the yaw demand is about the
+    world's z axis, which in the body is R^T e_z (R of the ZYX angles, eq. 3)."""
+    for roll, pitch, yaw in [(math.radians(60.0), 0.0, 0.3), (0.3, -0.4, 1.0), (1.0, -1.0, -2.5)]:
+        cr, sr, cp, sp, cy, sy = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw), math.sin(yaw)
+        rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+        ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+        rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+        vertical_in_body = (rz @ ry @ rx).T @ np.array([0.0, 0.0, 1.0])
+        np.testing.assert_allclose(laws.body_acceleration_tilt_first(roll, pitch, (0.0, 0.0, 2.0)),
+                                   2.0 * vertical_in_body, rtol=0.0, atol=1e-15)
+        assert laws.body_acceleration_tilt_first(roll, pitch, (3.0, -5.0, 0.0)) == (3.0, -5.0, 0.0)
 
 
 def test_pid_command_pd_and_integral():
