@@ -45,6 +45,9 @@ LINK_DELAY_SAMPLES = 9          # its median over the last few
 LINK_DELAY_MAX_S = 0.25         # beyond this, a link too slow to fly offboard on; not predicted further
 TORQUE_LINK_REPLIES_MIN = 3  # judged on the median of at least this many (the first can be late)
 AUTOPILOT_LOST_S = 0.5
+# `rates` and `torque`: the companion closes the attitude loop on ATTITUDE (250 Hz); without
+# it for this long its last command would be flown on, PX4's offboard timeout being longer
+ATTITUDE_LOST_S = 0.1
 ATTITUDE_TARGET_STALE_S = 0.5  # `position`: an autopilot attitude target older than this is not logged as the reference
 GEOFENCE_ALT_MIN_M = 1.0  # once at the start point, below this is a breach
 HOVER_REFINE_MIN_ALT_M = 0.5  # on the ground the observer sees the ground, not the thrust
@@ -284,6 +287,13 @@ class Flight:
             return True
         return now - tel.pos_wall > POSITION_LOST_S
 
+    def _attitude_lost(self):
+        """`rates`/`torque`: no attitude sample for ATTITUDE_LOST_S of the autopilot's clock
+        (read off its position stream; the streams both gone is the autopilot lost)."""
+        tel = self.tel
+        return (self.args.setpoint not in POSITION_RATE_SETPOINTS and tel.att_time_ms is not None
+                and tel.pos_time_ms is not None and tel.pos_time_ms - tel.att_time_ms > ATTITUDE_LOST_S * 1000.0)
+
     def in_offboard(self):
         return self.tel.main_mode == PX4_MAIN_OFFBOARD
 
@@ -392,6 +402,9 @@ class Flight:
             self._check_autopilot_alive()
             if self._position_lost(now):
                 raise Aborted(f"position telemetry lost for more than {POSITION_LOST_S:g} s")
+            if self._attitude_lost():
+                raise Aborted(f"attitude telemetry lost for more than {ATTITUDE_LOST_S:g} s: --setpoint "
+                              f"{self.args.setpoint} flies the companion's attitude loop on it")
             if not self.in_offboard():
                 raise Aborted(f"the autopilot left OFFBOARD (mode {tel.main_mode}/{tel.sub_mode}): not fighting for it")
             if self.stop_requested:

@@ -487,3 +487,32 @@ def test_a_fault_of_ours_in_flight_lands_and_keeps_the_log(tmp_path, monkeypatch
     _, _, phases = read_csv_log(log)
     assert "track" in phases and phases[-1] == "land"
     assert log.with_suffix(".stats.json").exists()
+
+
+@pytest.mark.parametrize("setpoint", ["rates", "torque"])
+def test_attitude_telemetry_lost_hands_over_in_the_interfaces_that_close_the_attitude_loop(tmp_path, monkeypatch,
+                                                                                              capsys, setpoint):
+    """In `rates` and `torque` the companion's attitude loop runs on ATTITUDE: when it stops
+    (and the position goes on), the last command would be flown on until PX4's own offboard
+    timeout. The companion hands over to hold within ATTITUDE_LOST_S of the autopilot's
+    clock, exit 3, one line naming it; the vehicle is still armed and held by the autopilot."""
+    from offboard.fly import ATTITUDE_LOST_S, Telemetry
+    positions = []
+    original = Telemetry.update
+
+    def deaf_to_attitude(self, msg):
+        if msg.get_type() == "ATTITUDE" and len(positions) > 1200:  # in the track
+            return None
+        kind = original(self, msg)
+        if kind == "position":
+            positions.append(self.pos_time_ms)
+        return kind
+    monkeypatch.setattr(Telemetry, "update", deaf_to_attitude)
+    code, wire = fly_in_process(setpoint=setpoint, log=tmp_path / "deaf.csv")
+    assert code == 3
+    aborted = [line for line in capsys.readouterr().out.splitlines() if "aborted" in line]
+    assert len(aborted) == 1 and "attitude telemetry lost" in aborted[0], aborted
+    assert wire.emu.ap.armed and not wire.emu.ap.landed
+    assert wire.emu.ap.mode == "AUTO.LOITER"
+    # handed over within the bound (+ one position sample) of the last attitude sample
+    assert (positions[-1] - positions[1200]) <= 1000.0 * ATTITUDE_LOST_S + 20.0 + 1e-9
