@@ -84,6 +84,8 @@ class Facts:
     position_valid: bool = False
     home: bool = False
     prearm_ok: bool = None                         # None: the autopilot does not report it
+    armed: bool = False                            # the autopilot's heartbeat
+    landed_state: int = None                       # EXTENDED_SYS_STATE's MAV_LANDED_STATE, None: none came
     rc_present: bool = False
     capabilities: int = None
     version: str = None
@@ -391,6 +393,12 @@ def _position_lines(f):
     if f.prearm_ok is not None:
         out.append(Line(GO if f.prearm_ok else NO_GO, "pre-arm checks", "pass" if f.prearm_ok else "fail",
                         "SYS_STATUS", "" if f.prearm_ok else "read the autopilot's STATUSTEXT / QGC's arming checks"))
+    if f.armed and f.landed_state != mav.MAV_LANDED_STATE_ON_GROUND:
+        out.append(Line(NO_GO, "vehicle", f"armed, MAV_LANDED_STATE {f.landed_state}",
+                        "armed and not known to be on the ground: fly refuses it (it takes off from the ground, "
+                        "streaming zero thrust before OFFBOARD)", "land it first"))
+    else:
+        out.append(Line(GO, "vehicle", "armed on the ground" if f.armed else "disarmed", "fly takes off from here"))
     return out
 
 
@@ -437,6 +445,10 @@ class _Observer:
             pre = mav.MAV_SYS_STATUS_PREARM_CHECK
             if msg.onboard_control_sensors_present & pre:
                 f.prearm_ok = bool(msg.onboard_control_sensors_health & pre)
+        elif kind == "HEARTBEAT" and msg.get_srcComponent() == 1 and msg.autopilot != mav.MAV_AUTOPILOT_INVALID:
+            f.armed = bool(msg.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED)
+        elif kind == "EXTENDED_SYS_STATE":
+            f.landed_state = msg.landed_state
         elif kind == "AUTOPILOT_VERSION":
             f.capabilities = msg.capabilities
             v = msg.flight_sw_version

@@ -321,6 +321,12 @@ class Flight:
                                          zip(self._rate_loop_time_constants(), self.scenario.vehicle.inertia_kg_m2))
         self.wait_for("a 3D GPS fix, home and a valid position",
                       lambda: tel.gps_fix >= 3 and tel.home is not None and tel.pos is not None, 15.0)
+        if tel.armed:  # the idle setpoint before OFFBOARD is zero thrust: in the air it would drop the vehicle
+            self.wait_for("the landed state (EXTENDED_SYS_STATE)",
+                          lambda: tel.landed_state != mav.MAV_LANDED_STATE_UNDEFINED, 2.0)
+            if tel.landed_state != mav.MAV_LANDED_STATE_ON_GROUND:
+                raise LinkError(f"the vehicle is armed and not on the ground (MAV_LANDED_STATE {tel.landed_state}): "
+                                "fly takes off from the ground itself; land it first")
 
     def _rate_loop_time_constants(self):
         """`rates`: the autopilot's rate loop time constants from its own gains (MC_*RATE_P

@@ -163,6 +163,16 @@ def test_no_fix_no_position_no_home_are_no_go():
     assert bad == ["GPS", "local position", "home", "pre-arm checks"]
 
 
+def test_a_vehicle_armed_in_the_air_is_a_no_go_and_on_the_ground_is_go():
+    """fly refuses a vehicle armed and not known to be on the ground (its idle setpoint before
+    OFFBOARD is zero thrust); check says so first."""
+    for landed_state in (mav.MAV_LANDED_STATE_IN_AIR, mav.MAV_LANDED_STATE_TAKEOFF, None):
+        bad = no_go(judge(good_facts(armed=True, landed_state=landed_state)))
+        assert [x.item for x in bad] == ["vehicle"] and "land it first" in bad[0].fix
+    for armed in (False, True):
+        assert statuses(judge(good_facts(armed=armed, landed_state=mav.MAV_LANDED_STATE_ON_GROUND)))["vehicle"] == GO
+
+
 def test_torque_without_the_capability_is_a_no_go():
     f = good_facts("torque", capabilities=px4.CAP_SET_ATTITUDE_TARGET)
     assert [x.item for x in no_go(judge(f))] == ["--setpoint torque"]

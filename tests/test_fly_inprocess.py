@@ -516,3 +516,42 @@ def test_attitude_telemetry_lost_hands_over_in_the_interfaces_that_close_the_att
     assert wire.emu.ap.mode == "AUTO.LOITER"
     # handed over within the bound (+ one position sample) of the last attitude sample
     assert (positions[-1] - positions[1200]) <= 1000.0 * ATTITUDE_LOST_S + 20.0 + 1e-9
+
+
+def _hovering_emulator():
+    """The emulator armed and in the air (AUTO.TAKEOFF to its hold), as a pilot or a ground
+    station left it."""
+    from inprocess import InProcessEmulator
+    from pymavlink.dialects.v20 import common as mav
+    wire = InProcessEmulator(load_scenario("paper-lissajous"))
+    gcs = mav.MAVLink(None, srcSystem=255, srcComponent=190)
+    for _ in range(1000):
+        wire.step()
+    for cmd, params in ((mav.MAV_CMD_COMPONENT_ARM_DISARM, (1, 0, 0, 0, 0, 0, 0)),
+                        (mav.MAV_CMD_NAV_TAKEOFF, (0, 0, 0, float("nan"), float("nan"), float("nan"), 2.5))):
+        wire.deliver(gcs.command_long_encode(1, 1, cmd, 0, *params).pack(gcs))
+        for _ in range(500):
+            wire.step()
+    for _ in range(8000):
+        wire.step()
+    wire.down.clear()
+    return wire
+
+
+def test_fly_refuses_a_vehicle_already_in_the_air(tmp_path, capsys):
+    """Started with the vehicle hovering (armed, AUTO.LOITER at 2.5 m), fly streamed its
+    pre-OFFBOARD idle setpoint, level at zero thrust, and switched to OFFBOARD: against
+    sitl-plant the vehicle fell from 2.5 m to the ground in about half a second (found
+    2026-12-24). fly now refuses before any setpoint, exit 1, naming it; the autopilot
+    keeps its hold."""
+    wire = _hovering_emulator()
+    assert wire.emu.ap.armed and not wire.emu.ap.landed and wire.emu.ap.mode == "AUTO.LOITER"
+    height_before = wire.emu.plant.x[2]
+    assert height_before > 2.0
+    code, _ = fly_in_process(log=tmp_path / "airborne.csv", wire=wire)
+    assert code == 1
+    out = capsys.readouterr().out
+    assert "armed and not on the ground" in out, out
+    assert wire.emu.ap.mode == "AUTO.LOITER" and wire.emu.ap.armed and not wire.emu.ap.landed
+    assert wire.emu.ap.setpoint is None  # not one setpoint sent
+    assert abs(wire.emu.plant.x[2] - height_before) < 0.5
