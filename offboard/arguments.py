@@ -28,6 +28,14 @@ def positive_int(text):
     return value
 
 
+def population(text):
+    """An optimiser's candidates per iteration: AFOA and CMA-ES both need two at least."""
+    value = int(text)
+    if value < 2:
+        raise argparse.ArgumentTypeError("must be an integer >= 2 (the optimisers compare candidates)")
+    return value
+
+
 def positive(text):
     value = float(text)
     if not (value > 0 and math.isfinite(value)):

@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from offboard import metrics
-from offboard.arguments import EXIT_BAD_INPUT, OneLineParser, non_negative, positive, positive_int, seed, signing_key
+from offboard.arguments import (EXIT_BAD_INPUT, OneLineParser, non_negative, population, positive, positive_int, seed,
+                                signing_key)
 from offboard.config import (ATTITUDE_LOOPS, PLANT_RATE_HZ, ConfigError, divides_plant_rate, load_controller,
                              load_scenario)
 from offboard.logfile import LogError, write_sim_log
@@ -93,7 +94,7 @@ def build_parser():
                    "attitude step, the flight length and the seeds (default paper-step; with --robust paper-lissajous)")
     t.add_argument("--optimizer", choices=("afoa", "cma"), default="afoa",
                    help="afoa: adaptive fruit fly optimisation (the paper's); cma: CMA-ES (the cma package)")
-    t.add_argument("--population", type=positive_int, default=30, help="candidates per iteration (one batch)")
+    t.add_argument("--population", type=population, default=30, help="candidates per iteration (one batch)")
     t.add_argument("--iterations", type=positive_int, default=100, help="iterations per loop")
     t.add_argument("--seed", type=seed, default=1, help="the optimiser's seed (the flights' seeds are the scenario's)")
     t.add_argument("--robust", action="store_true",

@@ -301,6 +301,13 @@ def test_bad_connect_port_is_one_line(run_offboard, command):
     _assert_bad_input(run_offboard(*command, "--connect", "udpin:127.0.0.1:99999", timeout_s=30), "99999")
 
 
+@pytest.mark.parametrize("optimizer", ["afoa", "cma"])
+def test_bad_population_of_one_is_one_line(run_offboard, optimizer):
+    """AFOA raised ValueError from inside the tuner (a traceback, exit 1) for one candidate."""
+    _assert_bad_input(run_offboard("tune", "--controller", "pid", "--optimizer", optimizer, "--population", "1",
+                                   "--iterations", "1"), "--population")
+
+
 def test_bad_malformed_scenario(run_offboard, tmp_path):
     path = tmp_path / "malformed.yaml"
     path.write_text("duration_s: 20\ntrajectory: {type: lissajous, center_m: [0, 0\n")
