@@ -369,6 +369,9 @@ def cmd_sweep(args):
 
     from offboard.sweep import COLUMNS, sweep
     scenario = scenario_with_attitude_loop(args)
+    if scenario.trajectory.attitude_step_rad is not None:
+        raise ConfigError(f"{scenario.path}: attitude steps (trajectory.attitude_step_rad): a sweep scores the position, "
+                          "and these leave it to fall; sweep a position trajectory")
     controllers = [(Path(c).stem if c.endswith((".yaml", ".yml")) else c, load_controller(c)) for c in args.controllers]
     for delay in args.gps_delay_s:
         if delay > 2.0:

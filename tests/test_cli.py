@@ -308,6 +308,13 @@ def test_bad_population_of_one_is_one_line(run_offboard, optimizer):
                                    "--iterations", "1"), "--population")
 
 
+def test_bad_sweep_of_attitude_steps_is_refused(run_offboard):
+    """The attitude steps hold the collective at hover and the vehicle sinks: a sweep of its
+    position errors would score nothing (it had run, exit 0)."""
+    _assert_bad_input(run_offboard("sweep", "--controllers", "pid", "--scenario", "paper-attitude-step", "--seeds", "1"),
+                      "attitude steps")
+
+
 def test_bad_malformed_scenario(run_offboard, tmp_path):
     path = tmp_path / "malformed.yaml"
     path.write_text("duration_s: 20\ntrajectory: {type: lissajous, center_m: [0, 0\n")
