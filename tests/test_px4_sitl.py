@@ -132,6 +132,20 @@ class Px4:
                     continue
         self.out.close()
 
+    def wait_ulog_settled(self, settled_s=1.0, timeout_s=10.0):
+        """Until the newest ULog has not grown for settled_s (bounded): PX4's logger still
+        writes its last buffers after the disarm, and stopping PX4 then cut its last message
+        (2 of 3 runs on 2026-12-24, the machine busy)."""
+        deadline = time.monotonic() + timeout_s
+        size, since = None, time.monotonic()
+        while time.monotonic() < deadline:
+            now_size = self.newest_ulog().stat().st_size
+            if now_size != size:
+                size, since = now_size, time.monotonic()
+            elif time.monotonic() - since >= settled_s:
+                return
+            time.sleep(0.2)
+
     def newest_ulog(self):
         """The ULog this run wrote (run.sh logs from arming to disarming)."""
         logs = [p for p in self.log_dir.rglob("*.ulg") if p.stat().st_mtime >= self.started - 1]
@@ -196,6 +210,7 @@ def test_check_is_go_for_attitude(px4):
 def test_mission_in_attitude_and_its_ulog(px4, tmp_path):
     log = tmp_path / "attitude.csv"
     m = assert_tracked(log, fly(log, "attitude"), px4)
+    px4.wait_ulog_settled()
     px4.stop()  # closes the ULog, if the disarm has not yet
     ulog = report(px4.newest_ulog())
     csv = report(log)
