@@ -193,8 +193,8 @@ def _compiled_functions():
     this one)."""
     return (floatmath.clip, floatmath.minimum, floatmath.maximum, floatmath.where, floatmath.wrap_pi,
             floatmath.asin_clamped, laws.cism_command, laws.euler_rates_from_body_rates,
-            laws.body_acceleration_tilt_first, laws.leso_advance, laws.leso_correct_with,
-            laws.leso_correct_velocity_aided, laws.leso_gains, laws.leso_velocity_aided_gains,
+            laws.body_acceleration_tilt_first, laws.euler_acceleration_tilt_first, laws.leso_advance,
+            laws.leso_correct_with, laws.leso_correct_velocity_aided, laws.leso_gains, laws.leso_velocity_aided_gains,
             laws.leso_initial_state, laws.ladrc_command, laws.drag_acceleration, laws.thrust_attitude_from_acceleration,
             laws.roll_pitch_from_thrust_direction, laws.thrust_direction, controllers.cism_attitude_command,
             controllers.limited_torque, controllers.ladrc_position_command, controllers._drag_at_estimates,
@@ -559,7 +559,7 @@ def _fly(first, stop, X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, 
                 if att_kind == PID:  # the laws' applied()
                     rate_excess = (accel[0] - limited[0], accel[1] - limited[1], accel[2] - limited[2])
                 elif att_kind == LADRC:
-                    z_att = controllers.ladrc_attitude_applied(z_att, limited, leso_att)
+                    z_att = controllers.ladrc_attitude_applied(z_att, att, limited, leso_att, m)
                 torque_sq += (tq[0] * tq[0] + tq[1] * tq[1] + tq[2] * tq[2]) * attitude_dt
                 motor = physics.mix(target[3], tq[0], tq[1], tq[2], mixer, m)
             elif i == steps:

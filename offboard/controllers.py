@@ -361,20 +361,24 @@ def ladrc_attitude_start(att, rate, b0, m):
 def ladrc_attitude_command(z, att, roll_ref, pitch_ref, yaw_ref, leso, omega_c, b0, m):
     """LadrcAttitude's step, pure: each angle's LESO corrected with the measurement, the law
     towards the reference (yaw measured and referenced unwrapped around its estimate).
-    Returns (angular acceleration demand, z)."""
+    Returns (body angular acceleration demand, z): the angles' demand turned into the body's
+    tilt first (laws.body_acceleration_tilt_first), as CISM's."""
     z0 = laws.leso_correct(z[0], att[0], leso[0])
     z1 = laws.leso_correct(z[1], att[1], leso[1])
     yaw_est = z[2][0]
     z2 = laws.leso_correct(z[2], yaw_est + m.wrap_pi(att[2] - yaw_est), leso[2])
-    return (laws.ladrc_command(z0, roll_ref, 0.0, 0.0, omega_c[0], b0[0]),
-            laws.ladrc_command(z1, pitch_ref, 0.0, 0.0, omega_c[1], b0[1]),
-            laws.ladrc_command(z2, yaw_est + m.wrap_pi(yaw_ref - yaw_est), 0.0, 0.0, omega_c[2], b0[2])), (z0, z1, z2)
+    euler = (laws.ladrc_command(z0, roll_ref, 0.0, 0.0, omega_c[0], b0[0]),
+             laws.ladrc_command(z1, pitch_ref, 0.0, 0.0, omega_c[1], b0[1]),
+             laws.ladrc_command(z2, yaw_est + m.wrap_pi(yaw_ref - yaw_est), 0.0, 0.0, omega_c[2], b0[2]))
+    return laws.body_acceleration_tilt_first(att[0], att[1], euler, m), (z0, z1, z2)
 
 
-def ladrc_attitude_applied(z, accel_applied, leso):
-    """LadrcAttitude's LESOs predicted over one step with the demand applied (limited)."""
-    return (laws.leso_predict(z[0], accel_applied[0], leso[0]), laws.leso_predict(z[1], accel_applied[1], leso[1]),
-            laws.leso_predict(z[2], accel_applied[2], leso[2]))
+def ladrc_attitude_applied(z, att, accel_applied, leso, m):
+    """LadrcAttitude's LESOs predicted over one step with the demand applied (limited, in
+    the body's axes: turned back into the angles' at the attitude it was made at)."""
+    a = laws.euler_acceleration_tilt_first(att[0], att[1], accel_applied, m)
+    return (laws.leso_predict(z[0], a[0], leso[0]), laws.leso_predict(z[1], a[1], leso[1]),
+            laws.leso_predict(z[2], a[2], leso[2]))
 
 
 class LadrcAttitude:
@@ -386,7 +390,7 @@ class LadrcAttitude:
         self.leso = tuple(laws.leso_coefficients(g["omega_o_rad_s"], g["b0"], dt_s) for g in self.gains)
         self.omega_c = tuple(g["omega_c_rad_s"] for g in self.gains)
         self.b0 = tuple(g["b0"] for g in self.gains)
-        self.z = None
+        self.z = self._att = None
 
     def reset(self, like):
         self.z = None
@@ -394,12 +398,13 @@ class LadrcAttitude:
     def command(self, att, rate, target):
         if self.z is None:  # start at the first measurement, at rest in equilibrium
             self.z = ladrc_attitude_start(att, rate, self.b0, self.m)
+        self._att = att  # the demand's attitude, at which applied() turns the limited demand back
         accel, self.z = ladrc_attitude_command(self.z, att, target.roll, target.pitch, target.yaw, self.leso,
                                                self.omega_c, self.b0, self.m)
         return accel
 
     def applied(self, accel_applied):
-        self.z = ladrc_attitude_applied(self.z, accel_applied, self.leso)
+        self.z = ladrc_attitude_applied(self.z, self._att, accel_applied, self.leso, self.m)
 
     def internals(self):
         out = {}

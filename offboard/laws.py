@@ -299,3 +299,14 @@ def body_acceleration_tilt_first(roll, pitch, euler_accel, m=ops):
     sp, cp = m.sin(pitch), m.cos(pitch)
     a_roll, a_pitch, a_yaw = euler_accel
     return (a_roll - sp * a_yaw, a_pitch + sr * cp * a_yaw, cr * cp * a_yaw)
+
+
+def euler_acceleration_tilt_first(roll, pitch, body_accel, m=ops):
+    """body_acceleration_tilt_first's inverse: the Euler-angle law's demand that gives this
+    body acceleration (an observer is told what was applied, after the limits). Where the
+    body's z axis lies within 6 deg of the horizon (cos(roll) cos(pitch) < 0.1) no body
+    acceleration is a yaw about the vertical, and it is read as if at that bound."""
+    sr, cr = m.sin(roll), m.cos(roll)
+    sp, cp = m.sin(pitch), m.cos(pitch)
+    a_yaw = body_accel[2] / m.maximum(cr * cp, 0.1)
+    return (body_accel[0] + sp * a_yaw, body_accel[1] - sr * cp * a_yaw, a_yaw)

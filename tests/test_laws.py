@@ -721,3 +721,14 @@ def test_body_to_world_is_eq3s_rotation():
     x[physics.QW:physics.QZ + 1] = (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
                                     cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
     assert physics.world_to_body(x, *w) == pytest.approx(v, abs=1e-12)
+
+
+def test_euler_acceleration_tilt_first_inverts_it():
+    for roll, pitch in [(0.0, 0.0), (0.3, -0.4), (1.0, -1.0), (-1.2, 0.5)]:
+        demand = (3.0, -5.0, 1.5)
+        body = laws.body_acceleration_tilt_first(roll, pitch, demand)
+        np.testing.assert_allclose(laws.euler_acceleration_tilt_first(roll, pitch, body), demand, rtol=1e-12,
+                                   atol=1e-12)
+    # the body's z axis horizontal: no yaw about the vertical; read at the bound, finite
+    out = laws.euler_acceleration_tilt_first(math.pi / 2, 0.0, (0.0, 0.0, 1.0))
+    assert all(math.isfinite(v) for v in out) and out[2] == pytest.approx(10.0)
