@@ -393,7 +393,7 @@ def _position_lines(f):
     if f.prearm_ok is not None:
         out.append(Line(GO if f.prearm_ok else NO_GO, "pre-arm checks", "pass" if f.prearm_ok else "fail",
                         "SYS_STATUS", "" if f.prearm_ok else "read the autopilot's STATUSTEXT / QGC's arming checks"))
-    if f.armed and f.landed_state != mav.MAV_LANDED_STATE_ON_GROUND:
+    if px4.armed_off_the_ground(f.armed, f.landed_state):
         out.append(Line(NO_GO, "vehicle", f"armed, MAV_LANDED_STATE {f.landed_state}",
                         "armed and not known to be on the ground: fly refuses it (it takes off from the ground, "
                         "streaming zero thrust before OFFBOARD)", "land it first"))

@@ -173,10 +173,7 @@ def cmd_sim(args):
 
 
 def cmd_fly(args):
-    scenario = load_scenario(args.scenario)
-    if scenario.trajectory.attitude_step_rad is not None:
-        raise ConfigError(f"{scenario.path}: attitude steps (trajectory.attitude_step_rad) are flown by `offboard sim` "
-                          "only: a mission needs a position reference")
+    scenario = position_scenario(load_scenario(args.scenario), "a mission needs a position reference")
     controller = fly_controller(args)
     if args.log:  # before the link opens its .tlog beside it, and long before the vehicle flies
         log = Path(args.log)
@@ -193,6 +190,15 @@ def cmd_fly(args):
     except LinkError as exc:
         print(f"offboard fly: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+
+
+def position_scenario(scenario, why):
+    """The scenario, if it flies a position trajectory; its attitude steps (the collective
+    held at hover) are `sim`'s alone: ConfigError saying why."""
+    if scenario.trajectory.attitude_step_rad is not None:
+        raise ConfigError(f"{scenario.path}: attitude steps (trajectory.attitude_step_rad) are flown by `offboard sim` "
+                          f"only: {why}")
+    return scenario
 
 
 def fly_controller(args):
@@ -368,10 +374,8 @@ def cmd_sweep(args):
     import csv
 
     from offboard.sweep import COLUMNS, sweep
-    scenario = scenario_with_attitude_loop(args)
-    if scenario.trajectory.attitude_step_rad is not None:
-        raise ConfigError(f"{scenario.path}: attitude steps (trajectory.attitude_step_rad): a sweep scores the position, "
-                          "and these leave it to fall; sweep a position trajectory")
+    scenario = position_scenario(scenario_with_attitude_loop(args),
+                                 "a sweep scores the position, which these leave to fall")
     controllers = [(Path(c).stem if c.endswith((".yaml", ".yml")) else c, load_controller(c)) for c in args.controllers]
     for delay in args.gps_delay_s:
         if delay > 2.0:

@@ -192,9 +192,10 @@ def _compiled_functions():
     """What the flight calls, registered as jitable for numba (the modules of SOURCES and
     this one)."""
     return (floatmath.clip, floatmath.minimum, floatmath.maximum, floatmath.where, floatmath.wrap_pi,
-            floatmath.asin_clamped, laws.cism_command, laws.euler_rates_from_body_rates,
-            laws.body_acceleration_tilt_first, laws.euler_acceleration_tilt_first, laws.leso_advance,
-            laws.leso_correct_with, laws.leso_correct_velocity_aided, laws.leso_gains, laws.leso_velocity_aided_gains,
+            floatmath.asin_clamped, laws.cism_command, laws.attitude_trig, laws.euler_rates_from_body_rates,
+            laws.euler_rates_at, laws.body_acceleration_tilt_first, laws.euler_acceleration_tilt_first,
+            laws.leso_advance, laws.leso_correct_with, laws.leso_correct_velocity_aided, laws.leso_gains,
+            laws.leso_velocity_aided_gains,
             laws.leso_initial_state, laws.ladrc_command, laws.drag_acceleration, laws.thrust_attitude_from_acceleration,
             laws.roll_pitch_from_thrust_direction, laws.thrust_direction, controllers.cism_attitude_command,
             controllers.limited_torque, controllers.ladrc_position_command, controllers._drag_at_estimates,
@@ -365,6 +366,7 @@ def _fly(first, stop, X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, 
         omega_c_att = (ladrc_att[0, 6, v], ladrc_att[1, 6, v], ladrc_att[2, 6, v])
         b0_att = (leso_att[0].b0, leso_att[1].b0, leso_att[2].b0)
         z_att = (zero3, zero3, zero3)
+        trig = (0.0, 1.0, 0.0, 1.0)  # LADRC's demand's attitude_trig, level until its first
         pos_d_alpha = 0.0
         count = fifo0.shape[0]
         for k in range(count):
@@ -545,7 +547,8 @@ def _fly(first, stop, X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, 
                     if not attitude_started:  # LadrcAttitude.command's first sample
                         z_att = controllers.ladrc_attitude_start(att, rate, b0_att, m)
                         attitude_started = True
-                    accel, z_att = controllers.ladrc_attitude_command(z_att, att, target[0], target[1], target[2],
+                    trig = laws.attitude_trig(att[0], att[1], m)  # ladrc_attitude_applied's too
+                    accel, z_att = controllers.ladrc_attitude_command(z_att, att, trig, target[0], target[1], target[2],
                                                                       leso_att, omega_c_att, b0_att, m)
                 else:
                     if not attitude_started:  # PidAttitude.rate_command's first sample
@@ -559,7 +562,7 @@ def _fly(first, stop, X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, 
                 if att_kind == PID:  # the laws' applied()
                     rate_excess = (accel[0] - limited[0], accel[1] - limited[1], accel[2] - limited[2])
                 elif att_kind == LADRC:
-                    z_att = controllers.ladrc_attitude_applied(z_att, att, limited, leso_att, m)
+                    z_att = controllers.ladrc_attitude_applied(z_att, trig, limited, leso_att, m)
                 torque_sq += (tq[0] * tq[0] + tq[1] * tq[1] + tq[2] * tq[2]) * attitude_dt
                 motor = physics.mix(target[3], tq[0], tq[1], tq[2], mixer, m)
             elif i == steps:

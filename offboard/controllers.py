@@ -307,11 +307,12 @@ def cism_attitude_command(sigma, att, rate, roll_ref, pitch_ref, yaw_ref, coeffs
     (laws.body_acceleration_tilt_first). Pure, so that offboard.compiled flies it compiled
     from this source."""
     e0, e1, e2 = att[0] - roll_ref, att[1] - pitch_ref, m.wrap_pi(att[2] - yaw_ref)
-    d0, d1, d2 = laws.euler_rates_from_body_rates(att[0], att[1], rate[0], rate[1], rate[2], m)
+    trig = laws.attitude_trig(att[0], att[1], m)
+    d0, d1, d2 = laws.euler_rates_at(trig, rate[0], rate[1], rate[2])
     ax, s0, q0 = laws.cism_command(sigma[0], e0, d0, 0.0, coeffs[0], m)
     ay, s1, q1 = laws.cism_command(sigma[1], e1, d1, 0.0, coeffs[1], m)
     az, s2, q2 = laws.cism_command(sigma[2], e2, d2, 0.0, coeffs[2], m)
-    return laws.body_acceleration_tilt_first(att[0], att[1], (ax, ay, az), m), (s0, s1, s2), (q0, q1, q2)
+    return laws.body_acceleration_tilt_first(trig, (ax, ay, az)), (s0, s1, s2), (q0, q1, q2)
 
 
 class CismAttitude:
@@ -358,11 +359,12 @@ def ladrc_attitude_start(att, rate, b0, m):
             laws.leso_initial_state(att[2], e_dot[2], 0.0 * att[2], b0[2]))
 
 
-def ladrc_attitude_command(z, att, roll_ref, pitch_ref, yaw_ref, leso, omega_c, b0, m):
+def ladrc_attitude_command(z, att, trig, roll_ref, pitch_ref, yaw_ref, leso, omega_c, b0, m):
     """LadrcAttitude's step, pure: each angle's LESO corrected with the measurement, the law
     towards the reference (yaw measured and referenced unwrapped around its estimate).
     Returns (body angular acceleration demand, z): the angles' demand turned into the body's
-    tilt first (laws.body_acceleration_tilt_first), as CISM's."""
+    tilt first (laws.body_acceleration_tilt_first), as CISM's. trig: att's laws.attitude_trig,
+    which ladrc_attitude_applied takes too."""
     z0 = laws.leso_correct(z[0], att[0], leso[0])
     z1 = laws.leso_correct(z[1], att[1], leso[1])
     yaw_est = z[2][0]
@@ -370,13 +372,13 @@ def ladrc_attitude_command(z, att, roll_ref, pitch_ref, yaw_ref, leso, omega_c, 
     euler = (laws.ladrc_command(z0, roll_ref, 0.0, 0.0, omega_c[0], b0[0]),
              laws.ladrc_command(z1, pitch_ref, 0.0, 0.0, omega_c[1], b0[1]),
              laws.ladrc_command(z2, yaw_est + m.wrap_pi(yaw_ref - yaw_est), 0.0, 0.0, omega_c[2], b0[2]))
-    return laws.body_acceleration_tilt_first(att[0], att[1], euler, m), (z0, z1, z2)
+    return laws.body_acceleration_tilt_first(trig, euler), (z0, z1, z2)
 
 
-def ladrc_attitude_applied(z, att, accel_applied, leso, m):
+def ladrc_attitude_applied(z, trig, accel_applied, leso, m):
     """LadrcAttitude's LESOs predicted over one step with the demand applied (limited, in
-    the body's axes: turned back into the angles' at the attitude it was made at)."""
-    a = laws.euler_acceleration_tilt_first(att[0], att[1], accel_applied, m)
+    the body's axes: turned back into the angles' at the demand's attitude, its trig)."""
+    a = laws.euler_acceleration_tilt_first(trig, accel_applied, m)
     return (laws.leso_predict(z[0], a[0], leso[0]), laws.leso_predict(z[1], a[1], leso[1]),
             laws.leso_predict(z[2], a[2], leso[2]))
 
@@ -390,7 +392,7 @@ class LadrcAttitude:
         self.leso = tuple(laws.leso_coefficients(g["omega_o_rad_s"], g["b0"], dt_s) for g in self.gains)
         self.omega_c = tuple(g["omega_c_rad_s"] for g in self.gains)
         self.b0 = tuple(g["b0"] for g in self.gains)
-        self.z = self._att = None
+        self.z = self._trig = None
 
     def reset(self, like):
         self.z = None
@@ -398,13 +400,13 @@ class LadrcAttitude:
     def command(self, att, rate, target):
         if self.z is None:  # start at the first measurement, at rest in equilibrium
             self.z = ladrc_attitude_start(att, rate, self.b0, self.m)
-        self._att = att  # the demand's attitude, at which applied() turns the limited demand back
-        accel, self.z = ladrc_attitude_command(self.z, att, target.roll, target.pitch, target.yaw, self.leso,
-                                               self.omega_c, self.b0, self.m)
+        self._trig = laws.attitude_trig(att[0], att[1], self.m)  # applied() turns the limited demand back at it
+        accel, self.z = ladrc_attitude_command(self.z, att, self._trig, target.roll, target.pitch, target.yaw,
+                                               self.leso, self.omega_c, self.b0, self.m)
         return accel
 
     def applied(self, accel_applied):
-        self.z = ladrc_attitude_applied(self.z, self._att, accel_applied, self.leso, self.m)
+        self.z = ladrc_attitude_applied(self.z, self._trig, accel_applied, self.leso, self.m)
 
     def internals(self):
         out = {}

@@ -324,7 +324,7 @@ class Flight:
         if tel.armed:  # the idle setpoint before OFFBOARD is zero thrust: in the air it would drop the vehicle
             self.wait_for("the landed state (EXTENDED_SYS_STATE)",
                           lambda: tel.landed_state != mav.MAV_LANDED_STATE_UNDEFINED, 2.0)
-            if tel.landed_state != mav.MAV_LANDED_STATE_ON_GROUND:
+            if px4.armed_off_the_ground(tel.armed, tel.landed_state):
                 raise LinkError(f"the vehicle is armed and not on the ground (MAV_LANDED_STATE {tel.landed_state}): "
                                 "fly takes off from the ground itself; land it first")
 

@@ -278,14 +278,25 @@ def body_to_world(roll, pitch, yaw, x, y, z, m=ops):
     return (cy * x2 - sy * y1, sy * x2 + cy * y1, -sp * x + cp * z1)
 
 
+def attitude_trig(roll, pitch, m=ops):
+    """(sin roll, cos roll, sin pitch, cos pitch): what the Euler kinematics below need, made
+    once per attitude sample by the laws that use more than one of them."""
+    return m.sin(roll), m.cos(roll), m.sin(pitch), m.cos(pitch)
+
+
 def euler_rates_from_body_rates(roll, pitch, p, q, r, m=ops):
     """ZYX Euler angle rates from FLU body rates (exact kinematics; pitch away from +-90 deg)."""
-    sr, cr = m.sin(roll), m.cos(roll)
-    yaw_rate = (sr * q + cr * r) / m.cos(pitch)
-    return (p + yaw_rate * m.sin(pitch), cr * q - sr * r, yaw_rate)
+    return euler_rates_at(attitude_trig(roll, pitch, m), p, q, r)
 
 
-def body_acceleration_tilt_first(roll, pitch, euler_accel, m=ops):
+def euler_rates_at(trig, p, q, r):
+    """euler_rates_from_body_rates at an attitude_trig."""
+    sr, cr, sp, cp = trig
+    yaw_rate = (sr * q + cr * r) / cp
+    return (p + yaw_rate * sp, cr * q - sr * r, yaw_rate)
+
+
+def body_acceleration_tilt_first(trig, euler_accel):
     """The FLU body angular acceleration for an Euler-angle law's demand (roll'', pitch'',
     yaw''), tilt first as PX4's attitude loop is: the roll and pitch demands act on the
     body's x and y axes, and the yaw demand, an acceleration about the world's vertical, on
@@ -294,19 +305,18 @@ def body_acceleration_tilt_first(roll, pitch, euler_accel, m=ops):
     turned the vehicle about its tilted z axis and tumbled it (the paper's attitude steps on
     a real 450 frame's 0.225 m arms). The exact inverse kinematics would also send the pitch
     demand into the body's yaw, sin(roll) of it, whose authority is a tenth of pitch's: it
-    sat on the yaw limit and broke the nominal-tuned CISM on 3 of 15 held-out draws."""
-    sr, cr = m.sin(roll), m.cos(roll)
-    sp, cp = m.sin(pitch), m.cos(pitch)
+    sat on the yaw limit and broke the nominal-tuned CISM on 3 of 15 held-out draws. trig:
+    the attitude's attitude_trig."""
+    sr, cr, sp, cp = trig
     a_roll, a_pitch, a_yaw = euler_accel
     return (a_roll - sp * a_yaw, a_pitch + sr * cp * a_yaw, cr * cp * a_yaw)
 
 
-def euler_acceleration_tilt_first(roll, pitch, body_accel, m=ops):
+def euler_acceleration_tilt_first(trig, body_accel, m=ops):
     """body_acceleration_tilt_first's inverse: the Euler-angle law's demand that gives this
     body acceleration (an observer is told what was applied, after the limits). Where the
     body's z axis lies within 6 deg of the horizon (cos(roll) cos(pitch) < 0.1) no body
     acceleration is a yaw about the vertical, and it is read as if at that bound."""
-    sr, cr = m.sin(roll), m.cos(roll)
-    sp, cp = m.sin(pitch), m.cos(pitch)
+    sr, cr, sp, cp = trig
     a_yaw = body_accel[2] / m.maximum(cr * cp, 0.1)
     return (body_accel[0] + sp * a_yaw, body_accel[1] - sr * cp * a_yaw, a_yaw)

@@ -56,6 +56,16 @@ FLAG_STABILIZE_ENABLED = 16
 FLAG_MANUAL_INPUT_ENABLED = 64
 FLAG_SAFETY_ARMED = 128
 
+# EXTENDED_SYS_STATE.landed_state (MAV_LANDED_STATE)
+LANDED_STATE_ON_GROUND = 1
+
+
+def armed_off_the_ground(armed, landed_state):
+    """Armed and not known to be on the ground (landed_state None, or another MAV_LANDED_STATE
+    than on the ground): a vehicle `fly` does not take, since its setpoint before OFFBOARD is
+    level at zero thrust (over a hover it dropped the emulated vehicle from 2.5 m)."""
+    return bool(armed) and landed_state != LANDED_STATE_ON_GROUND
+
 # ----------------------------------------------------------------------------- setpoints
 
 # SET_ATTITUDE_TARGET.type_mask (ATTITUDE_TARGET_TYPEMASK)

@@ -645,9 +645,9 @@ def test_euler_rates_match_numerical_differentiation():
 
 
 def test_body_acceleration_tilt_first_is_the_demand_at_level():
-    assert laws.body_acceleration_tilt_first(0.0, 0.0, (3.0, -2.0, 0.5)) == (3.0, -2.0, 0.5)
+    assert laws.body_acceleration_tilt_first(laws.attitude_trig(0.0, 0.0), (3.0, -2.0, 0.5)) == (3.0, -2.0, 0.5)
     a = np.array([0.1, -2.0])
-    out = laws.body_acceleration_tilt_first(np.zeros(2), np.zeros(2), (a, 2 * a, 3 * a))
+    out = laws.body_acceleration_tilt_first(laws.attitude_trig(np.zeros(2), np.zeros(2)), (a, 2 * a, 3 * a))
     np.testing.assert_array_equal(np.array(out), [a, 2 * a, 3 * a])
 
 
@@ -660,9 +660,9 @@ def test_body_acceleration_tilt_first_turns_the_yaw_demand_about_the_world_verti
         ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
         rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
         vertical_in_body = (rz @ ry @ rx).T @ np.array([0.0, 0.0, 1.0])
-        np.testing.assert_allclose(laws.body_acceleration_tilt_first(roll, pitch, (0.0, 0.0, 2.0)),
+        np.testing.assert_allclose(laws.body_acceleration_tilt_first(laws.attitude_trig(roll, pitch), (0.0, 0.0, 2.0)),
                                    2.0 * vertical_in_body, rtol=0.0, atol=1e-15)
-        assert laws.body_acceleration_tilt_first(roll, pitch, (3.0, -5.0, 0.0)) == (3.0, -5.0, 0.0)
+        assert laws.body_acceleration_tilt_first(laws.attitude_trig(roll, pitch), (3.0, -5.0, 0.0)) == (3.0, -5.0, 0.0)
 
 
 def test_pid_command_pd_and_integral():
@@ -726,9 +726,10 @@ def test_body_to_world_is_eq3s_rotation():
 def test_euler_acceleration_tilt_first_inverts_it():
     for roll, pitch in [(0.0, 0.0), (0.3, -0.4), (1.0, -1.0), (-1.2, 0.5)]:
         demand = (3.0, -5.0, 1.5)
-        body = laws.body_acceleration_tilt_first(roll, pitch, demand)
-        np.testing.assert_allclose(laws.euler_acceleration_tilt_first(roll, pitch, body), demand, rtol=1e-12,
+        trig = laws.attitude_trig(roll, pitch)
+        body = laws.body_acceleration_tilt_first(trig, demand)
+        np.testing.assert_allclose(laws.euler_acceleration_tilt_first(trig, body), demand, rtol=1e-12,
                                    atol=1e-12)
     # the body's z axis horizontal: no yaw about the vertical; read at the bound, finite
-    out = laws.euler_acceleration_tilt_first(math.pi / 2, 0.0, (0.0, 0.0, 1.0))
+    out = laws.euler_acceleration_tilt_first(laws.attitude_trig(math.pi / 2, 0.0), (0.0, 0.0, 1.0))
     assert all(math.isfinite(v) for v in out) and out[2] == pytest.approx(10.0)
