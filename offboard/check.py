@@ -86,6 +86,7 @@ class Facts:
     prearm_ok: bool = None                         # None: the autopilot does not report it
     armed: bool = False                            # the autopilot's heartbeat
     landed_state: int = None                       # EXTENDED_SYS_STATE's MAV_LANDED_STATE, None: none came
+    mode: tuple = (None, None)                     # the heartbeat's PX4 (main, sub) mode
     rc_present: bool = False
     capabilities: int = None
     version: str = None
@@ -393,10 +394,12 @@ def _position_lines(f):
     if f.prearm_ok is not None:
         out.append(Line(GO if f.prearm_ok else NO_GO, "pre-arm checks", "pass" if f.prearm_ok else "fail",
                         "SYS_STATUS", "" if f.prearm_ok else "read the autopilot's STATUSTEXT / QGC's arming checks"))
-    if px4.armed_off_the_ground(f.armed, f.landed_state):
-        out.append(Line(NO_GO, "vehicle", f"armed, MAV_LANDED_STATE {f.landed_state}",
-                        "armed and not known to be on the ground: fly refuses it (it takes off from the ground, "
-                        "streaming zero thrust before OFFBOARD)", "land it first"))
+    start, why_not = px4.fly_start(f.armed, f.landed_state, *f.mode)
+    if start is None:
+        out.append(Line(NO_GO, "vehicle", f"armed, MAV_LANDED_STATE {f.landed_state}, {px4.mode_name(*f.mode)}",
+                        f"{why_not}: fly refuses it", "land it, or hold it in the air in POSCTL or AUTO.LOITER"))
+    elif start == "air":
+        out.append(Line(GO, "vehicle", f"in the air, {px4.mode_name(*f.mode)}", "fly takes it over where it is"))
     else:
         out.append(Line(GO, "vehicle", "armed on the ground" if f.armed else "disarmed", "fly takes off from here"))
     return out
@@ -447,6 +450,7 @@ class _Observer:
                 f.prearm_ok = bool(msg.onboard_control_sensors_health & pre)
         elif kind == "HEARTBEAT" and msg.get_srcComponent() == 1 and msg.autopilot != mav.MAV_AUTOPILOT_INVALID:
             f.armed = bool(msg.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED)
+            f.mode = px4.split_custom_mode(msg.custom_mode)
         elif kind == "EXTENDED_SYS_STATE":
             f.landed_state = msg.landed_state
         elif kind == "AUTOPILOT_VERSION":

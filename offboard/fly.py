@@ -8,11 +8,14 @@ the wire and ENU/FLU inside; offboard.frames converts, here and nowhere else.
 Sequence: connect, request streams, check GPS fix, home and position, stream setpoints
 for a second, OFFBOARD (confirmed by the heartbeat), arm, take off under our own
 controller to the trajectory's first point, settle, track for duration_s, return to the
-start point, land (PX4's land mode), confirm disarm. The phases and their references are
-offboard.mission's (a pure state machine on the autopilot's timestamps); this module is
-the link around it: setpoint encoding, fail-safes, log and statistics. Wall time is read
-through one injected clock (Flight's `clock`, time.monotonic by default), so that a test
-can drive it.
+start point, land (PX4's land mode), confirm disarm. A vehicle found armed and hovering in
+POSCTL, ALTCTL or AUTO.LOITER (a pilot's manual take-off, as PX4 users engage OFFBOARD) is
+taken over where it is: the setpoint streamed before OFFBOARD holds it level at the hover
+thrust, no arming, and the take-off phase is the ramp from there to the first point. The
+phases and their references are offboard.mission's (a pure state machine on the
+autopilot's timestamps); this module is the link around it: setpoint encoding, fail-safes,
+log and statistics. Wall time is read through one injected clock (Flight's `clock`,
+time.monotonic by default), so that a test can drive it.
 
 Exit codes: 0 completed, 1 failed (link or autopilot), 2 bad input, 3 aborted (a
 failsafe of ours, a mode taken away, a signal: the vehicle was handed to the autopilot).
@@ -223,6 +226,7 @@ class Flight:
         self.torque_link_margin = margins.link_margin(controller_cfg, v, 1.0 / ATTITUDE_RATE_HZ) \
             if args.setpoint == "torque" and controller_cfg.attitude is not None else None
         self.start_pos = None
+        self.in_the_air = False  # found armed and hovering in a hold mode: taken over there (prepare)
         self.thrust_norm = 0.0
         self.latencies_ms = []
         self.setpoints_sent = 0
@@ -321,12 +325,18 @@ class Flight:
                                          zip(self._rate_loop_time_constants(), self.scenario.vehicle.inertia_kg_m2))
         self.wait_for("a 3D GPS fix, home and a valid position",
                       lambda: tel.gps_fix >= 3 and tel.home is not None and tel.pos is not None, 15.0)
-        if tel.armed:  # the idle setpoint before OFFBOARD is zero thrust: in the air it would drop the vehicle
+        if tel.armed:  # on the ground the setpoint before OFFBOARD is zero thrust: not in the air
             self.wait_for("the landed state (EXTENDED_SYS_STATE)",
                           lambda: tel.landed_state != mav.MAV_LANDED_STATE_UNDEFINED, 2.0)
-            if px4.armed_off_the_ground(tel.armed, tel.landed_state):
-                raise LinkError(f"the vehicle is armed and not on the ground (MAV_LANDED_STATE {tel.landed_state}): "
-                                "fly takes off from the ground itself; land it first")
+            start, why_not = px4.fly_start(tel.armed, tel.landed_state, tel.main_mode, tel.sub_mode)
+            if start is None:
+                raise LinkError(f"the vehicle is {why_not}; land it first, or hold it in the air")
+            if start == "air" and self.args.no_arm:
+                raise LinkError("--no-arm rehearses on the ground, and the vehicle is in the air")
+            self.in_the_air = start == "air"
+            if self.in_the_air:
+                say(f"offboard fly: the vehicle is in the air in {px4.mode_name(tel.main_mode, tel.sub_mode)}: "
+                    "taking it over where it is (no take-off)")
 
     def _rate_loop_time_constants(self):
         """`rates`: the autopilot's rate loop time constants from its own gains (MC_*RATE_P
@@ -342,7 +352,8 @@ class Flight:
                                                                  [gains[f"MC_{a}RATE_K"] for a in px4.PARAM_AXES])
 
     def arm_into_offboard(self):
-        """Stream setpoints for a second, switch to OFFBOARD, confirm it, arm, confirm it."""
+        """Stream setpoints for a second, switch to OFFBOARD, confirm it, arm, confirm it (in
+        the air: armed already). Returns whether the vehicle is armed for the flight."""
         tel = self.tel
         t_end = self.clock() + 1.2
         while self.clock() < t_end:
@@ -358,6 +369,8 @@ class Flight:
                     continue
         else:
             raise LinkError("the autopilot did not enter OFFBOARD after 3 tries")
+        if self.in_the_air:
+            return True
         if self.args.no_arm:
             return False
         result = self.link.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, (1.0,), timeout_s=0.5, retries=4,
@@ -384,18 +397,21 @@ class Flight:
 
     def _send_idle(self):
         """Before take-off: level at zero thrust, or in `position` the current position held
-        (as PX4 users stream before OFFBOARD), at the mission's yaw."""
+        (as PX4 users stream before OFFBOARD), at the mission's yaw. In the air: level at the
+        hover thrust (MPC_THR_HOVER) and the heading it has, or in `position` where it is,
+        until the controllers fly it, a moment after OFFBOARD."""
+        tel = self.tel
+        yaw = tel.att[2] if self.in_the_air else self.yaw_ref
         if self.position_setpoint:
-            self.link.send_position(self.tel.pos_time_ms or 0, frames.enu_to_ned(*self.tel.pos),
-                                    frames.yaw_enu_to_ned(self.yaw_ref))
+            self.link.send_position(tel.pos_time_ms or 0, frames.enu_to_ned(*tel.pos), frames.yaw_enu_to_ned(yaw))
             return
-        q = frames.quat_enu_flu_to_ned_frd(frames.euler_to_quat(0.0, 0.0, self.yaw_ref))
-        self.link.send_attitude(self.tel.pos_time_ms or 0, q, 0.0)
+        q = frames.quat_enu_flu_to_ned_frd(frames.euler_to_quat(0.0, 0.0, yaw))
+        self.link.send_attitude(tel.pos_time_ms or 0, q, self.hover_thrust if self.in_the_air else 0.0)
 
     # ------------------------------------------------------------------ the flight
 
     def run(self):
-        """Fly from armed on the ground to landed and disarmed."""
+        """Fly from armed on the ground (or hovering: in_the_air) to landed and disarmed."""
         tel = self.tel
         self.start_pos = tel.pos
         self.ctrl.reset(tel.pos, tel.vel, tel.att)

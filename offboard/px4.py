@@ -57,14 +57,28 @@ FLAG_MANUAL_INPUT_ENABLED = 64
 FLAG_SAFETY_ARMED = 128
 
 # EXTENDED_SYS_STATE.landed_state (MAV_LANDED_STATE)
-LANDED_STATE_ON_GROUND = 1
+LANDED_STATE_ON_GROUND, LANDED_STATE_IN_AIR = 1, 2
+
+# The modes a pilot or a ground station holds a hovering vehicle in, from which `fly` takes it
+# over in the air (as PX4 users engage OFFBOARD after a manual take-off).
+TAKEOVER_MODES = ((MAIN_POSCTL, 0), (MAIN_ALTCTL, 0), (MAIN_AUTO, SUB_AUTO_LOITER))
 
 
-def armed_off_the_ground(armed, landed_state):
-    """Armed and not known to be on the ground (landed_state None, or another MAV_LANDED_STATE
-    than on the ground): a vehicle `fly` does not take, since its setpoint before OFFBOARD is
-    level at zero thrust (over a hover it dropped the emulated vehicle from 2.5 m)."""
-    return bool(armed) and landed_state != LANDED_STATE_ON_GROUND
+def fly_start(armed, landed_state, main, sub):
+    """How `fly` may start with the vehicle in this state: ("ground", "") disarmed or armed
+    on the ground (it takes off), ("air", "") armed, in the air and held in one of
+    TAKEOVER_MODES (it takes the vehicle over where it is), or (None, why not): armed and
+    taking off, landing or in an unknown state, or in the air in another mode (a mission, a
+    return, a landing, a pilot's manual mode: not ours to take)."""
+    if not armed or landed_state == LANDED_STATE_ON_GROUND:
+        return "ground", ""
+    if landed_state != LANDED_STATE_IN_AIR:
+        return None, (f"armed and neither on the ground nor in the air (MAV_LANDED_STATE {landed_state}: taking off, "
+                      "landing or unknown)")
+    if (main, sub if main == MAIN_AUTO else 0) not in TAKEOVER_MODES:
+        held = ", ".join(mode_name(m, s) for m, s in TAKEOVER_MODES)
+        return None, f"in the air in {mode_name(main, sub)}: fly takes a vehicle over only from {held}"
+    return "air", ""
 
 # ----------------------------------------------------------------------------- setpoints
 

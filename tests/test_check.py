@@ -163,14 +163,27 @@ def test_no_fix_no_position_no_home_are_no_go():
     assert bad == ["GPS", "local position", "home", "pre-arm checks"]
 
 
-def test_a_vehicle_armed_in_the_air_is_a_no_go_and_on_the_ground_is_go():
-    """fly refuses a vehicle armed and not known to be on the ground (its idle setpoint before
-    OFFBOARD is zero thrust); check says so first."""
-    for landed_state in (mav.MAV_LANDED_STATE_IN_AIR, mav.MAV_LANDED_STATE_TAKEOFF, None):
-        bad = no_go(judge(good_facts(armed=True, landed_state=landed_state)))
-        assert [x.item for x in bad] == ["vehicle"] and "land it first" in bad[0].fix
+def test_the_vehicle_line_says_what_fly_does_with_the_vehicle_as_it_is():
+    """fly takes off from the ground, takes over a vehicle hovering in a hold mode (POSCTL,
+    ALTCTL, AUTO.LOITER), and refuses one armed and taking off, landing or in an unknown
+    state, or in the air in another mode (a return, a mission, a pilot's manual mode); check
+    says so first."""
     for armed in (False, True):
         assert statuses(judge(good_facts(armed=armed, landed_state=mav.MAV_LANDED_STATE_ON_GROUND)))["vehicle"] == GO
+    for mode in ((px4.MAIN_POSCTL, 0), (px4.MAIN_ALTCTL, 0), (px4.MAIN_AUTO, px4.SUB_AUTO_LOITER)):
+        line = next(x for x in judge(good_facts(armed=True, landed_state=mav.MAV_LANDED_STATE_IN_AIR, mode=mode))
+                    if x.item == "vehicle")
+        assert line.status == GO and "takes it over" in line.note, line
+    refused = [(mav.MAV_LANDED_STATE_TAKEOFF, (px4.MAIN_AUTO, px4.SUB_AUTO_TAKEOFF)),
+               (mav.MAV_LANDED_STATE_LANDING, (px4.MAIN_AUTO, px4.SUB_AUTO_LAND)),
+               (None, (px4.MAIN_POSCTL, 0)),
+               (mav.MAV_LANDED_STATE_IN_AIR, (px4.MAIN_AUTO, px4.SUB_AUTO_RTL)),
+               (mav.MAV_LANDED_STATE_IN_AIR, (px4.MAIN_AUTO, px4.SUB_AUTO_MISSION)),
+               (mav.MAV_LANDED_STATE_IN_AIR, (px4.MAIN_STABILIZED, 0)),
+               (mav.MAV_LANDED_STATE_IN_AIR, (px4.MAIN_OFFBOARD, 0))]
+    for landed_state, mode in refused:
+        bad = no_go(judge(good_facts(armed=True, landed_state=landed_state, mode=mode)))
+        assert [x.item for x in bad] == ["vehicle"] and "fly refuses it" in bad[0].note, (landed_state, mode)
 
 
 def test_torque_without_the_capability_is_a_no_go():

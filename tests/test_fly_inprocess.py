@@ -518,40 +518,72 @@ def test_attitude_telemetry_lost_hands_over_in_the_interfaces_that_close_the_att
     assert (positions[-1] - positions[1200]) <= 1000.0 * ATTITUDE_LOST_S + 20.0 + 1e-9
 
 
-def _hovering_emulator():
-    """The emulator armed and in the air (AUTO.TAKEOFF to its hold), as a pilot or a ground
-    station left it."""
+def _hovering_emulator(mode=None):
+    """The emulator armed and in the air (AUTO.TAKEOFF to its hold at 2.5 m), as a pilot or
+    a ground station left it; mode: (main, sub) asked for then, else its hold."""
     from inprocess import InProcessEmulator
     from pymavlink.dialects.v20 import common as mav
     wire = InProcessEmulator(load_scenario("paper-lissajous"))
     gcs = mav.MAVLink(None, srcSystem=255, srcComponent=190)
     for _ in range(1000):
         wire.step()
-    for cmd, params in ((mav.MAV_CMD_COMPONENT_ARM_DISARM, (1, 0, 0, 0, 0, 0, 0)),
-                        (mav.MAV_CMD_NAV_TAKEOFF, (0, 0, 0, float("nan"), float("nan"), float("nan"), 2.5))):
+    commands = [(mav.MAV_CMD_COMPONENT_ARM_DISARM, (1, 0, 0, 0, 0, 0, 0)),
+                (mav.MAV_CMD_NAV_TAKEOFF, (0, 0, 0, float("nan"), float("nan"), float("nan"), 2.5))]
+    for cmd, params in commands:
         wire.deliver(gcs.command_long_encode(1, 1, cmd, 0, *params).pack(gcs))
         for _ in range(500):
             wire.step()
     for _ in range(8000):
         wire.step()
+    if mode is not None:
+        wire.deliver(gcs.command_long_encode(1, 1, mav.MAV_CMD_DO_SET_MODE, 0, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+                                             *mode, 0, 0, 0, 0).pack(gcs))
+        for _ in range(500):
+            wire.step()
     wire.down.clear()
     return wire
 
 
-def test_fly_refuses_a_vehicle_already_in_the_air(tmp_path, capsys):
-    """Started with the vehicle hovering (armed, AUTO.LOITER at 2.5 m), fly streamed its
-    pre-OFFBOARD idle setpoint, level at zero thrust, and switched to OFFBOARD: against
-    sitl-plant the vehicle fell from 2.5 m to the ground in about half a second (found
-    2026-12-24). fly now refuses before any setpoint, exit 1, naming it; the autopilot
-    keeps its hold."""
+def test_fly_takes_over_a_vehicle_hovering_in_its_hold(tmp_path, capsys):
+    """Found armed and hovering (AUTO.LOITER at 2.5 m, as after a pilot's take-off), fly takes
+    the vehicle over where it is: no arming, the setpoint streamed before OFFBOARD level at the
+    hover thrust, the take-off phase the ramp from there to the first point, then the mission
+    as from the ground. Until 2026-12-24 that setpoint was zero thrust, and the emulated
+    vehicle fell from 2.5 m to the ground in about half a second; fly then refused it."""
     wire = _hovering_emulator()
     assert wire.emu.ap.armed and not wire.emu.ap.landed and wire.emu.ap.mode == "AUTO.LOITER"
     height_before = wire.emu.plant.x[2]
     assert height_before > 2.0
-    code, _ = fly_in_process(log=tmp_path / "airborne.csv", wire=wire)
+    log = tmp_path / "airborne.csv"
+    code, _ = fly_in_process(log=log, wire=wire)
+    assert code == 0
+    assert "taking it over where it is" in capsys.readouterr().out
+    assert not wire.emu.ap.armed and wire.emu.ap.landed  # the mission landed it
+    _, columns, phases = read_csv_log(log)
+    assert phase_runs(phases) == PHASES
+    takeoff = np.array([p == "takeoff" for p in phases])
+    assert abs(columns["z"][0] - height_before) < 0.2  # it started where it hovered ...
+    assert columns["z"][takeoff].min() > height_before - 0.3  # ... and climbed from there, no drop
+    assert sum(1 for c in tlog_messages(log, "COMMAND_LONG")
+               if c.command == mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM and c.param1 == 1) == 0  # armed already
+    m, _ = track_metrics(log)
+    assert_within(m)
+
+
+@pytest.mark.parametrize("mode, extra, why", [
+    ((px4.MAIN_AUTO, px4.SUB_AUTO_RTL), (), "in the air in AUTO.RTL"),
+    (None, ("--no-arm",), "--no-arm rehearses on the ground"),
+])
+def test_fly_refuses_a_vehicle_in_the_air_that_is_not_its_to_take(tmp_path, capsys, mode, extra, why):
+    """In the air in a mode not held for it (a return, here), or with --no-arm (a rehearsal
+    that would switch a flying vehicle's mode for nothing), fly refuses before any setpoint,
+    exit 1, on one line naming it; the autopilot keeps flying as it was."""
+    wire = _hovering_emulator(mode)
+    mode_before = wire.emu.ap.mode
+    assert wire.emu.ap.armed and not wire.emu.ap.landed and mode_before == px4.mode_name(*(mode or (4, 3)))
+    code, _ = fly_in_process(log=tmp_path / "refused.csv", wire=wire, extra=extra)
     assert code == 1
     out = capsys.readouterr().out
-    assert "armed and not on the ground" in out, out
-    assert wire.emu.ap.mode == "AUTO.LOITER" and wire.emu.ap.armed and not wire.emu.ap.landed
+    assert why in out, out
+    assert wire.emu.ap.mode == mode_before and wire.emu.ap.armed and not wire.emu.ap.landed
     assert wire.emu.ap.setpoint is None  # not one setpoint sent
-    assert abs(wire.emu.plant.x[2] - height_before) < 0.5
