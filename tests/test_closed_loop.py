@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from offboard.config import load_controller, load_scenario
+from offboard.config import CONTROLLER_NAMES, load_controller, load_scenario
 from offboard.metrics import axis_metrics, true_position_errors
 from offboard.sim import simulate
 
@@ -265,3 +265,19 @@ def test_cism_reaches_the_papers_attitude_steps_with_a_real_x450s_arms():
         error = np.asarray(cols[f"{axis}_true"]) - np.asarray(cols[f"{axis}_ref"])
         error = (error + math.pi) % (2.0 * math.pi) - math.pi
         assert np.max(np.abs(error[last_second])) < bound_rad, axis
+
+
+@pytest.mark.parametrize("name", CONTROLLER_NAMES)
+def test_the_gains_tuned_on_the_papers_attitude_steps_reach_them(name):
+    """Fig. 5's [60, -60, 30] deg steps flown by each controller's gains tuned the paper's way
+    (`offboard tune --optimizer afoa`: eq. (45) on these steps first; configs/controllers/afoa/).
+    Tuned so before the tilt-first mapping, ladrc's set tumbled (roll, pitch and yaw 2.7 / 2.5
+    / 3.1 rad off in the last second); tuned again with it, every axis of every set ends
+    within 0.011 rad (measured 2026-12-24)."""
+    steps = load_scenario("paper-attitude-step")
+    cols = simulate(steps, load_controller(f"afoa/{name}"), log_internals=False).columns
+    last_second = cols["t"] >= steps.duration_s - 1.0
+    for axis in ("roll", "pitch", "yaw"):
+        error = np.asarray(cols[f"{axis}_true"]) - np.asarray(cols[f"{axis}_ref"])
+        error = (error + math.pi) % (2.0 * math.pi) - math.pi
+        assert np.max(np.abs(error[last_second])) < 0.03, axis
