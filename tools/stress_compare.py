@@ -3,6 +3,7 @@
 and beyond them: where does each controller still fly, and does its attitude loop shake?
 
     python tools/stress_compare.py [--controllers ladrc-cism pid ladrc] [--seeds 1-3] [--workers N] [--accel-aided]
+                                   [--random N [--random-seed S]]
 
 Each case is paper-lissajous (or the scenario it names) with some of the quantities of
 `tuning.robust.ranges` set (offboard.tuning.drawn_scenario, as a draw of `tune --robust` is
@@ -13,6 +14,13 @@ roll, pitch and yaw against the attitude loop's reference, of any seed: above ~0
 attitude loop is in a limit cycle, which position errors hide), and B where a flight broke
 (diverged, or a 2 m error). The cases are chosen to probe, not drawn: none of them is a
 tuning draw.
+
+--random N: instead, N cases drawn at random from RANDOM_RANGES, beyond the tuning ranges on
+every axis at once (mass 0.5-1.6, motors to 0.1 s, a delay misjudged by up to 0.06 s, a
+GPS of 5-100 Hz, half of them behind the autopilot's attitude loop at a P of 3-12, the
+Lissajous, FIGURE8 or CIRCLE). Each case's line says its values (an autopilot_attitude_p:
+behind the autopilot's attitude loop, else the controller's own); a last line counts the
+broken flights per controller, and those broken where another controller held.
 """
 import argparse
 import dataclasses
@@ -81,6 +89,31 @@ CASES = (
 )
 
 
+# --random's ranges, each wider than paper-lissajous's tuning.robust.ranges
+RANDOM_RANGES = {"gps_delay_s": (0.0, 0.35), "delay_error_s": (-0.06, 0.06), "mass_scale": (0.5, 1.6),
+                 "inertia_scale": (0.7, 1.5), "motor_time_constant_s": (0.015, 0.1), "gust_max_m_s": (0.0, 9.0),
+                 "arm_length_m": (0.225, 0.63), "link_latency_s": (0.0, 0.04), "start_yaw_error_rad": (-0.8, 0.8)}
+RANDOM_AUTOPILOT_P = (3.0, 12.0)
+RANDOM_GPS_RATES_HZ = (5.0, 10.0, 20.0, 50.0, 100.0)
+
+
+def random_cases(count, seed):
+    """`count` cases drawn from RANDOM_RANGES (reproducible by seed), labelled by their values."""
+    rng = np.random.default_rng(seed)
+    cases = []
+    for _ in range(count):
+        values = {name: float(rng.uniform(lo, hi)) for name, (lo, hi) in RANDOM_RANGES.items()}
+        if rng.random() < 0.5:
+            values["attitude_loop"] = "autopilot"
+            values["autopilot_attitude_p"] = float(rng.uniform(*RANDOM_AUTOPILOT_P))
+        rate = float(rng.choice(RANDOM_GPS_RATES_HZ))
+        trajectory = (None, FIGURE8, CIRCLE)[int(rng.integers(0, 3))]
+        label = ", ".join(f"{name} {v:.3g}" for name, v in values.items() if name != "attitude_loop")
+        label += f", GPS {rate:g} Hz, {trajectory['type'] if trajectory else 'lissajous'}"
+        cases.append((label, "paper-lissajous", values, rate, trajectory))
+    return cases
+
+
 def case_scenario(case, accel_aided=False):
     _, name, values, rate, trajectory = case
     base = load_scenario(name)
@@ -108,20 +141,28 @@ def main():
     ap.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
     ap.add_argument("--accel-aided", action="store_true",
                     help="every case with the scenario's estimator.accel_aided on (the accelerometer in the prediction)")
+    ap.add_argument("--random", type=int, metavar="N", help="N cases drawn from RANDOM_RANGES instead of CASES")
+    ap.add_argument("--random-seed", type=int, default=1, metavar="S", help="--random's draw seed (default 1)")
     args = ap.parse_args()
     seeds = seed_range(args.seeds)
-    jobs = [(case, c, seeds, args.accel_aided) for case in CASES for c in args.controllers]
+    cases = random_cases(args.random, args.random_seed) if args.random else CASES
+    jobs = [(case, c, seeds, args.accel_aided) for case in cases for c in args.controllers]
     print(f"flight seeds {args.seeds}; per controller: 3D true e_mse [m] / worst e_max [m] / worst attitude e_mse "
           f"[rad], B: broken")
     print("| case | " + " | ".join(args.controllers) + " |")
     print("|---|" + "---|" * len(args.controllers))
     with open_pool(args.workers) as pool:
         scores = pool.map(fly_case, jobs)
-    for i, case in enumerate(CASES):
+    n = len(args.controllers)
+    for i, case in enumerate(cases):
         cells = []
-        for mean, worst, broken, attitude in scores[i * len(args.controllers):(i + 1) * len(args.controllers)]:
+        for mean, worst, broken, attitude in scores[i * n:(i + 1) * n]:
             cells.append(f"{'**B** ' if broken else ''}{mean:.3f} / {worst:.2f} / {attitude:.3f}")
         print(f"| {case[0]} | " + " | ".join(cells) + " |", flush=True)
+    broken = [[bool(score[2]) for score in scores[i * n:(i + 1) * n]] for i in range(len(cases))]
+    print("broken (of which another controller held): " + ", ".join(
+        f"{c} {sum(row[k] for row in broken)} ({sum(row[k] and not all(row) for row in broken)})"
+        for k, c in enumerate(args.controllers)))
 
 
 if __name__ == "__main__":
