@@ -242,3 +242,61 @@ def test_mission_in_position_is_px4s_own_controller(px4, tmp_path):
     keep = np.array([p == "track" for p in phases])
     assert np.all(np.isfinite(columns["roll_ref"][keep]))
     assert report(log)["controller"] == "autopilot"
+
+
+def take_off_to_hold(timeout_s=60.0):
+    """As a pilot or a ground station would: arm (retried until PX4's heading estimate lets
+    it), AUTO.TAKEOFF to MIS_TAKEOFF_ALT, and wait for the hold in the air (AUTO.LOITER,
+    MAV_LANDED_STATE_IN_AIR, above 2 m); the port is closed again for `offboard`. Returns
+    the altitude [m] it reached (PX4 may still be settling on its hold)."""
+    conn = mavutil.mavlink_connection(URL, source_system=1, source_component=191)
+    deadline = time.monotonic() + timeout_s
+    armed = in_air = loiter = False
+    altitude = None
+    try:
+        while time.monotonic() < deadline and not (armed and in_air and loiter and altitude and altitude > 2.0):
+            if not armed:
+                conn.mav.command_long_send(1, 1, mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
+            msg = conn.recv_match(type=["HEARTBEAT", "EXTENDED_SYS_STATE", "LOCAL_POSITION_NED"], blocking=True,
+                                  timeout=0.5)
+            if msg is None:
+                continue
+            kind = msg.get_type()
+            if kind == "HEARTBEAT" and msg.get_srcComponent() == 1:
+                if msg.base_mode & mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED and not armed:
+                    armed = True
+                    conn.mav.command_long_send(1, 1, mavutil.mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, float("nan"),
+                                               float("nan"), float("nan"), float("nan"))
+                loiter = px4_mode_name(msg.custom_mode) == "AUTO.LOITER"
+            elif kind == "EXTENDED_SYS_STATE":
+                in_air = msg.landed_state == mavutil.mavlink.MAV_LANDED_STATE_IN_AIR
+            elif kind == "LOCAL_POSITION_NED":
+                altitude = -msg.z
+        assert armed and in_air and loiter, f"PX4 not hovering in AUTO.LOITER within {timeout_s} s " \
+                                            f"(armed {armed}, in the air {in_air}, loiter {loiter}, altitude {altitude})"
+        return altitude
+    finally:
+        conn.close()
+
+
+def px4_mode_name(custom_mode):
+    from offboard.px4 import mode_name, split_custom_mode
+    return mode_name(*split_custom_mode(custom_mode))
+
+
+def test_a_vehicle_hovering_in_its_hold_is_taken_over(px4, tmp_path):
+    """Taken off by someone else and hovering in AUTO.LOITER: `check` says fly takes it over,
+    and fly flies the mission from where it hovers, no drop (measured 2026-12-24: first
+    altitude 2.75 m of a 2.79 m hold, x / y / z e_mse 0.037 / 0.039 / 0.008 m)."""
+    take_off_to_hold()
+    proc = offboard("check", "--connect", URL, "--setpoint", "attitude", timeout_s=60)
+    assert proc.returncode == 0 and "NO-GO" not in proc.stdout, proc.stdout + proc.stderr
+    assert "takes it over" in proc.stdout, proc.stdout
+    log = tmp_path / "airborne.csv"
+    proc = fly(log, "attitude")
+    assert "taking it over where it is" in proc.stdout, proc.stdout
+    assert_tracked(log, proc, px4)
+    _, columns, phases = read_csv_log(log)
+    takeoff = np.array([p == "takeoff" for p in phases])
+    assert columns["z"][0] > 2.0  # taken over in the air ...
+    assert columns["z"][takeoff].min() > columns["z"][0] - 0.3  # ... and no drop from there
