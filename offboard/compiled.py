@@ -127,7 +127,7 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, accel_period, at
     drag = None if attitude_only or pos_law.drag_per_mass is None else tuple(
         (float(a), float(b)) for a, b in pos_law.drag_per_mass)
     flags = (attitude_only, ladrc_law, att_kind, ladrc_law and pos_law.velocity_aided, pos_law.feedforward,
-             ctrl.attitude_aided, ctrl.adapt_thrust)
+             ctrl.attitude_aided, ctrl.adapt_thrust, ctrl.thrust_handover)
     cfg = imu.cfg
     out = np.empty((n, rows, N_COLUMNS)).transpose(2, 1, 0)  # a vehicle's rows in turn, as the kernel writes them
     effort = np.zeros((2, n))
@@ -199,7 +199,8 @@ def _compiled_functions():
             laws.leso_initial_state, laws.ladrc_command, laws.drag_acceleration, laws.thrust_attitude_from_acceleration,
             laws.roll_pitch_from_thrust_direction, laws.thrust_direction, controllers.cism_attitude_command,
             controllers.limited_torque, controllers.ladrc_position_command, controllers._drag_at_estimates,
-            controllers.refined_thrust_scale, controllers.thrust_along, controllers.position_interval,
+            controllers.refined_thrust_scale, controllers.thrust_handover_shift, controllers.ladrc_hand_over,
+            controllers.pid_hand_over, controllers.thrust_along, controllers.position_interval,
             controllers.pid_position_command, controllers._pid_velocity_axis, controllers._drag_at,
             controllers.pid_rate_setpoint, controllers.pid_rate_command, controllers._pid_rate_axis, controllers.lowpass_alpha, laws.pid_command,
             controllers.ladrc_attitude_start, controllers.ladrc_attitude_command, controllers.ladrc_attitude_applied,
@@ -318,7 +319,7 @@ def _fly(first, stop, X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, 
     """The flights of X's vehicles first to stop - 1, one after another, into out and
     effort (fly's)."""
     m = floatmath
-    attitude_only, ladrc_law, att_kind, velocity_aided, feedforward, attitude_aided, adapt_thrust = flags
+    attitude_only, ladrc_law, att_kind, velocity_aided, feedforward, attitude_aided, adapt_thrust, handover = flags
     att_d_alpha, rate_max = att_params
     speed_max, pos_d_cutoff_hz = pos_params
     attitude_dt = imu_period * dt
@@ -481,10 +482,19 @@ def _fly(first, stop, X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, 
                         demand, z, (pos_integral, vel_prev, accel_est) = _position_demand(
                             ladrc_law, z, pid_state, pos, vel, r, rd, rdd, h, delayed, horizon, now, None, laws_in, m)
                     vertical = z[2][2] if ladrc_law else -pid_gains[2][2] * pos_integral[2]
+                    if adapt_thrust:
+                        before = scale
+                        scale = controllers.refined_thrust_scale(before, vertical, h, m)
+                        if handover:  # CascadeController.thrust_handover: the law's estimate takes it over
+                            shift = controllers.thrust_handover_shift(demand[2], before, scale)
+                            demand = (demand[0], demand[1], demand[2] + shift)
+                            if ladrc_law:
+                                z = controllers.ladrc_hand_over(z, b0[2], shift)
+                            else:
+                                pos_integral = (pos_integral[0], pos_integral[1],
+                                                controllers.pid_hand_over(pos_integral[2], pid_gains[2][2], shift, m))
                     accel_sq += (demand[0] * demand[0] + demand[1] * demand[1] + demand[2] * demand[2]) * (
                         position_period * dt)
-                    if adapt_thrust:
-                        scale = controllers.refined_thrust_scale(scale, vertical, h, m)
                     roll, pitch, thrust, axa, aya, aza = laws.thrust_attitude_from_acceleration(
                         demand[0], demand[1], demand[2], yaw_ref, mass * scale, thrust_min, thrust_max, tilt_max,
                         tan_tilt_max, m)

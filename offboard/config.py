@@ -629,12 +629,18 @@ class EstimatorConfig:
     accel_cutoff_hz, so that their prediction to now does not hold it where it was
     (offboard.controllers). Off by default: it helps only over a raw, late GPS (an
     estimate's output is already predicted to now), the gains were tuned without it, and
-    the held-out draws fly a little worse with it (docs/robustness.md)."""
+    the held-out draws fly a little worse with it (docs/robustness.md). thrust_handover:
+    each change of the hover-thrust refinement's scale is taken over by the position law's
+    own disturbance estimate (PID's integrator, as PX4's PositionControl does; the LESO's
+    z3), so that the thrust stays what it was (offboard.controllers.thrust_handover_shift):
+    on by default since 2026-12-24; the shipped gains were tuned without it, and fly the
+    held-out draws better with it (PID a little worse: docs/robustness.md)."""
     position_delay_s: float
     velocity_aided: bool
     drag_known: bool = False
     accel_aided: bool = False
     accel_cutoff_hz: float = ACCEL_CUTOFF_HZ
+    thrust_handover: bool = True
 
 
 @dataclasses.dataclass(frozen=True)
@@ -746,7 +752,8 @@ def load_scenario(name_or_path):
                                 velocity_aided=e.flag("velocity_aided", default=position_estimate.type == "gps"),
                                 drag_known=e.flag("drag_known", default=False),
                                 accel_aided=e.flag("accel_aided", default=False),
-                                accel_cutoff_hz=e.positive("accel_cutoff_hz", default=ACCEL_CUTOFF_HZ))
+                                accel_cutoff_hz=e.positive("accel_cutoff_hz", default=ACCEL_CUTOFF_HZ),
+                                thrust_handover=e.flag("thrust_handover", default=True))
     e.done()
     attitude_loop = r.text("attitude_loop", default="controller", choices=ATTITUDE_LOOPS)
     r.done()

@@ -180,6 +180,10 @@ class LadrcPosition:
     def applied(self, acc_applied):
         pass  # the history keeps what was applied
 
+    def hand_over(self, shift):
+        """The thrust scale changed: the vertical demand moves by `shift` (ladrc_hand_over)."""
+        self.z = ladrc_hand_over(self.z, self.b0[2], shift)
+
     def disturbance(self):
         """The observers' lumped disturbance estimates [m/s^2] per axis (ENU)."""
         return (self.z[0][2], self.z[1][2], self.z[2][2])
@@ -285,6 +289,12 @@ class PidPosition:
     def applied(self, acc_applied):
         c, a = self._commanded, acc_applied
         self.excess = (c[0] - a[0], c[1] - a[1], c[2] - a[2])
+
+    def hand_over(self, shift):
+        """The thrust scale changed: the vertical demand moves by `shift` (pid_hand_over)."""
+        i, c = self.integral, self._commanded
+        self.integral = (i[0], i[1], pid_hand_over(i[2], self.gain_rows[2][2], shift, self.m))
+        self._commanded = (c[0], c[1], c[2] + shift)
 
     def disturbance(self):
         """What the integrators cancel [m/s^2] per axis (ENU): minus their contribution."""
@@ -536,6 +546,32 @@ def refined_thrust_scale(scale, vertical_disturbance, dt_s, m):
     return m.where(m.finite(s), s, scale)
 
 
+def thrust_handover_shift(accel_z, scale_before, scale):
+    """The change to a vertical acceleration demand accel_z [m/s^2] that keeps its thrust
+    when the thrust scale goes from scale_before to scale: (a + g) s_before / s - g - a, as
+    PX4's PositionControl::updateHoverThrust keeps the thrust when its hover-thrust estimate
+    changes. The position law's own disturbance estimate takes the change over (its
+    hand_over), so that the refinement hands the thrust over to the scale rather than moving
+    it: left to act on the same error as the law's integrator or observer, the two make a
+    second integrator in the loop (a plant 30% light then swung in altitude for many
+    seconds: docs/robustness.md)."""
+    return (accel_z + laws.GRAVITY_M_S2) * (scale_before / scale - 1.0)
+
+
+def ladrc_hand_over(z, b0_z, shift):
+    """LadrcPosition's observers after a thrust_handover_shift: the vertical one's disturbance
+    estimate takes the shift over (the law cancels z3, so its demand moves by the shift)."""
+    z1, z2, z3 = z[2]
+    return (z[0], z[1], (z1, z2, z3 - b0_z * shift))
+
+
+def pid_hand_over(integral_z, ki, shift, m):
+    """PidPosition's vertical integral after a thrust_handover_shift, taken over as PX4's
+    updateHoverThrust does (ki 0: no integrator, nothing to take it)."""
+    has_i = ki != 0.0
+    return integral_z + m.where(has_i, shift / m.where(has_i, ki, 1.0), 0.0)
+
+
 def across_thrust(f, att, m):
     """The specific force f [m/s^2] (FLU body) across the thrust axis, turned into the world,
     horizontally: (R(att) (f_x, f_y, 0))_xy, and 0 vertically (observe_specific_force)."""
@@ -581,14 +617,16 @@ class CascadeController:
     (attitude_aided). The hover thrust is refined in flight (adapt_thrust): the thrust per
     unit of the model's, scaled so that the vertical disturbance estimate goes to zero, so
     that a plant heavier or lighter than the model, or a thrust curve off its model, ends up
-    with the right thrust gain. drag_known: the position laws are told of the drag that the
+    with the right thrust gain; thrust_handover: each change of the scale is taken over by
+    that estimate, the thrust kept (thrust_handover_shift), as PX4 hands its hover thrust to
+    its integrator. drag_known: the position laws are told of the drag that the
     vehicle file states (ModelKnowledge.drag_per_mass) and cancel it; the rest is their
     disturbance.
     """
 
     def __init__(self, cfg, vehicle, position_dt_s, attitude_dt_s, measurement_delay_s=0.0, attitude_aided=True,
                  velocity_aided=False, attitude_loop="controller", drag_known=False, accel_aided=False,
-                 accel_cutoff_hz=ACCEL_CUTOFF_HZ):
+                 accel_cutoff_hz=ACCEL_CUTOFF_HZ, thrust_handover=True):
         """attitude_loop: who flies the position loop's attitude target: "controller", the
         controller's own attitude law (as `fly --setpoint torque` does), or "autopilot", its
         autopilot's attitude P and rate PID at the vehicle's parameters
@@ -613,6 +651,7 @@ class CascadeController:
         self.accel_aided = accel_aided
         self.accel_cutoff_hz = accel_cutoff_hz
         self.adapt_thrust = True            # fly turns it off on the ground (the ground is no disturbance)
+        self.thrust_handover = thrust_handover  # the law's estimate takes each change of the scale over
         ff = cfg.reference_feedforward
         drag = self.model.drag_per_mass
         self.position = (PidPosition(cfg.position, ff, lim.speed_max_m_s, drag_per_mass=drag) if cfg.name == "pid"
@@ -686,7 +725,13 @@ class CascadeController:
             change = self.disturbance_history.change(tau, t_acts)
         ax, ay, az = self.accel_demand = self.position.command(pos, vel, ref, dt, delayed, horizon, now, change)
         if self.adapt_thrust:  # see refined_thrust_scale
-            self.thrust_scale = refined_thrust_scale(self.thrust_scale, self.position.vertical_disturbance(), dt, mm)
+            before = self.thrust_scale
+            self.thrust_scale = refined_thrust_scale(before, self.position.vertical_disturbance(), dt, mm)
+            if self.thrust_handover:
+                shift = thrust_handover_shift(az, before, self.thrust_scale)
+                az = az + shift
+                self.accel_demand = (ax, ay, az)
+                self.position.hand_over(shift)
         mass = m.mass_kg * self.thrust_scale
         roll, pitch, thrust_n, axa, aya, aza = laws.thrust_attitude_from_acceleration(
             ax, ay, az, ref.yaw, mass, m.thrust_min_n, m.thrust_max_n, self.tilt_max_rad, self.tan_tilt_max, mm)
@@ -775,9 +820,9 @@ def limited_torque(accel, ang_accel_max, inertia_kg_m2, m):
 
 def make_controller(cfg, vehicle, position_dt_s, attitude_dt_s, measurement_delay_s=0.0, attitude_aided=True,
                     velocity_aided=False, attitude_loop="controller", drag_known=False, accel_aided=False,
-                    accel_cutoff_hz=ACCEL_CUTOFF_HZ):
+                    accel_cutoff_hz=ACCEL_CUTOFF_HZ, thrust_handover=True):
     return CascadeController(cfg, vehicle, position_dt_s, attitude_dt_s, measurement_delay_s, attitude_aided,
-                             velocity_aided, attitude_loop, drag_known, accel_aided, accel_cutoff_hz)
+                             velocity_aided, attitude_loop, drag_known, accel_aided, accel_cutoff_hz, thrust_handover)
 
 
 def controller_for(cfg, scenario, position_dt_s, attitude_dt_s, attitude_loop="controller"):
@@ -785,4 +830,5 @@ def controller_for(cfg, scenario, position_dt_s, attitude_dt_s, attitude_loop="c
     e = scenario.estimator
     return make_controller(cfg, scenario.vehicle, position_dt_s, attitude_dt_s, e.position_delay_s,
                            velocity_aided=e.velocity_aided, attitude_loop=attitude_loop, drag_known=e.drag_known,
-                           accel_aided=e.accel_aided, accel_cutoff_hz=e.accel_cutoff_hz)
+                           accel_aided=e.accel_aided, accel_cutoff_hz=e.accel_cutoff_hz,
+                           thrust_handover=e.thrust_handover)

@@ -39,9 +39,12 @@ def _scenarios():
     lissajous = load_scenario("paper-lissajous")
     # the position loop told the drag, with no measurement delay (no prediction horizon)
     told = dataclasses.replace(lissajous.estimator, drag_known=True, position_delay_s=0.0)
+    off_model = dataclasses.replace(step, imu=imu, plant=plant, gps=dataclasses.replace(step.gps, delay_s=0.2, rate_hz=10.0))
     return {"hover-gust": gusty, "paper-step": step, "paper-lissajous": lissajous,
-            "off-model": dataclasses.replace(step, imu=imu, plant=plant,
-                                             gps=dataclasses.replace(step.gps, delay_s=0.2, rate_hz=10.0)),
+            "off-model": off_model,
+            # the thrust scale's changes not taken over by the laws' own estimates
+            "not-handed-over": dataclasses.replace(off_model, estimator=dataclasses.replace(off_model.estimator,
+                                                                                           thrust_handover=False)),
             "drag-told": dataclasses.replace(lissajous, estimator=told),
             "linked": dataclasses.replace(lissajous, link_latency_s=0.03),  # commands on their way up
             "px4-sih": load_scenario("px4-sih-lissajous"),  # the EKF-like estimate, a tilting IMU, the drag told
@@ -52,7 +55,8 @@ def _scenarios():
 LAWS = ("ladrc-cism", "pid", "ladrc")
 FLIGHTS = [(law, name, STEP_RAD) for law in LAWS for name in ("hover-gust", "paper-step", "off-model")] + [
     (law, name, None) for law in LAWS
-    for name in ("hover-gust", "paper-step", "paper-lissajous", "off-model", "drag-told", "linked", "px4-sih", "aided")]
+    for name in ("hover-gust", "paper-step", "paper-lissajous", "off-model", "not-handed-over", "drag-told", "linked",
+                 "px4-sih", "aided")]
 
 
 @pytest.mark.parametrize("law, name, attitude_step_rad", FLIGHTS,

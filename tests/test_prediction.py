@@ -201,6 +201,43 @@ def test_sim_refines_the_hover_thrust_as_fly_does(mass_scale):
     assert all(m[a]["e_mse"] < 0.05 for a in "xyz"), m
 
 
+@pytest.mark.parametrize("name", ["pid", "ladrc-cism"])
+def test_the_hover_thrust_handed_over_stops_the_altitude_swinging(name):
+    """estimator.thrust_handover: each change of the refinement's scale is taken over by the
+    law's own disturbance estimate (PID's integrator, as PX4's updateHoverThrust; the LESO's
+    z3), so that the two no longer integrate the same error in a row. On a plant 30% light,
+    z true e_mse after the first 5 s, flight seeds 1-3 (measured 2026-12-24): PID 0.036 ->
+    0.010 m, ladrc-cism 0.018 -> 0.010; the thrust scale ends at the plant's mass either way."""
+    scenario, cfg = load_scenario("paper-lissajous-calm"), load_controller(name)
+    plant = apply_overrides(scenario.plant, {"mass_kg": scenario.vehicle.mass_kg * 0.7}, scenario.path)
+    z_mse, scales = {}, {}
+    for handover in (False, True):
+        s = dataclasses.replace(scenario, plant=plant,
+                                estimator=dataclasses.replace(scenario.estimator, thrust_handover=handover))
+        result = simulate(s, cfg, seeds=[1, 2, 3])
+        after = result.columns["t"] >= 5.0
+        z_mse[handover] = axis_metrics({k: v[after] for k, v in result.columns.items()}, truth=True)["z"]["e_mse"]
+        scales[handover] = result.internals["thrust_scale"][-1]
+    assert z_mse[True] < 0.6 * z_mse[False], z_mse
+    for handover in (False, True):
+        np.testing.assert_allclose(scales[handover], 0.7, rtol=0.03)
+
+
+def test_the_handover_keeps_the_thrust_and_moves_it_into_the_laws_estimate():
+    """thrust_handover_shift keeps m s (a + g); the LESO's z3 and PID's integral take the shift
+    over (the vertical demand the law makes from them moves by it)."""
+    from offboard import floatmath
+    from offboard.controllers import ladrc_hand_over, pid_hand_over, thrust_handover_shift
+    a, before, after = 0.7, 1.0, 0.93
+    shift = thrust_handover_shift(a, before, after)
+    assert after * (a + shift + laws.GRAVITY_M_S2) == pytest.approx(before * (a + laws.GRAVITY_M_S2), rel=1e-12)
+    z = ((1.0, 2.0, 3.0), (4.0, 5.0, 6.0), (7.0, 8.0, 0.5))
+    handed = ladrc_hand_over(z, 2.0, shift)
+    assert handed[:2] == z[:2] and handed[2][:2] == z[2][:2] and handed[2][2] == pytest.approx(0.5 - 2.0 * shift)
+    assert pid_hand_over(0.2, 0.8, shift, floatmath) == pytest.approx(0.2 + shift / 0.8)
+    assert pid_hand_over(0.2, 0.0, shift, floatmath) == 0.2  # no integrator: nothing to take it
+
+
 def test_history_change_is_what_a_signal_adds_beyond_its_value_at_the_start():
     """change(t0, t1): the double and single integrals of a(t) - a(t0), and a(t1) - a(t0),
     for a piecewise-constant signal (the accelerometer's disturbance, offboard.controllers)."""
