@@ -397,7 +397,7 @@ def _position_lines(f):
     start, why_not = px4.fly_start(f.armed, f.landed_state, *f.mode)
     if start is None:
         out.append(Line(NO_GO, "vehicle", f"armed, MAV_LANDED_STATE {f.landed_state}, {px4.mode_name(*f.mode)}",
-                        f"{why_not}: fly refuses it", "land it, or hold it in the air in POSCTL, ALTCTL or AUTO.LOITER"))
+                        f"{why_not}: fly refuses it", f"land it, or hold it in the air in {px4.takeover_mode_names(' or ')}"))
     elif start == "air":
         out.append(Line(GO, "vehicle", f"in the air, {px4.mode_name(*f.mode)}", "fly takes it over where it is"))
     else:

@@ -64,6 +64,12 @@ LANDED_STATE_ON_GROUND, LANDED_STATE_IN_AIR = 1, 2
 TAKEOVER_MODES = ((MAIN_POSCTL, 0), (MAIN_ALTCTL, 0), (MAIN_AUTO, SUB_AUTO_LOITER))
 
 
+def takeover_mode_names(last_joined_by=", "):
+    """TAKEOVER_MODES by name, for the lines that tell a user which ones fly takes."""
+    names = [mode_name(m, s) for m, s in TAKEOVER_MODES]
+    return ", ".join(names[:-1]) + last_joined_by + names[-1]
+
+
 def fly_start(armed, landed_state, main, sub):
     """How `fly` may start with the vehicle in this state: ("ground", "") disarmed or armed
     on the ground (it takes off), ("air", "") armed, in the air and held in one of
@@ -76,8 +82,7 @@ def fly_start(armed, landed_state, main, sub):
         return None, (f"armed and neither on the ground nor in the air (MAV_LANDED_STATE {landed_state}: taking off, "
                       "landing or unknown)")
     if (main, sub if main == MAIN_AUTO else 0) not in TAKEOVER_MODES:
-        held = ", ".join(mode_name(m, s) for m, s in TAKEOVER_MODES)
-        return None, f"in the air in {mode_name(main, sub)}: fly takes a vehicle over only from {held}"
+        return None, f"in the air in {mode_name(main, sub)}: fly takes a vehicle over only from {takeover_mode_names()}"
     return "air", ""
 
 # ----------------------------------------------------------------------------- setpoints

@@ -54,6 +54,7 @@ import pytest
 from conftest import ROOT, _env
 from offboard import metrics
 from offboard.logfile import read_csv_log
+from offboard.px4 import mode_name, split_custom_mode
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
@@ -267,7 +268,7 @@ def take_off_to_hold(timeout_s=60.0):
                     armed = True
                     conn.mav.command_long_send(1, 1, mavutil.mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, float("nan"),
                                                float("nan"), float("nan"), float("nan"))
-                loiter = px4_mode_name(msg.custom_mode) == "AUTO.LOITER"
+                loiter = mode_name(*split_custom_mode(msg.custom_mode)) == "AUTO.LOITER"
             elif kind == "EXTENDED_SYS_STATE":
                 in_air = msg.landed_state == mavutil.mavlink.MAV_LANDED_STATE_IN_AIR
             elif kind == "LOCAL_POSITION_NED":
@@ -277,11 +278,6 @@ def take_off_to_hold(timeout_s=60.0):
         return altitude
     finally:
         conn.close()
-
-
-def px4_mode_name(custom_mode):
-    from offboard.px4 import mode_name, split_custom_mode
-    return mode_name(*split_custom_mode(custom_mode))
 
 
 def test_a_vehicle_hovering_in_its_hold_is_taken_over(px4, tmp_path):

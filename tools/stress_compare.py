@@ -24,6 +24,7 @@ broken flights per controller, and those broken where another controller held.
 """
 import argparse
 import dataclasses
+import functools
 import sys
 from pathlib import Path
 
@@ -114,9 +115,15 @@ def random_cases(count, seed):
     return cases
 
 
+@functools.lru_cache(maxsize=None)
+def base_scenario(name):
+    """A case's scenario, read once per process (a worker flies many cases of one file)."""
+    return load_scenario(name)
+
+
 def case_scenario(case, accel_aided=False):
     _, name, values, rate, trajectory = case
-    base = load_scenario(name)
+    base = base_scenario(name)
     if accel_aided:
         base = dataclasses.replace(base, estimator=dataclasses.replace(base.estimator, accel_aided=True))
     trajectory = dataclasses.replace(base.trajectory, **trajectory) if trajectory else base.trajectory
