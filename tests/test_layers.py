@@ -7,7 +7,8 @@ read with `ast`, against what its layer may import.
               non-blocking reads), jit (numba's cache named after its sources), shares (work
               cut into contiguous shares, threads for GIL-free loops), margins (the attitude
               laws' linear responses and phase margins: the tuner asks them of candidates,
-              `fly` of the torque interface's link): imports nothing else of ours
+              `fly` of the torque interface's link), lag (how late a log's position is behind its
+              attitude and thrust): imports nothing else of ours
     emulator  sitl_plant/*: the core and itself
     bench     offboard/ sim, tuning, sweep, afoa, figures, parallel (where the batches are flown:
               this process, local processes, a Dask cluster): the core, itself, and the
@@ -31,7 +32,7 @@ PACKAGES = ("offboard", "sitl_plant")
 
 CORE = {"offboard", "offboard.ops", "offboard.floatmath", "offboard.frames", "offboard.laws", "offboard.controllers",
         "offboard.prediction", "offboard.config", "offboard.trajectory", "offboard.metrics", "offboard.arguments", "offboard.px4", "offboard.transport",
-        "offboard.jit", "offboard.shares", "offboard.margins"}
+        "offboard.jit", "offboard.shares", "offboard.margins", "offboard.lag"}
 BENCH = {"offboard.sim", "offboard.compiled", "offboard.tuning", "offboard.sweep", "offboard.afoa", "offboard.figures",
          "offboard.parallel"}
 RUNTIME = {"offboard.link", "offboard.fly", "offboard.check", "offboard.display", "offboard.logs",
@@ -42,7 +43,7 @@ MISSION = "offboard.fly"
 # the control laws and what they are built on know nothing of MAVLink, sockets, files or clocks;
 # nor does the mission's state machine (runtime, but fed the autopilot's timestamps)
 PURE = {"offboard.ops", "offboard.floatmath", "offboard.frames", "offboard.laws", "offboard.controllers", "offboard.prediction",
-        "offboard.trajectory", "offboard.metrics", "offboard.px4", "offboard.mission"}
+        "offboard.trajectory", "offboard.metrics", "offboard.px4", "offboard.mission", "offboard.lag"}
 IO_MODULES = {"pymavlink", "serial", "socket", "subprocess", "time", "os", "io", "pathlib", "yaml", "sys"}
 
 
