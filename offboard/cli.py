@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from offboard import metrics
+from offboard import lag, metrics
 from offboard.arguments import (EXIT_BAD_INPUT, OneLineParser, non_negative, population, positive, positive_int, seed,
                                 signing_key)
 from offboard.config import (ATTITUDE_LOOPS, PLANT_RATE_HZ, ConfigError, divides_plant_rate, load_controller,
@@ -124,9 +124,10 @@ def build_parser():
 
 def _entry(path, controller, scenario, columns):
     t = columns["t"]
+    found = lag.position_lag(*(columns[c] for c in lag.COLUMNS))
     return {"path": str(path) if path else None, "controller": controller, "scenario": scenario,
             "samples": int(len(t)), "duration_s": float(t[-1] - t[0]) if len(t) else 0.0,
-            "axes": None}
+            "axes": None, "position_lag": dataclasses.asdict(found) if found else None}
 
 
 def scenario_with_attitude_loop(args):
@@ -164,6 +165,8 @@ def cmd_sim(args):
             print(f"CISM: {100.0 * float(np.mean(result.internals['cism_in_layer'])):.1f}% of samples inside the "
                   f"boundary layer |s| < mu on some axis (cism_in_layer); per axis "
                   + ", ".join(f"{a} {v:.1f}%" for a, v in inside.items()))
+        if entry["position_lag"]:
+            print(lag.describe(lag.PositionLag(**entry["position_lag"]), scenario.estimator.position_delay_s))
         if args.log:
             print(f"log: {args.log}")
     if not finite:
@@ -261,10 +264,11 @@ def cmd_report(args):
         labels.append(f"{name} ({meta['source']})" if "source" in meta else name)
     if args.json:
         print(json.dumps({"logs": entries}))
-    elif len(entries) == 1:
-        print(metrics.format_table(entries, labels))
     else:
-        print(metrics.format_comparison(entries, labels))
+        print(metrics.format_table(entries, labels) if len(entries) == 1 else metrics.format_comparison(entries, labels))
+        for label, entry in zip(labels, entries):
+            if entry["position_lag"]:
+                print(f"{label}: {lag.describe(lag.PositionLag(**entry['position_lag']))}")
     if args.plot:
         from offboard.figures import plot_logs
         try:

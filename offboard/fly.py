@@ -21,6 +21,7 @@ Exit codes: 0 completed, 1 failed (link or autopilot), 2 bad input, 3 aborted (a
 failsafe of ours, a mode taken away, a signal: the vehicle was handed to the autopilot).
 """
 import collections
+import dataclasses
 import json
 import math
 import signal
@@ -30,7 +31,7 @@ import time
 import traceback
 from pathlib import Path
 
-from offboard import frames, margins, metrics, px4
+from offboard import frames, lag, margins, metrics, px4
 from offboard.controllers import AttitudeTarget, controller_for
 from offboard.display import StatusDisplay, say
 from offboard.link import Link, LinkError, mav
@@ -47,6 +48,7 @@ TIMESYNC_PERIOD_MS = 500        # how often the link's delay is measured (autopi
 LINK_DELAY_SAMPLES = 9          # its median over the last few
 LINK_DELAY_MAX_S = 0.25         # beyond this, a link too slow to fly offboard on; not predicted further
 TORQUE_LINK_REPLIES_MIN = 3  # judged on the median of at least this many (the first can be late)
+TRACK_MOTION_ROWS = 60_000  # the last 10 min at 100 Hz: enough for the position's lag, bounded
 AUTOPILOT_LOST_S = 0.5
 # `rates` and `torque`: the companion closes the attitude loop on ATTITUDE (250 Hz); without
 # it for this long its last command would be flown on, PX4's offboard timeout being longer
@@ -235,6 +237,8 @@ class Flight:
         self.arrivals = []
         self.stop_requested = 0
         self.errors = {a: [] for a in ("x", "y", "z")}
+        # (t, x, y, roll, pitch, yaw, thrust) of the track's samples: how late the position is (offboard.lag)
+        self.track_motion = collections.deque(maxlen=TRACK_MOTION_ROWS)
         self.error_now_m = self.error_worst_m = None  # |reference - position|, worst over track
         self.display = None  # offboard.display.StatusDisplay, set by fly()
         self.start_point = self.mission.start_point  # where the mission climbs to and returns to
@@ -511,6 +515,7 @@ class Flight:
         if phase == "track":
             for i, a in enumerate("xyz"):
                 self.errors[a].append(ref.pos[i] - tel.pos[i])
+            self.track_motion.append((t_s, tel.pos[0], tel.pos[1], *tel.att, target.thrust_n))
             self.error_worst_m = max(self.error_worst_m or 0.0, self.error_now_m)
 
     def _autopilot_target(self, t_ms):
@@ -625,6 +630,10 @@ class Flight:
         if all(self.errors[a] for a in "xyz"):
             out["track"] = {a: dict(zip(("e_max", "e_mse"), map(float, metrics.e_max_mse(self.errors[a]))))
                             for a in "xyz"}
+        found = lag.position_lag(*zip(*self.track_motion)) if self.track_motion else None
+        out["position_lag"] = dataclasses.asdict(found) if found else None
+        # the delay the companion's laws compensate (none where the autopilot flies the position)
+        out["position_delay_told_s"] = None if self.position_setpoint else self.scenario.estimator.position_delay_s
         return out
 
 
@@ -720,6 +729,8 @@ def _print_stats(s):
         f"telemetry-to-setpoint latency p50 {f(s['latency_ms_p50'], ' ms')} p99 {f(s['latency_ms_p99'], ' ms')}")
     if "track" in s:
         say("track: " + ", ".join(f"{a} e_max {v['e_max']:.4f} e_mse {v['e_mse']:.4f} m" for a, v in s["track"].items()))
+    if s.get("position_lag"):
+        say(lag.describe(lag.PositionLag(**s["position_lag"]), s["position_delay_told_s"]))
 
 
 class _NullWriter:

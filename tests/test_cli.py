@@ -107,7 +107,9 @@ def test_help(run_offboard, args):
 def test_sim_json_shape(sim_json, sim_log):
     assert set(sim_json) == {"logs"} and len(sim_json["logs"]) == 1
     entry = sim_json["logs"][0]
-    assert {"path", "controller", "scenario", "samples", "duration_s", "axes"} <= set(entry)
+    assert {"path", "controller", "scenario", "samples", "duration_s", "axes", "position_lag"} <= set(entry)
+    # offboard.lag: where the flight says how late its position was, its lag is the GPS's 0.1 s
+    assert entry["position_lag"] is None or entry["position_lag"]["lag_s"] == pytest.approx(0.1, abs=0.05)
     assert entry["path"] == str(sim_log) or entry["path"].endswith(sim_log.name)
     assert entry["controller"] == "ladrc-cism"
     assert entry["scenario"] == "paper-lissajous"

@@ -17,7 +17,7 @@ import pytest
 
 from conftest import ROOT
 from inprocess import InProcessEmulator, fly_in_process
-from offboard import metrics, px4
+from offboard import lag, metrics, px4
 from offboard.config import load_controller, load_scenario
 from offboard.controllers import CascadeController
 from offboard.fly import LOG_COLUMNS
@@ -76,6 +76,9 @@ def test_full_mission_in_gusts(tmp_path, setpoint):
     assert stats["setpoints_per_sample"] == pytest.approx(1.0, abs=0.01)
     for axis in "xyz":  # the stats' figures are the log's
         assert stats["track"][axis]["e_mse"] == pytest.approx(m[axis]["e_mse"], rel=1e-3, abs=1e-5)
+    # the GPS as late as the companion was told: no word on it (tests/test_lag.py: when it is not)
+    assert stats["position_delay_told_s"] == 0.1
+    assert stats["position_lag"] is None or abs(stats["position_lag"]["lag_s"] - 0.1) <= lag.MISMATCH_S
     # the stream, both ways, readable by pymavlink as mavlogdump reads it
     tlog = mavutil.mavlink_connection(str(log.with_suffix(".tlog")))
     kinds = set()

@@ -1,8 +1,13 @@
 """offboard.lag: how late a log's position is behind the acceleration its attitude and
-thrust make; read off synthetic flights of a known delay."""
+thrust make; read off synthetic flights of a known delay, and said at the end of `fly`
+where it differs from the delay the companion was told."""
+import json
+
 import numpy as np
 import pytest
 
+from conftest import ROOT
+from inprocess import fly_in_process
 from offboard import laws, lag
 from offboard.lag import position_lag
 
@@ -71,3 +76,20 @@ def test_describe_names_the_fix_only_where_the_delay_told_is_off():
     assert "position_delay_s may be off (about 0.25 by this flight)" in lag.describe(found, told_s=0.1)
     assert "position_delay_s" not in lag.describe(found, told_s=0.15)
     assert "position_delay_s" not in lag.describe(found)
+
+
+def test_fly_says_when_the_gps_is_later_than_it_was_told(tmp_path, capsys):
+    """The emulator's GPS 0.25 s late, the companion told 0.1 s: the loops oscillate, and the
+    end of the flight says how late the position was and what to set."""
+    text = (ROOT / "configs" / "scenarios" / "paper-lissajous.yaml").read_text()
+    old = "gps: {rate_hz: 50, noise_std_m: 0.02, delay_s: 0.1}"
+    assert old in text
+    scenario = tmp_path / "late.yaml"
+    scenario.write_text(text.replace(old, old.replace("0.1}", "0.25}")) + "estimator: {position_delay_s: 0.1}\n")
+    log = tmp_path / "late.csv"
+    code, _ = fly_in_process(scenario=str(scenario), log=log)
+    assert code == 0
+    stats = json.loads(log.with_suffix(".stats.json").read_text())
+    assert stats["position_delay_told_s"] == 0.1
+    assert stats["position_lag"]["lag_s"] == pytest.approx(0.25, abs=0.03)
+    assert "estimator.position_delay_s may be off (about 0.25 by this flight)" in capsys.readouterr().out
