@@ -32,8 +32,8 @@ FINE_DT_S = 0.002       # the thrust's grid for the integral
 DURATION_MIN_S = 4.0    # of a flight, for a lag at all
 SEGMENTS = 4            # the flight cut into these, each fitted alone, for the spread
 R2_MIN = 0.3            # less of the second differences explained than this: no lag read
-# a lag this far from the delay told is worth a word: 0.15 s short breaks the loops, and a
-# read is off by more than 0.06 s in 1 of 30 flights beyond the tuning ranges (tools/lag_accuracy.py)
+# a lag this far from the delay told is worth a word: 0.15 s short breaks the loops, and reads
+# of flights beyond the tuning ranges were off by up to 0.12 s (tools/lag_accuracy.py)
 MISMATCH_S = 0.12
 
 
@@ -67,22 +67,25 @@ def position_lag(t_s, x_m, y_m, roll_rad, pitch_rad, yaw_rad, thrust_n):
     n = int(round(half / FINE_DT_S))
     kernel = (half - np.abs(np.arange(-n, n + 1) * FINE_DT_S)) * FINE_DT_S
     starts = np.linspace(0, len(at), SEGMENTS + 1).astype(int)[:-1]
-    counts = np.diff(np.append(starts, len(at)))
-    # per segment and candidate: sums of d, d^2, k, k^2, d k over both axes' rows, d the
-    # second differences, k the thrust's integrals at the candidate's shift
+    rows = _sums(np.ones(len(at)), starts)
+    # per candidate, over each segment and over all: the second differences d and the
+    # thrust's integrals k at the candidate's shift, each axis' mean removed (its constant),
+    # as sums of d k, k^2 and d^2 over both axes
     num, den, total = np.zeros((3, len(lags), SEGMENTS + 1))
     for pos, f in zip((x, y), force):
         d = np.interp(at + half, t, pos) - 2.0 * np.interp(at, t, pos) + np.interp(at - half, t, pos)
+        d -= d.mean()  # the sums below then lose no digits to a large mean
         smoothed = np.convolve(np.interp(fine, t, f), kernel, mode="same")  # the kernel is symmetric
-        s_d, s_dd = _sums(d, starts), _sums(d * d, starts)
-        total += s_dd - s_d * s_d / _sums(np.ones_like(d), starts)  # each axis' mean removed (its constant)
+        smoothed -= smoothed.mean()
+        s_d = _sums(d, starts)
+        total += _sums(d * d, starts) - s_d * s_d / rows
         for j, shift in enumerate(lags):
             k = np.interp(at - shift, fine, smoothed)
             s_k = _sums(k, starts)
-            num[j] += _sums(d * k, starts) - s_d * s_k / np.append(counts, len(at))
-            den[j] += _sums(k * k, starts) - s_k * s_k / np.append(counts, len(at))
-    # the share of the second differences that one scale on the integrals explains
-    explained = num * num / (np.maximum(den, 1e-300) * np.maximum(total, 1e-300))
+            num[j] += _sums(d * k, starts) - s_d * s_k / rows
+            den[j] += _sums(k * k, starts) - s_k * s_k / rows
+    # the share of the second differences that one scale on the integrals explains (at most 1)
+    explained = np.clip(num * num / (np.maximum(den, 1e-300) * np.maximum(total, 1e-300)), 0.0, 1.0)
     whole = explained[:, -1]
     r2 = float(np.max(whole))
     if not r2 >= R2_MIN or np.argmax(whole) in (0, len(lags) - 1):  # at an end: no optimum inside
