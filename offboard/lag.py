@@ -30,6 +30,7 @@ LAG_STEP_S = 0.005
 HALF_WINDOW_S = 0.3     # L above: long against the GPS noise, short against the motion
 FINE_DT_S = 0.002       # the thrust's grid for the integral
 DURATION_MIN_S = 4.0    # of a flight, for a lag at all
+DURATION_MAX_S = 3600.0  # its fine grid then 1.8 M points; a longer span (a clock that jumped) is not read
 SEGMENTS = 4            # the flight cut into these, each fitted alone, for the spread
 R2_MIN = 0.3            # less of the second differences explained than this: no lag read
 # a lag this far from the delay told is worth a word: 0.15 s short breaks the loops, and reads
@@ -54,7 +55,7 @@ def position_lag(t_s, x_m, y_m, roll_rad, pitch_rad, yaw_rad, thrust_n):
     cols = [np.asarray(c, dtype=float) for c in (t_s, x_m, y_m, roll_rad, pitch_rad, yaw_rad, thrust_n)]
     ok = np.logical_and.reduce([np.isfinite(c) for c in cols])
     t, x, y, roll, pitch, yaw, thrust = (c[ok] for c in cols)
-    if len(t) < 3 or t[-1] - t[0] < DURATION_MIN_S or np.any(np.diff(t) <= 0.0):
+    if len(t) < 3 or not DURATION_MIN_S <= t[-1] - t[0] <= DURATION_MAX_S or np.any(np.diff(t) <= 0.0):
         return None
     body_z = laws.thrust_direction(roll, pitch, yaw)
     force = (thrust * body_z[0], thrust * body_z[1])  # the thrust's horizontal part [N]

@@ -65,6 +65,9 @@ def test_a_short_log_or_bad_rows_say_nothing_or_are_left_out():
     assert position_lag(*flight(0.1, duration_s=3.0)) is None
     t, x, y, roll, pitch, yaw, thrust = flight(0.15)
     assert position_lag(t[::-1], x, y, roll, pitch, yaw, thrust) is None  # not in time order
+    jumped = t.copy()
+    jumped[500:] += 1e7  # a clock that jumped: not read (nor a grid of billions of points made)
+    assert position_lag(jumped, x, y, roll, pitch, yaw, thrust) is None
     thrust = thrust.copy()
     thrust[100:110] = np.nan  # a gap in the log
     found = position_lag(t, x, y, roll, pitch, yaw, thrust)
