@@ -130,6 +130,13 @@ def _entry(path, controller, scenario, columns):
             "axes": None, "position_lag": dataclasses.asdict(found) if found else None}
 
 
+def _number_or_none(text):
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return None
+
+
 def scenario_with_attitude_loop(args):
     """The scenario of --scenario, flown behind --attitude-loop where it is given."""
     scenario = load_scenario(args.scenario)
@@ -147,7 +154,8 @@ def cmd_sim(args):
     finite = all(np.all(np.isfinite(v)) for v in columns.values())
     if args.log:
         write_sim_log(args.log, result, {"controller": controller.name, "scenario": scenario.name,
-                                         "seed": scenario.wind.seed, "source": "sim"})
+                                         "seed": scenario.wind.seed, "source": "sim",
+                                         "position_delay_s": f"{scenario.estimator.position_delay_s:g}"})
     entry = _entry(args.log, controller.name, scenario.name, columns)
     entry["axes"] = metrics.axis_metrics(columns)
     truth = metrics.axis_metrics(columns, truth=True)
@@ -230,7 +238,7 @@ def cmd_check(args):
 
 def cmd_report(args):
     from offboard.logs import read_log
-    entries, labels, windows = [], [], []
+    entries, labels, windows, told = [], [], [], []
     for path in args.logs:
         meta, columns, phases = read_log(path)
         keep = np.ones(len(phases), dtype=bool)
@@ -262,13 +270,14 @@ def cmd_report(args):
         windows.append(selected)
         name = meta.get("controller") or Path(path).name
         labels.append(f"{name} ({meta['source']})" if "source" in meta else name)
+        told.append(_number_or_none(meta.get("position_delay_s")))  # what sim or fly was told, where it says
     if args.json:
         print(json.dumps({"logs": entries}))
     else:
         print(metrics.format_table(entries, labels) if len(entries) == 1 else metrics.format_comparison(entries, labels))
-        for label, entry in zip(labels, entries):
+        for label, entry, told_s in zip(labels, entries, told):
             if entry["position_lag"]:
-                print(f"{label}: {lag.describe(lag.PositionLag(**entry['position_lag']))}")
+                print(f"{label}: {lag.describe(lag.PositionLag(**entry['position_lag']), told_s)}")
     if args.plot:
         from offboard.figures import plot_logs
         try:

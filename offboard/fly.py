@@ -248,6 +248,12 @@ class Flight:
     def phase(self):
         return self.mission.phase
 
+    @property
+    def position_delay_told_s(self):
+        """The measurement delay the companion's laws compensate, as the scenario tells it;
+        None where the autopilot flies the position."""
+        return None if self.position_setpoint else self.scenario.estimator.position_delay_s
+
     @phase.setter
     def phase(self, phase):  # "land": the autopilot lands the vehicle, the mission is over
         self.mission.phase = phase
@@ -632,8 +638,7 @@ class Flight:
                             for a in "xyz"}
         found = lag.position_lag(*zip(*self.track_motion)) if self.track_motion else None
         out["position_lag"] = dataclasses.asdict(found) if found else None
-        # the delay the companion's laws compensate (none where the autopilot flies the position)
-        out["position_delay_told_s"] = None if self.position_setpoint else self.scenario.estimator.position_delay_s
+        out["position_delay_told_s"] = self.position_delay_told_s
         return out
 
 
@@ -661,9 +666,10 @@ def fly(args, scenario, controller_cfg, connect=Link, clock=time.monotonic):
         if log_path:  # the laws' internals (observer states, surfaces) follow DESIGN.md's columns
             flight.ctrl.reset((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
             columns = list(LOG_COLUMNS) + list(flight.ctrl.internals())
+            told = flight.position_delay_told_s  # so that `report` can say when the position was later
             writer = flight.log = CsvLogWriter(log_path, columns, {
                 "controller": flight.ctrl.name, "scenario": scenario.name, "source": "fly",
-                "setpoint": args.setpoint})
+                "setpoint": args.setpoint, **({} if told is None else {"position_delay_s": f"{told:g}"})})
         flight.display = StatusDisplay()
         flight.prepare()
         if not flight.arm_into_offboard():

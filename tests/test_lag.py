@@ -9,6 +9,7 @@ import pytest
 from conftest import ROOT
 from inprocess import fly_in_process
 from offboard import laws, lag
+from offboard.cli import main
 from offboard.lag import position_lag
 
 MASS_KG = 1.5
@@ -95,4 +96,8 @@ def test_fly_says_when_the_gps_is_later_than_it_was_told(tmp_path, capsys):
     stats = json.loads(log.with_suffix(".stats.json").read_text())
     assert stats["position_delay_told_s"] == 0.1
     assert stats["position_lag"]["lag_s"] == pytest.approx(0.25, abs=0.03)
+    assert "estimator.position_delay_s may be off (about 0.25 by this flight)" in capsys.readouterr().out
+    # the log says what the companion was told, so its report says it again
+    assert "position_delay_s=0.1" in log.read_text().splitlines()[0]
+    assert main(["report", str(log)]) == 0
     assert "estimator.position_delay_s may be off (about 0.25 by this flight)" in capsys.readouterr().out
