@@ -25,7 +25,8 @@ import numpy as np
 
 from offboard import laws
 
-LAG_MAX_S = 0.6         # candidates 0 to this [s]: beyond any GPS's delay
+LAG_MIN_S = -0.1        # candidates from this [s] (a lag of 0, an EKF's output, is then inside them)
+LAG_MAX_S = 0.6         # to this: beyond any GPS's delay
 LAG_STEP_S = 0.005
 HALF_WINDOW_S = 0.3     # L above: long against the GPS noise, short against the motion
 FINE_DT_S = 0.002       # the thrust's grid for the integral
@@ -59,9 +60,9 @@ def position_lag(t_s, x_m, y_m, roll_rad, pitch_rad, yaw_rad, thrust_n):
         return None
     body_z = laws.thrust_direction(roll, pitch, yaw)
     force = (thrust * body_z[0], thrust * body_z[1])  # the thrust's horizontal part [N]
-    lags = np.arange(0.0, LAG_MAX_S + LAG_STEP_S / 2, LAG_STEP_S)
+    lags = np.arange(LAG_MIN_S, LAG_MAX_S + LAG_STEP_S / 2, LAG_STEP_S)
     half = max(HALF_WINDOW_S, 1.5 * float(np.median(np.diff(t))))  # a few samples apart on a slow GPS
-    at = t[(t >= t[0] + half + LAG_MAX_S) & (t <= t[-1] - half)]
+    at = t[(t >= t[0] + half + LAG_MAX_S) & (t <= t[-1] - half + LAG_MIN_S)]
     if len(at) < 3 * SEGMENTS:
         return None
     fine = np.arange(t[0], t[-1], FINE_DT_S)

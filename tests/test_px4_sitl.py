@@ -296,3 +296,22 @@ def test_a_vehicle_hovering_in_its_hold_is_taken_over(px4, tmp_path):
     takeoff = np.array([p == "takeoff" for p in phases])
     assert columns["z"][0] > 2.0  # taken over in the air ...
     assert columns["z"][takeoff].min() > columns["z"][0] - 0.3  # ... and no drop from there
+
+
+def test_a_delay_told_wrongly_is_named_after_the_flight(px4, tmp_path):
+    """EKF2's output is predicted to now (the scenario tells the laws 0 s); told 0.2 s, the
+    loops shake, and the end of the flight reads the position's lag near 0 and names it
+    (offboard.lag). Measured 2026-12-24: -0.008 s, the fit explaining 67%."""
+    text = (ROOT / "configs" / "scenarios" / f"{SCENARIO}.yaml").read_text()
+    told_right = "estimator: {position_delay_s: 0.0,"
+    assert told_right in text
+    scenario = tmp_path / "told-long.yaml"
+    scenario.write_text(text.replace(told_right, "estimator: {position_delay_s: 0.2,"))
+    log = tmp_path / "told-long.csv"
+    proc = offboard("fly", "--controller", CONTROLLER, "--scenario", scenario, "--connect", URL, "--log", log,
+                    timeout_s=FLIGHT_TIMEOUT_S)
+    assert proc.returncode == 0, f"{proc.stdout[-2000:]}\n{proc.stderr}\nPX4:\n{px4.output()[-3000:]}"
+    stats = json.loads(log.with_suffix(".stats.json").read_text())
+    assert stats["position_delay_told_s"] == 0.2
+    assert stats["position_lag"] is not None and abs(stats["position_lag"]["lag_s"]) < 0.08, stats["position_lag"]
+    assert "estimator.position_delay_s may be off" in proc.stdout
