@@ -116,8 +116,8 @@ def _refined(lags, explained):
 def describe(lag, told_s=None):
     """One line on a PositionLag; with the delay the companion was told (told_s), a word on
     what to change where they differ by more than MISMATCH_S."""
-    line = (f"position lag: {lag.lag_s:.3f} s ± {lag.spread_s:.3f} behind the attitude and thrust "
-            f"(the fit explains {100.0 * lag.r2:.0f}% of its second differences)")
+    line = (f"position lag behind the attitude and thrust: {lag.lag_s:.3f} s ± {lag.spread_s:.3f} "
+            f"(the fit explains {100.0 * lag.r2:.0f}% of the position's second differences)")
     if told_s is not None and abs(lag.lag_s - told_s) > MISMATCH_S:
         line += (f"; the companion was told {told_s:.3f} s: the scenario's estimator.position_delay_s may be off "
                  f"(about {lag.lag_s:.2f} by this flight)")
