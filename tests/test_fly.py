@@ -4,9 +4,11 @@ and the fail-safes and faults it must survive (the companion or the emulator kil
 mode taken away, SIGINT, the geofence, the position lost, signing). The fail-safe tests run
 at --speed 8 (the emulator's clock; the companion runs on the autopilot's timestamps, and
 its waits and the tests' are bounded in wall time with room for that); the full missions at
---speed 4: the companion's turnaround is wall time, K times as long in emulator time, and
-it is in the link delay the attitude flight measures and in the inner loop that rates and
-torque fly on the companion (at 8, torque flights diverged in two runs of five here). Every
+--speed 4 (torque at 2): the companion's turnaround is wall time, K times as long in
+emulator time, and it is in the link delay the attitude flight measures and in the inner
+loop that rates and torque fly on the companion (at 8, torque flights diverged in two runs
+of five here; at 4, one CI-like run of four on 2026-12-24 landed on the torque-link
+check). Every
 process started is stopped. The emulator flies paper-lissajous (its gusts, its GPS); the
 companion flies the same trajectory 3 m up instead of 9.5 m (a shorter climb and landing),
 and the full missions track for 5 s instead of 20 (the fail-safe tests act while it tracks,
@@ -39,6 +41,10 @@ pytestmark = pytest.mark.slow  # MAVLink flights: two processes each
 
 SPEED = "8"
 MISSION_SPEED = "4"  # the full missions: the companion's wall-clock turnaround counts x speed (module doc)
+# torque's attitude loop runs on the companion through the link: at 4 a stall of the loaded
+# 2-core machine (jitter p99 22 ms wall) made a 27 ms round trip, and fly's torque-link
+# check rightly landed it (a CI-like run, 2026-12-24); at 2 the same stall costs half as much
+MISSION_SPEEDS = {"torque": "2"}
 FLOWN_M = 1.0  # a smoke flight flew the trajectory: e_max under this on every axis (the Lissajous is 1 m wide)
 FLIGHT_TIMEOUT_S = 120
 SMOKE_TRACK_S = 5  # the full missions' tracking [s]: 250 samples at 50 Hz
@@ -112,7 +118,8 @@ LATENCY_MS = {"attitude": 30}  # the transport's added latency, measured by TIME
 @pytest.mark.parametrize("setpoint", ["attitude", "rates", "torque"])
 def test_full_mission_in_gusts(sitl, tmp_path, setpoint):
     latency = LATENCY_MS.get(setpoint, 0)
-    emulator = sitl("--scenario", "paper-lissajous", "--speed", MISSION_SPEED, "--latency-ms", latency)
+    emulator = sitl("--scenario", "paper-lissajous", "--speed", MISSION_SPEEDS.get(setpoint, MISSION_SPEED),
+                    "--latency-ms", latency)
     log = tmp_path / "flight.csv"
     code, out, err = finish(start_fly(emulator.port, log, "--setpoint", setpoint,
                                       scenario=smoke_scenario(tmp_path, SMOKE_TRACK_S)))
