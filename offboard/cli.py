@@ -124,10 +124,9 @@ def build_parser():
 
 def _entry(path, controller, scenario, columns):
     t = columns["t"]
-    found = lag.position_lag(*(columns[c] for c in lag.COLUMNS))
     return {"path": str(path) if path else None, "controller": controller, "scenario": scenario,
             "samples": int(len(t)), "duration_s": float(t[-1] - t[0]) if len(t) else 0.0,
-            "axes": None, "position_lag": dataclasses.asdict(found) if found else None}
+            "axes": None, "position_lag": lag.position_lag(*(columns[c] for c in lag.COLUMNS))}
 
 
 def _number_or_none(text):
@@ -160,7 +159,7 @@ def cmd_sim(args):
     entry["axes"] = metrics.axis_metrics(columns)
     truth = metrics.axis_metrics(columns, truth=True)
     if args.json:
-        print(json.dumps({"logs": [entry]}))
+        print(json.dumps({"logs": [entry]}, default=dataclasses.asdict))  # position_lag: a PositionLag
     else:
         print(f"offboard sim: {controller.name} ({controller.path}) on {scenario.name}, seed {scenario.wind.seed}: "
               f"{entry['samples']} samples over {entry['duration_s']:.1f} s")
@@ -174,7 +173,7 @@ def cmd_sim(args):
                   f"boundary layer |s| < mu on some axis (cism_in_layer); per axis "
                   + ", ".join(f"{a} {v:.1f}%" for a, v in inside.items()))
         if entry["position_lag"]:
-            print(lag.describe(lag.PositionLag(**entry["position_lag"]), scenario.estimator.position_delay_s))
+            print(lag.describe(entry["position_lag"], scenario.estimator.position_delay_s))
         if args.log:
             print(f"log: {args.log}")
     if not finite:
@@ -272,12 +271,12 @@ def cmd_report(args):
         labels.append(f"{name} ({meta['source']})" if "source" in meta else name)
         told.append(_number_or_none(meta.get("position_delay_s")))  # what sim or fly was told, where it says
     if args.json:
-        print(json.dumps({"logs": entries}))
+        print(json.dumps({"logs": entries}, default=dataclasses.asdict))
     else:
         print(metrics.format_table(entries, labels) if len(entries) == 1 else metrics.format_comparison(entries, labels))
         for label, entry, told_s in zip(labels, entries, told):
             if entry["position_lag"]:
-                print(f"{label}: {lag.describe(lag.PositionLag(**entry['position_lag']), told_s)}")
+                print(f"{label}: {lag.describe(entry['position_lag'], told_s)}")
     if args.plot:
         from offboard.figures import plot_logs
         try:

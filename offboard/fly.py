@@ -248,15 +248,15 @@ class Flight:
     def phase(self):
         return self.mission.phase
 
+    @phase.setter
+    def phase(self, phase):  # "land": the autopilot lands the vehicle, the mission is over
+        self.mission.phase = phase
+
     @property
     def position_delay_told_s(self):
         """The measurement delay the companion's laws compensate, as the scenario tells it;
         None where the autopilot flies the position."""
         return None if self.position_setpoint else self.scenario.estimator.position_delay_s
-
-    @phase.setter
-    def phase(self, phase):  # "land": the autopilot lands the vehicle, the mission is over
-        self.mission.phase = phase
 
     @property
     def track_start_ms(self):
@@ -636,8 +636,7 @@ class Flight:
         if all(self.errors[a] for a in "xyz"):
             out["track"] = {a: dict(zip(("e_max", "e_mse"), map(float, metrics.e_max_mse(self.errors[a]))))
                             for a in "xyz"}
-        found = lag.position_lag(*zip(*self.track_motion)) if self.track_motion else None
-        out["position_lag"] = dataclasses.asdict(found) if found else None
+        out["position_lag"] = lag.position_lag(*zip(*self.track_motion)) if self.track_motion else None
         out["position_delay_told_s"] = self.position_delay_told_s
         return out
 
@@ -709,7 +708,7 @@ def fly(args, scenario, controller_cfg, connect=Link, clock=time.monotonic):
         link.close()
         if flight is not None and log_path:
             stats = flight.stats()
-            log_path.with_suffix(".stats.json").write_text(json.dumps(stats, indent=2))
+            log_path.with_suffix(".stats.json").write_text(json.dumps(stats, indent=2, default=dataclasses.asdict))
             _print_stats(stats)
 
 
@@ -736,7 +735,7 @@ def _print_stats(s):
     if "track" in s:
         say("track: " + ", ".join(f"{a} e_max {v['e_max']:.4f} e_mse {v['e_mse']:.4f} m" for a, v in s["track"].items()))
     if s.get("position_lag"):
-        say(lag.describe(lag.PositionLag(**s["position_lag"]), s["position_delay_told_s"]))
+        say(lag.describe(s["position_lag"], s["position_delay_told_s"]))
 
 
 class _NullWriter:

@@ -13,6 +13,15 @@ if str(ROOT) not in sys.path:  # direct imports of offboard work from any workin
 CLI_TIMEOUT_S = 60
 
 
+def scenario_file(tmp_path, name, old, new, base="paper-lissajous"):
+    """A copy of a shipped scenario with one piece of its text replaced, as tmp_path/NAME.yaml."""
+    text = (ROOT / "configs" / "scenarios" / f"{base}.yaml").read_text()
+    assert old in text
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(text.replace(old, new))
+    return path
+
+
 def _env():
     env = dict(os.environ)
     env.pop("OFFBOARD_CONFIGS", None)  # the shipped configs/, whatever the caller's shell says

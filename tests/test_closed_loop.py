@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from offboard.config import CONTROLLER_NAMES, load_controller, load_scenario
-from offboard.metrics import axis_metrics, true_position_errors
+from offboard.metrics import axis_metrics, tracking_errors, true_position_errors
 from offboard.sim import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -259,12 +259,19 @@ def test_cism_reaches_the_papers_attitude_steps_with_a_real_x450s_arms():
     from offboard.config import apply_overrides
     steps = load_scenario("paper-attitude-step")
     steps = dataclasses.replace(steps, plant=apply_overrides(steps.plant, {"arm_length_m": 0.225}, steps.path))
-    cols = simulate(steps, load_controller("ladrc-cism"), log_internals=False).columns
-    last_second = cols["t"] >= steps.duration_s - 1.0
+    worst = worst_attitude_error_in_the_last_second(steps, load_controller("ladrc-cism"))
     for axis, bound_rad in (("roll", 0.05), ("pitch", 0.05), ("yaw", 0.6)):
-        error = np.asarray(cols[f"{axis}_true"]) - np.asarray(cols[f"{axis}_ref"])
-        error = (error + math.pi) % (2.0 * math.pi) - math.pi
-        assert np.max(np.abs(error[last_second])) < bound_rad, axis
+        assert worst[axis] < bound_rad, axis
+
+
+def worst_attitude_error_in_the_last_second(steps, cfg):
+    """Per attitude axis, the largest |reference - true| [rad] (the short way round) in the
+    step scenario's last second."""
+    cols = simulate(steps, cfg, log_internals=False).columns
+    last_second = cols["t"] >= steps.duration_s - 1.0
+    errors = {axis: tracking_errors(cols[f"{axis}_ref"], cols[f"{axis}_true"], angle=True)
+              for axis in ("roll", "pitch", "yaw")}
+    return {axis: float(np.max(np.abs(error[last_second]))) for axis, error in errors.items()}
 
 
 @pytest.mark.parametrize("name", CONTROLLER_NAMES)
@@ -275,9 +282,6 @@ def test_the_gains_tuned_on_the_papers_attitude_steps_reach_them(name):
     / 3.1 rad off in the last second); tuned again with it, every axis of every set ends
     within 0.011 rad (measured 2026-12-24)."""
     steps = load_scenario("paper-attitude-step")
-    cols = simulate(steps, load_controller(f"afoa/{name}"), log_internals=False).columns
-    last_second = cols["t"] >= steps.duration_s - 1.0
+    worst = worst_attitude_error_in_the_last_second(steps, load_controller(f"afoa/{name}"))
     for axis in ("roll", "pitch", "yaw"):
-        error = np.asarray(cols[f"{axis}_true"]) - np.asarray(cols[f"{axis}_ref"])
-        error = (error + math.pi) % (2.0 * math.pi) - math.pi
-        assert np.max(np.abs(error[last_second])) < 0.03, axis
+        assert worst[axis] < 0.03, axis

@@ -15,7 +15,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from conftest import scenario_file
 from inprocess import InProcessEmulator, fly_in_process
 from offboard import lag, metrics, px4
 from offboard.config import load_controller, load_scenario
@@ -50,14 +50,6 @@ def phase_runs(phases):
 
 def stats_of(log):
     return json.loads(log.with_suffix(".stats.json").read_text())
-
-
-def scenario_file(tmp_path, name, old, new, base="paper-lissajous"):
-    text = (ROOT / "configs" / "scenarios" / f"{base}.yaml").read_text()
-    assert old in text
-    path = tmp_path / f"{name}.yaml"
-    path.write_text(text.replace(old, new))
-    return path
 
 
 @pytest.mark.parametrize("setpoint", ["attitude", "rates", "torque"])
@@ -583,7 +575,8 @@ def test_fly_refuses_a_vehicle_in_the_air_that_is_not_its_to_take(tmp_path, caps
     exit 1, on one line naming it; the autopilot keeps flying as it was."""
     wire = _hovering_emulator(mode)
     mode_before = wire.emu.ap.mode
-    assert wire.emu.ap.armed and not wire.emu.ap.landed and mode_before == px4.mode_name(*(mode or (4, 3)))
+    hold = (px4.MAIN_AUTO, px4.SUB_AUTO_LOITER)
+    assert wire.emu.ap.armed and not wire.emu.ap.landed and mode_before == px4.mode_name(*(mode or hold))
     code, _ = fly_in_process(log=tmp_path / "refused.csv", wire=wire, extra=extra)
     assert code == 1
     out = capsys.readouterr().out

@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from conftest import scenario_file
 from inprocess import fly_in_process
 from offboard import laws, lag
 from offboard.cli import main
@@ -85,11 +85,9 @@ def test_describe_names_the_fix_only_where_the_delay_told_is_off():
 def test_fly_says_when_the_gps_is_later_than_it_was_told(tmp_path, capsys):
     """The emulator's GPS 0.25 s late, the companion told 0.1 s: the loops oscillate, and the
     end of the flight says how late the position was and what to set."""
-    text = (ROOT / "configs" / "scenarios" / "paper-lissajous.yaml").read_text()
-    old = "gps: {rate_hz: 50, noise_std_m: 0.02, delay_s: 0.1}"
-    assert old in text
-    scenario = tmp_path / "late.yaml"
-    scenario.write_text(text.replace(old, old.replace("0.1}", "0.25}")) + "estimator: {position_delay_s: 0.1}\n")
+    scenario = scenario_file(tmp_path, "late", "gps: {rate_hz: 50, noise_std_m: 0.02, delay_s: 0.1}",
+                             "gps: {rate_hz: 50, noise_std_m: 0.02, delay_s: 0.25}")
+    scenario.write_text(scenario.read_text() + "estimator: {position_delay_s: 0.1}\n")
     log = tmp_path / "late.csv"
     code, _ = fly_in_process(scenario=str(scenario), log=log)
     assert code == 0

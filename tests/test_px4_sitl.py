@@ -51,7 +51,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import ROOT, _env
+from conftest import ROOT, _env, scenario_file
 from offboard import metrics
 from offboard.logfile import read_csv_log
 from offboard.px4 import mode_name, split_custom_mode
@@ -302,11 +302,8 @@ def test_a_delay_told_wrongly_is_named_after_the_flight(px4, tmp_path):
     """EKF2's output is predicted to now (the scenario tells the laws 0 s); told 0.2 s, the
     loops shake, and the end of the flight reads the position's lag near 0 and names it
     (offboard.lag). Measured 2026-12-24: -0.008 s, the fit explaining 67%."""
-    text = (ROOT / "configs" / "scenarios" / f"{SCENARIO}.yaml").read_text()
-    told_right = "estimator: {position_delay_s: 0.0,"
-    assert told_right in text
-    scenario = tmp_path / "told-long.yaml"
-    scenario.write_text(text.replace(told_right, "estimator: {position_delay_s: 0.2,"))
+    scenario = scenario_file(tmp_path, "told-long", "estimator: {position_delay_s: 0.0,",
+                             "estimator: {position_delay_s: 0.2,", base=SCENARIO)
     log = tmp_path / "told-long.csv"
     proc = offboard("fly", "--controller", CONTROLLER, "--scenario", scenario, "--connect", URL, "--log", log,
                     timeout_s=FLIGHT_TIMEOUT_S)

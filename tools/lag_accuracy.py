@@ -21,13 +21,12 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from offboard import lag  # noqa: E402
-from offboard.config import CONTROLLER_NAMES, load_controller  # noqa: E402
+from offboard.config import load_controller  # noqa: E402
 from offboard.parallel import open_pool  # noqa: E402
 from offboard.sim import simulate  # noqa: E402
 
 sys.path.insert(0, str(ROOT / "tools"))
-from fair_compare import seed_range  # noqa: E402
-from stress_compare import CASES, case_scenario, random_cases  # noqa: E402
+from stress_compare import add_case_arguments, case_scenario, chosen_cases  # noqa: E402
 
 
 def read_case(case, controller, seeds):
@@ -48,14 +47,9 @@ def read_case(case, controller, seeds):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--controllers", nargs="+", default=list(CONTROLLER_NAMES))
-    ap.add_argument("--seeds", default="1-2")
-    ap.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
-    ap.add_argument("--random", type=int, metavar="N", help="N cases drawn beyond the tuning ranges instead")
-    ap.add_argument("--random-seed", type=int, default=1, metavar="S")
+    add_case_arguments(ap, seeds="1-2")
     args = ap.parse_args()
-    seeds = seed_range(args.seeds)
-    cases = random_cases(args.random, args.random_seed) if args.random else CASES
+    seeds, cases = chosen_cases(args)
     jobs = [(case, c, seeds) for case in cases for c in args.controllers]
     with open_pool(args.workers) as pool:
         results = pool.map(read_case, jobs)

@@ -141,18 +141,28 @@ def fly_case(case, controller, seeds, accel_aided=False):
     return mean, worst, broken, attitude
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def add_case_arguments(ap, seeds="1-3"):
+    """The arguments that choose the controllers, flight seeds, pool and cases (this tool's
+    and tools/lag_accuracy.py's); chosen_cases reads them."""
     ap.add_argument("--controllers", nargs="+", default=list(CONTROLLER_NAMES), help="names or YAML paths")
-    ap.add_argument("--seeds", default="1-3")
+    ap.add_argument("--seeds", default=seeds)
     ap.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
-    ap.add_argument("--accel-aided", action="store_true",
-                    help="every case with the scenario's estimator.accel_aided on (the accelerometer in the prediction)")
     ap.add_argument("--random", type=int, metavar="N", help="N cases drawn from RANDOM_RANGES instead of CASES")
     ap.add_argument("--random-seed", type=int, default=1, metavar="S", help="--random's draw seed (default 1)")
+
+
+def chosen_cases(args):
+    """(flight seeds, cases) as add_case_arguments' arguments choose them."""
+    return seed_range(args.seeds), random_cases(args.random, args.random_seed) if args.random else CASES
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_case_arguments(ap)
+    ap.add_argument("--accel-aided", action="store_true",
+                    help="every case with the scenario's estimator.accel_aided on (the accelerometer in the prediction)")
     args = ap.parse_args()
-    seeds = seed_range(args.seeds)
-    cases = random_cases(args.random, args.random_seed) if args.random else CASES
+    seeds, cases = chosen_cases(args)
     jobs = [(case, c, seeds, args.accel_aided) for case in cases for c in args.controllers]
     print(f"flight seeds {args.seeds}; per controller: 3D true e_mse [m] / worst e_max [m] / worst attitude e_mse "
           f"[rad], B: broken")
