@@ -14,9 +14,11 @@ and keeps the protocol.
 import collections
 import math
 import struct
+import sys
 import time
 
 from offboard import px4
+from offboard.display import say
 from offboard.transport import SERIAL_DEFAULT_BAUD, mav, open_connection, read_available
 
 COMPANION_SYSTEM_ID = 1
@@ -30,22 +32,45 @@ class LinkError(RuntimeError):
 
 class TlogWriter:
     """A .tlog as QGC and mavlogdump read it: each message as a big-endian uint64 of
-    microseconds since the Unix epoch, then the packet. Flushed at least every second."""
+    microseconds since the Unix epoch, then the packet. Flushed at least every second. It
+    never raises once open: a full disk or a file limit ends the tlog with one line and the
+    link sends on (the commands that hand the vehicle over or land it pass through here)."""
 
     def __init__(self, path):
+        self.path = path
         self.file = open(path, "wb")
         self.last_flush = time.monotonic()
 
     def write(self, packet):
-        self.file.write(struct.pack(">Q", int(time.time() * 1e6) & ~3) + bytes(packet))
-        now = time.monotonic()
-        if now - self.last_flush >= 1.0:
-            self.file.flush()
-            self.last_flush = now
+        if self.file is None:
+            return
+        try:
+            self.file.write(struct.pack(">Q", int(time.time() * 1e6) & ~3) + bytes(packet))
+            now = time.monotonic()
+            if now - self.last_flush >= 1.0:
+                self.file.flush()
+                self.last_flush = now
+        except OSError as exc:
+            self._stop(exc)
 
     def close(self):
-        self.file.flush()
+        if self.file is None:
+            return
+        try:
+            self.file.flush()
+        except OSError as exc:
+            self._stop(exc)
+            return
         self.file.close()
+        self.file = None
+
+    def _stop(self, exc):
+        file, self.file = self.file, None
+        try:
+            file.close()
+        except OSError:
+            pass  # what did not reach the disk is lost either way
+        say(f"offboard: the tlog {self.path} stopped: {exc}; the link goes on without it", sys.stderr)
 
 
 class Link:
