@@ -32,8 +32,10 @@ import traceback
 from pathlib import Path
 
 from offboard import frames, lag, margins, metrics, px4
+from offboard.config import ConfigError
 from offboard.controllers import AttitudeTarget, controller_for
 from offboard.display import StatusDisplay, say
+from offboard.floatmath import wrap_pi
 from offboard.link import Link, LinkError, mav
 from offboard.logfile import CsvLogWriter
 from offboard.mission import (ATTITUDE_RATE_HZ, AUTOPILOT_CONTROLLER, POSITION_RATE_HZ, POSITION_RATE_SETPOINTS,
@@ -54,6 +56,16 @@ AUTOPILOT_LOST_S = 0.5
 # it for this long its last command would be flown on, PX4's offboard timeout being longer
 ATTITUDE_LOST_S = 0.1
 ATTITUDE_TARGET_STALE_S = 0.5  # `position`: an autopilot attitude target older than this is not logged as the reference
+# Roll and pitch swinging about the companion's attitude target by more than this rms over
+# the last ATTITUDE_SWING_WINDOW_S of the autopilot's clock: the loop has no margin left on
+# this vehicle or link, and the vehicle goes to the autopilot's hold. 42 flights against
+# sitl-plant (2026-12-24): every one that flew, on plants from the model to a real 450
+# frame's arms with 60 ms motors, 1.3 times the mass and inertia, a 5 Hz GPS or 30 ms of link,
+# stayed at or below 0.28 rad; every one that shook (`rates` on that frame over 10-30 ms of
+# link) swung 0.5-1.2 rad and flew on, rolling up to 1.5 rad, to the geofence or to 1-2.6 m
+# of error.
+ATTITUDE_SWING_WINDOW_S = 2.0
+ATTITUDE_SWING_RMS_MAX_RAD = 0.4
 GEOFENCE_ALT_MIN_M = 1.0  # once at the start point, below this is a breach
 HOVER_REFINE_MIN_ALT_M = 0.5  # on the ground the observer sees the ground, not the thrust
 LOG_COLUMNS = ("t", "phase", "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw",
@@ -67,6 +79,31 @@ class Aborted(Exception):
     def __init__(self, why, land=False):
         super().__init__(why)
         self.land = land
+
+
+class AttitudeSwing:
+    """The rms [rad] of roll and pitch about their targets over the last window_s of the
+    samples' own clock, from running sums over the samples in the window."""
+
+    def __init__(self, window_s):
+        self.window_s = window_s
+        self._samples = collections.deque()  # (t_s, squared error)
+        self._sum_sq = 0.0
+
+    def add(self, t_s, roll_error_rad, pitch_error_rad):
+        """One sample; returns the rms over the window once the samples span it (else 0). A
+        non-finite error or a sample not newer than the last is left out."""
+        e_roll, e_pitch = wrap_pi(roll_error_rad), wrap_pi(pitch_error_rad)
+        sq = e_roll * e_roll + e_pitch * e_pitch
+        samples = self._samples
+        if math.isfinite(sq) and math.isfinite(t_s) and (not samples or t_s > samples[-1][0]):
+            samples.append((t_s, sq))
+            self._sum_sq += sq
+            while t_s - samples[0][0] > self.window_s:
+                self._sum_sq -= samples.popleft()[1]
+        if not samples or samples[-1][0] - samples[0][0] < self.window_s - 0.1:
+            return 0.0
+        return math.sqrt(max(self._sum_sq, 0.0) / len(samples))
 
 
 class Telemetry:
@@ -170,6 +207,24 @@ class Geofence:
         return None
 
 
+def geofence_for(start_point, args):
+    """The mission's geofence: about its start point, by fly's arguments."""
+    return Geofence(start_point, args.geofence_radius_m, GEOFENCE_ALT_MIN_M, args.geofence_alt_max_m)
+
+
+def track_outside_fence(trajectory, duration_s, fence, step_s=0.05):
+    """Where the track's reference leaves the geofence, as one line, or None: judged before
+    the link opens, so that a trajectory the fence would abort in flight (or a start above
+    its ceiling, which the take-off would climb towards) is refused on the ground."""
+    for k in range(int(duration_s / step_s) + 2):
+        t = min(k * step_s, duration_s)
+        breach = fence.breach(trajectory.command_at(t)[0], airborne=True)
+        if breach:
+            return (f"the trajectory leaves the geofence {t:.2f} s into the track ({breach}): move it, or set "
+                    f"--geofence-radius-m / --geofence-alt-max-m")
+    return None
+
+
 class AutopilotCascade:
     """The controller of a `--setpoint position` flight: the autopilot's own cascade tracks
     the mission's reference, the companion computes nothing. What Flight uses of a controller
@@ -227,6 +282,7 @@ class Flight:
         # `torque`: the attitude loop's margin over the link, by its round trip
         self.torque_link_margin = margins.link_margin(controller_cfg, v, 1.0 / ATTITUDE_RATE_HZ) \
             if args.setpoint == "torque" and controller_cfg.attitude is not None else None
+        self.attitude_swing = AttitudeSwing(ATTITUDE_SWING_WINDOW_S)
         self.start_pos = None
         self.in_the_air = False  # found armed and hovering in a hold mode: taken over there (prepare)
         self.thrust_norm = 0.0
@@ -242,7 +298,7 @@ class Flight:
         self.error_now_m = self.error_worst_m = None  # |reference - position|, worst over track
         self.display = None  # offboard.display.StatusDisplay, set by fly()
         self.start_point = self.mission.start_point  # where the mission climbs to and returns to
-        self.fence = Geofence(self.start_point, args.geofence_radius_m, GEOFENCE_ALT_MIN_M, args.geofence_alt_max_m)
+        self.fence = geofence_for(self.start_point, args)
 
     @property
     def phase(self):
@@ -450,6 +506,8 @@ class Flight:
                 if self.torque_link_margin is not None and len(tel.link_delays_s) >= TORQUE_LINK_REPLIES_MIN:
                     self._check_torque_link()
             elif kind == "attitude":
+                if not self.position_setpoint:
+                    self._check_attitude_swing()
                 if self.args.setpoint in POSITION_RATE_SETPOINTS:  # the autopilot flies it; the history hears it
                     self.ctrl.observe_attitude(tel.att, tel.att_time_ms / 1000.0)
                 else:
@@ -467,6 +525,18 @@ class Flight:
                           f"{self.ctrl.name}'s attitude loop {margin:.0f} deg of phase margin on the model (at "
                           f"least {margins.TORQUE_LINK_MARGIN_MIN_DEG:g}): fly --setpoint attitude or rates, whose inner "
                           f"loops the autopilot closes", land=True)
+
+    def _check_attitude_swing(self):
+        """Hand the vehicle to the autopilot's hold when roll and pitch swing about the
+        companion's attitude target (ATTITUDE_SWING_RMS_MAX_RAD): a loop that lost its margin
+        on this vehicle or link flies on, shaking, to the geofence otherwise."""
+        tel, target = self.tel, self.ctrl.target
+        rms = self.attitude_swing.add(tel.att_time_ms / 1000.0, tel.att[0] - target.roll, tel.att[1] - target.pitch)
+        if rms > ATTITUDE_SWING_RMS_MAX_RAD:
+            raise Aborted(f"roll and pitch swung {rms:.2f} rad rms about the companion's attitude targets over the "
+                          f"last {ATTITUDE_SWING_WINDOW_S:g} s (at most {ATTITUDE_SWING_RMS_MAX_RAD:g}; --setpoint "
+                          f"{self.args.setpoint}, the link's round trip {1000.0 * self.ctrl.actuation_delay_s:.0f} ms): "
+                          f"the loop is not stable on this vehicle; handed to the autopilot's hold")
 
     def on_position(self, now):
         tel = self.tel
@@ -499,9 +569,10 @@ class Flight:
             target = self.ctrl.update_position(tel.pos, tel.vel, command, t_ms / 1000.0)  # dt from the timestamps
             self.thrust_norm = self._thrust_norm(target.thrust_n)
         if self.args.setpoint == "attitude":
-            q = frames.quat_enu_flu_to_ned_frd(frames.euler_to_quat(target.roll, target.pitch, target.yaw))
-            if not all(map(math.isfinite, q)):
+            # checked before the quaternion, whose normalisation refuses a non-finite one itself
+            if not all(map(math.isfinite, (target.roll, target.pitch, target.yaw, target.thrust_n))):
                 raise Aborted("non-finite attitude setpoint (not sent)")
+            q = frames.quat_enu_flu_to_ned_frd(frames.euler_to_quat(target.roll, target.pitch, target.yaw))
             self.link.send_attitude(t_ms, q, self.thrust_norm)
             self.setpoints_sent += 1
             self.latencies_ms.append((self.clock() - tel.rx_wall) * 1000.0)
@@ -646,6 +717,10 @@ def fly(args, scenario, controller_cfg, connect=Link, clock=time.monotonic):
 
     connect(url, signing_key=, tlog_path=): opens the link (offboard.link.Link; a test may
     hand in another with its methods); clock: the flight's wall clock (Flight's)."""
+    traj = Trajectory(scenario.trajectory)
+    outside = track_outside_fence(traj, scenario.duration_s, geofence_for(traj.at(0.0)[0], args))
+    if outside:
+        raise ConfigError(f"{scenario.path}: {outside}")
     log_path = Path(args.log) if args.log else None
     link = connect(args.connect, signing_key=args.signing_key,
                    tlog_path=str(log_path.with_suffix(".tlog")) if log_path else None)
@@ -708,7 +783,11 @@ def fly(args, scenario, controller_cfg, connect=Link, clock=time.monotonic):
         link.close()
         if flight is not None and log_path:
             stats = flight.stats()
-            log_path.with_suffix(".stats.json").write_text(json.dumps(stats, indent=2, default=dataclasses.asdict))
+            stats_path = log_path.with_suffix(".stats.json")
+            try:
+                stats_path.write_text(json.dumps(stats, indent=2, default=dataclasses.asdict))
+            except OSError as exc:  # the figures are printed below all the same
+                say(f"offboard fly: the stats {stats_path} were not written: {exc}", sys.stderr)
             _print_stats(stats)
 
 

@@ -272,6 +272,29 @@ def test_torque_over_a_link_too_slow_for_its_attitude_loop_lands_and_says_why(tm
     assert code == 0
 
 
+# a real 450 frame's arms on the X450's model, 1.3 times its mass and inertia, 60 ms motors
+WEAK_FRAME = ("plant_overrides: {}", "plant_overrides: {mass_kg: 1.9695, inertia_kg_m2: [0.02743, 0.02743, 0.04758], "
+              "arm_length_m: 0.225, motor_time_constant_s: 0.06}")
+
+
+def test_an_attitude_loop_that_shakes_over_the_link_hands_the_vehicle_to_the_hold(tmp_path, capsys):
+    """In `rates` the companion's attitude loop closes over the link. On a weak frame with
+    20 ms each way it swings (roll 0.6-0.7 rad rms between processes) and flew on to the
+    geofence or to 1-2.6 m of error; now `fly` hands it to the autopilot's hold once roll and
+    pitch swing more than ATTITUDE_SWING_RMS_MAX_RAD about their targets, exit 3, one line.
+    The same frame on a plain link completes."""
+    scenario = scenario_file(tmp_path, "weak-frame", *WEAK_FRAME)
+    code, wire = fly_in_process(scenario=str(scenario), setpoint="rates", log=tmp_path / "slow.csv", latency_ms=20)
+    assert code == 3
+    aborted = [line for line in capsys.readouterr().out.splitlines() if "aborted" in line]
+    assert len(aborted) == 1 and "swung" in aborted[0] and "rates" in aborted[0], aborted
+    assert wire.emu.ap.armed and wire.emu.ap.mode == "AUTO.LOITER"
+    _, _, phases = read_csv_log(tmp_path / "slow.csv")
+    assert "track" not in phases
+    code, _ = fly_in_process(scenario=str(scenario), setpoint="rates", log=tmp_path / "plain.csv")
+    assert code == 0
+
+
 # px4-sih-lissajous in `attitude` on the emulator flying PX4's own loops at PX4's defaults, as
 # real PX4 flies SIH (it aborted before: the X450's gains limit-cycled on SIH's 50 ms motor
 # lag). Measured (2026-12-15, deterministic, SIH's GPS fused by the EKF-like estimate with 2 s

@@ -1,0 +1,90 @@
+"""`offboard fly`'s guards that need no flight: the attitude-swing watch, the geofence
+judged on the trajectory before anything is armed, a tlog that cannot be written, and a
+non-finite attitude target (in process)."""
+import math
+import os
+import types
+
+import pytest
+
+from conftest import scenario_file
+from inprocess import fly_in_process
+from offboard.config import ConfigError, load_scenario
+from offboard.controllers import CascadeController
+from offboard.fly import ATTITUDE_SWING_RMS_MAX_RAD, AttitudeSwing, geofence_for, track_outside_fence
+from offboard.link import TlogWriter
+from offboard.trajectory import Trajectory
+
+FENCE_ARGS = types.SimpleNamespace(geofence_radius_m=10.0, geofence_alt_max_m=30.0)
+
+
+def test_the_swing_is_the_rms_of_roll_and_pitch_about_their_targets_over_the_window():
+    swing = AttitudeSwing(2.0)
+    rms = [swing.add(0.004 * k, 0.3, -0.4) for k in range(600)]
+    assert rms[0] == 0.0 and rms[400] == 0.0  # not judged before the samples span the window
+    assert rms[-1] == pytest.approx(0.5)
+    # a sine of amplitude A about the target: A / sqrt(2) once a window of whole periods has passed
+    swing = AttitudeSwing(2.0)
+    for k in range(1000):
+        t = 0.004 * k
+        last = swing.add(t, 0.8 * math.sin(2.0 * math.pi * 1.0 * t), 0.0)
+    assert last == pytest.approx(0.8 / math.sqrt(2.0), rel=0.02)
+    assert last > ATTITUDE_SWING_RMS_MAX_RAD
+
+
+def test_the_swing_leaves_out_non_finite_and_stale_samples_and_wraps_the_angle():
+    swing = AttitudeSwing(1.0)
+    for k in range(300):
+        swing.add(0.004 * k, 0.1, 0.0)
+    before = swing.add(1.2, 0.1, 0.0)
+    assert swing.add(1.3, math.nan, 0.0) == before
+    assert swing.add(0.5, 3.0, 3.0) == before  # older than the last sample
+    assert swing.add(math.inf, 3.0, 3.0) == before
+    # a roll of pi - 0.05 against a target of -pi + 0.05 is 0.1 rad off, not 2 pi - 0.1
+    swing = AttitudeSwing(1.0)
+    for k in range(300):
+        last = swing.add(0.004 * k, (math.pi - 0.05) - (-math.pi + 0.05), 0.0)
+    assert last == pytest.approx(0.1)
+
+
+def test_a_track_outside_the_geofence_is_found_before_the_link_opens(tmp_path):
+    paper = Trajectory(load_scenario("paper-lissajous").trajectory)
+    assert track_outside_fence(paper, 20.0, geofence_for(paper.at(0.0)[0], FENCE_ARGS)) is None
+    step = Trajectory(load_scenario("paper-step").trajectory)  # 10 m in x and in y at once
+    why = track_outside_fence(step, 10.0, geofence_for(step.at(0.0)[0], FENCE_ARGS))
+    assert why is not None and "14.1 m from the start" in why and "--geofence-radius-m" in why
+    high = scenario_file(tmp_path, "high", "center_m: [0.0, 0.0, 9.5]", "center_m: [0.0, 0.0, 40.0]")
+    with pytest.raises(ConfigError, match="above 30 m"):
+        fly_in_process(scenario=str(high))
+
+
+def test_a_tlog_that_cannot_be_written_stops_with_one_line_and_never_raises(capsys):
+    if not os.path.exists("/dev/full"):
+        pytest.skip("needs /dev/full (Linux), a file every write to which fails")
+    tlog = TlogWriter("/dev/full")
+    tlog.write(b"\xfd" * 200_000)  # past the file's buffer: the write itself fails
+    tlog.write(b"\xfd" * 10)        # and then nothing more is tried
+    tlog.close()
+    lines = [line for line in capsys.readouterr().err.splitlines() if line]
+    assert len(lines) == 1 and "/dev/full" in lines[0] and "goes on without it" in lines[0], lines
+
+
+def test_a_non_finite_attitude_target_is_not_sent_and_the_vehicle_is_handed_over(tmp_path, monkeypatch, capsys):
+    """The controller's target turning NaN in the track: exit 3 with one line, no traceback
+    (the quaternion's normalisation used to refuse it first with a ValueError)."""
+    original = CascadeController.update_position
+    calls = []
+
+    def breaking(self, pos, vel, ref, t_s=None):
+        target = original(self, pos, vel, ref, t_s)
+        calls.append(t_s)
+        if len(calls) > 1200:
+            target.roll = math.nan
+        return target
+    monkeypatch.setattr(CascadeController, "update_position", breaking)
+    code, wire = fly_in_process(log=tmp_path / "nan.csv")
+    out = capsys.readouterr()
+    assert code == 3
+    aborted = [line for line in out.out.splitlines() if "aborted" in line]
+    assert len(aborted) == 1 and "non-finite attitude setpoint" in aborted[0], aborted
+    assert "Traceback" not in out.err
