@@ -587,7 +587,7 @@ class Flight:
         row = (t_s, phase) + tel.pos + tel.vel + tel.att + ref.pos + (
             target.roll, target.pitch, target.yaw, target.thrust_n, self.thrust_norm)
         internals = self.ctrl.internals()
-        self.log.write(list(row) + [float(v) for v in internals.values()])
+        self._log_row(list(row) + [float(v) for v in internals.values()])
         self.error_now_m = math.dist(ref.pos, tel.pos)
         if phase == "track":
             for i, a in enumerate("xyz"):
@@ -665,11 +665,20 @@ class Flight:
                 raise Aborted("second signal: exiting at once")
         raise LinkError(f"not disarmed {timeout_s:g} s after the land command")
 
+    def _log_row(self, values):
+        """One row of the CSV log. A log that cannot be written (a full disk) ends there, what
+        it holds kept, and the vehicle lands: the flight's record is what it flies for."""
+        try:
+            self.log.write(values)
+        except OSError as exc:
+            self.log = _NullWriter()
+            raise Aborted(f"the log cannot be written ({exc}): the rows before are kept; landing", land=True) from None
+
     def _log_passive(self, phase):
         tel = self.tel
         row = (tel.pos_time_ms / 1000.0, phase) + tel.pos + tel.vel + tel.att + self.start_point + (
             math.nan, math.nan, self.yaw_ref, math.nan, math.nan)
-        self.log.write(list(row) + [math.nan] * len(self.ctrl.internals()))
+        self._log_row(list(row) + [math.nan] * len(self.ctrl.internals()))
 
     def hand_over(self):
         """Stop sending setpoints and ask the autopilot to hold; bounded to about a second."""

@@ -88,3 +88,26 @@ def test_a_non_finite_attitude_target_is_not_sent_and_the_vehicle_is_handed_over
     aborted = [line for line in out.out.splitlines() if "aborted" in line]
     assert len(aborted) == 1 and "non-finite attitude setpoint" in aborted[0], aborted
     assert "Traceback" not in out.err
+
+
+def test_a_log_that_cannot_be_written_lands_the_vehicle_with_one_line(tmp_path, monkeypatch, capsys):
+    """The CSV log failing mid-flight (a full disk): exit 3, one line, landed and disarmed,
+    the stats written; it was a fault of ours before, with a traceback and the landing's own
+    rows failing again."""
+    from offboard.logfile import CsvLogWriter
+    original = CsvLogWriter.write
+    rows = []
+
+    def filling(self, values):
+        rows.append(1)
+        if len(rows) > 600:
+            raise OSError(28, "No space left on device")
+        return original(self, values)
+    monkeypatch.setattr(CsvLogWriter, "write", filling)
+    code, wire = fly_in_process(log=tmp_path / "full.csv")
+    out = capsys.readouterr()
+    assert code == 3
+    aborted = [line for line in out.out.splitlines() if "aborted" in line]
+    assert len(aborted) == 1 and "the log cannot be written" in aborted[0], aborted
+    assert "Traceback" not in out.err
+    assert not wire.emu.ap.armed and (tmp_path / "full.stats.json").exists()
