@@ -56,9 +56,11 @@ AUTOPILOT_LOST_S = 0.5
 # it for this long its last command would be flown on, PX4's offboard timeout being longer
 ATTITUDE_LOST_S = 0.1
 ATTITUDE_TARGET_STALE_S = 0.5  # `position`: an autopilot attitude target older than this is not logged as the reference
-# Roll and pitch swinging about the companion's attitude target by more than this rms over
-# the last ATTITUDE_SWING_WINDOW_S of the autopilot's clock: the loop has no margin left on
-# this vehicle or link, and the vehicle goes to the autopilot's hold. 42 flights against
+# `rates` and `torque`: roll and pitch swinging about the companion's attitude target by more
+# than this rms over the last ATTITUDE_SWING_WINDOW_S of the autopilot's clock: its attitude
+# loop has no margin left on this vehicle or link, and the vehicle goes to the autopilot's
+# hold. Not in `attitude`, where PX4 closes that loop and a swinging target is the position
+# loop's (real PX4 SIH told a delay 0.2 s long: 0.40 rad, and 0.18 m of error). 42 flights against
 # sitl-plant (2026-12-24): every one that flew, on plants from the model to a real 450
 # frame's arms with 60 ms motors, 1.3 times the mass and inertia, a 5 Hz GPS or 30 ms of link,
 # stayed at or below 0.28 rad; every one that shook (`rates` on that frame over 10-30 ms of
@@ -506,7 +508,7 @@ class Flight:
                 if self.torque_link_margin is not None and len(tel.link_delays_s) >= TORQUE_LINK_REPLIES_MIN:
                     self._check_torque_link()
             elif kind == "attitude":
-                if not self.position_setpoint:
+                if self.args.setpoint not in POSITION_RATE_SETPOINTS:  # the companion's attitude loop
                     self._check_attitude_swing()
                 if self.args.setpoint in POSITION_RATE_SETPOINTS:  # the autopilot flies it; the history hears it
                     self.ctrl.observe_attitude(tel.att, tel.att_time_ms / 1000.0)
@@ -527,9 +529,9 @@ class Flight:
                           f"loops the autopilot closes", land=True)
 
     def _check_attitude_swing(self):
-        """Hand the vehicle to the autopilot's hold when roll and pitch swing about the
-        companion's attitude target (ATTITUDE_SWING_RMS_MAX_RAD): a loop that lost its margin
-        on this vehicle or link flies on, shaking, to the geofence otherwise."""
+        """`rates`/`torque`: hand the vehicle to the autopilot's hold when roll and pitch swing
+        about the companion's attitude target (ATTITUDE_SWING_RMS_MAX_RAD): an attitude loop
+        that lost its margin on this vehicle or link flies on, shaking, to the geofence."""
         tel, target = self.tel, self.ctrl.target
         rms = self.attitude_swing.add(tel.att_time_ms / 1000.0, tel.att[0] - target.roll, tel.att[1] - target.pitch)
         if rms > ATTITUDE_SWING_RMS_MAX_RAD:
