@@ -6,6 +6,16 @@ import sys
 
 EXIT_BAD_INPUT = 2
 
+# A batch of vehicles is flown as one: 1000 fly a 20 s sweep cell in 7 s and 0.7 GB, a tuning
+# iteration in 0.4 GB (sweep --seeds 100000000 took 18 GB; tune --population 10000000 ran out)
+SEEDS_MAX = 1000       # sweep's seeds per cell: the mean of 1000 flights is read to 3% of their spread
+POPULATION_MAX = 1000  # tune's candidates per iteration (the default flies 30)
+# fly's take-off and return ramps peak at 1.5 x this (offboard.mission.RAMP_TIME_FACTOR): 4.5 m/s,
+# within the shipped controllers' limits.speed_max_m_s (5 m/s): a climb to 9.5 m at 3 m/s flies
+# at 0.57 normalized thrust and 0.03 rad of tilt; 1e6 made the ramp 0.1 s, full thrust and 0.57
+# rad of pitch on the ground
+TRANSIT_SPEED_MAX_M_S = 3.0
+
 
 class OneLineParser(argparse.ArgumentParser):
     def error(self, message):
@@ -28,11 +38,21 @@ def positive_int(text):
     return value
 
 
-def population(text):
-    """An optimiser's candidates per iteration: AFOA and CMA-ES both need two at least."""
+def seeds_per_cell(text):
+    """Flights per sweep cell, flown as one batch: 1 to SEEDS_MAX."""
     value = int(text)
-    if value < 2:
-        raise argparse.ArgumentTypeError("must be an integer >= 2 (the optimisers compare candidates)")
+    if not 1 <= value <= SEEDS_MAX:
+        raise argparse.ArgumentTypeError(f"must be an integer within 1-{SEEDS_MAX} (a cell's flights fly as one batch)")
+    return value
+
+
+def population(text):
+    """An optimiser's candidates per iteration: AFOA and CMA-ES both need two at least, and
+    an iteration flies them as one batch (POPULATION_MAX)."""
+    value = int(text)
+    if not 2 <= value <= POPULATION_MAX:
+        raise argparse.ArgumentTypeError(f"must be an integer within 2-{POPULATION_MAX} (the optimisers compare "
+                                         "candidates; an iteration flies them as one batch)")
     return value
 
 
@@ -40,6 +60,15 @@ def positive(text):
     value = float(text)
     if not (value > 0 and math.isfinite(value)):
         raise argparse.ArgumentTypeError("must be a finite number > 0")
+    return value
+
+
+def transit_speed(text):
+    """fly's climb and return speed [m/s]: > 0, at most TRANSIT_SPEED_MAX_M_S."""
+    value = float(text)
+    if not 0.0 < value <= TRANSIT_SPEED_MAX_M_S:  # NaN fails this too
+        raise argparse.ArgumentTypeError(f"must be a number > 0 and <= {TRANSIT_SPEED_MAX_M_S:g} [m/s] (the ramps "
+                                         "peak at 1.5 x it; the controllers' speed limit is 5 m/s)")
     return value
 
 

@@ -13,7 +13,7 @@ from typing import Optional, Tuple
 import yaml
 
 from offboard.laws import CISM_RHO, GRAVITY_M_S2, cism_switching_gain
-from offboard.px4 import CASCADE_PARAMS, PARAM_AXES, cascade_param_values
+from offboard.px4 import CASCADE_PARAMS, PARAM_AXES, RATE_GAIN_PARAMS, cascade_param_values
 
 
 def _shipped_configs():
@@ -130,15 +130,22 @@ class _Reader:
             raise ConfigError(f"{self.path}: '{self._key(key)}' must be <= {hi:g}, got {value:g}")
         return value
 
-    def positive(self, key, default=dataclasses.MISSING):
-        return self.number(key, default, lo=0.0, lo_open=True)
+    def positive(self, key, default=dataclasses.MISSING, hi=None):
+        return self.number(key, default, lo=0.0, lo_open=True, hi=hi)
 
-    def vector(self, key, length=3, default=dataclasses.MISSING, lo=None, lo_open=False):
+    def vector(self, key, length=3, default=dataclasses.MISSING, lo=None, lo_open=False, hi=None):
         value = self.raw(key, default)
         if not isinstance(value, (list, tuple)) or len(value) != length:
             raise ConfigError(f"{self.path}: '{self._key(key)}' must be a list of {length} numbers")
         sub = _Reader({str(i): v for i, v in enumerate(value)}, self.path, self._key(key))
-        return tuple(sub.number(str(i), lo=lo, lo_open=lo_open) for i in range(length))
+        return tuple(sub.number(str(i), lo=lo, lo_open=lo_open, hi=hi) for i in range(length))
+
+    def span(self, key, default=dataclasses.MISSING, lo=None, lo_open=False, hi=None):
+        """[lo, hi] that a value is drawn uniformly from: both ends within the bounds, lo <= hi."""
+        first, last = self.vector(key, length=2, default=default, lo=lo, lo_open=lo_open, hi=hi)
+        if last < first:
+            raise ConfigError(f"{self.path}: '{self._key(key)}' must be [lo, hi] with lo <= hi, got [{first:g}, {last:g}]")
+        return first, last
 
     def text(self, key, default=dataclasses.MISSING, choices=None):
         value = self.raw(key, default)
@@ -324,7 +331,11 @@ def _autopilot_params(r):
     if unknown:
         raise ConfigError(f"{r.path}: unknown key 'autopilot_params.{unknown[0]}' (not a parameter of the "
                           f"onboard cascade; known: offboard.px4.CASCADE_PARAMS)")
-    return tuple((name, a.number(name, lo=CASCADE_PARAMS[name][1], hi=CASCADE_PARAMS[name][2]))
+    # MC_*RATE_P and _K > 0: the autopilot's rate loop with no P cannot fly an attitude (`sim
+    # --attitude-loop autopilot` divides by K x P; `fly --setpoint rates` refuses it read from
+    # the autopilot). CASCADE_PARAMS keeps PX4's 0, which the emulator must take as PX4 does.
+    return tuple((name, a.number(name, lo=CASCADE_PARAMS[name][1], hi=CASCADE_PARAMS[name][2],
+                                 lo_open=name in RATE_GAIN_PARAMS))
                  for name in a.data)
 
 
@@ -355,6 +366,11 @@ def apply_overrides(vehicle, overrides, path):
 # ----------------------------------------------------------------------------- scenario
 
 PLANT_RATE_HZ = 1000.0
+# A flight's (and a tuning flight's) length: longer than a battery of this class lasts (a 450
+# frame flies some 15-20 min), short enough that fly's whole log (take-off, settle, track, return)
+# stays within the hour the post-flight lag fit reads (offboard.lag.DURATION_MAX_S), and that
+# `sim` flies it in about a minute (1e9 s asked it for 373 GiB)
+DURATION_MAX_S = 1800.0
 ACCEL_RATE_HZ = 50.0  # HIGHRES_IMU where the accelerometer aids the prediction (PX4's onboard default); sim samples it so
 TRAJECTORY_TYPES = ("lissajous", "circle", "figure8", "step", "hover")
 
@@ -444,10 +460,22 @@ ATTITUDE_LOOPS = ("controller", "autopilot")  # ScenarioConfig.attitude_loop
 # a draw flies behind it (attitude_loop autopilot); start_yaw_error_rad: the heading the vehicle
 # starts at less the reference's (a vehicle is armed facing anywhere); drag_scale: the plant's
 # drag (linear and quadratic) over what the vehicle file states, which the controllers cancel
-ROBUST_RANGES = ("gps_delay_s", "mass_scale", "inertia_scale", "motor_time_constant_s", "gust_max_m_s",
-                 "arm_length_m", "delay_error_s", "link_latency_s", "autopilot_attitude_p", "start_yaw_error_rad",
-                 "drag_scale")
-SIGNED_RANGES = ("delay_error_s", "start_yaw_error_rad")  # may be negative
+# name: (lo, hi, lo_open), the bounds of the quantity a draw sets, as the scenario and the
+# vehicle read it (a range or a corner beyond them flies what no scenario may say)
+ROBUST_BOUNDS = {
+    "gps_delay_s": (0.0, 2.0, False),            # environment.gps.delay_s
+    "mass_scale": (0.0, None, True),             # a plant mass > 0
+    "inertia_scale": (0.0, None, True),          # inertia_kg_m2 > 0
+    "motor_time_constant_s": (0.0, None, True),  # the vehicle's, > 0
+    "gust_max_m_s": (0.0, None, False),          # environment.wind.gust_max_m_s
+    "arm_length_m": (0.0, None, True),           # the vehicle's, > 0
+    "delay_error_s": (-2.0, 2.0, False),         # off the told delay (estimator.position_delay_s, 0-2 s) by its range at most
+    "link_latency_s": (0.0, 0.5, False),         # environment.link.latency_s
+    "autopilot_attitude_p": CASCADE_PARAMS["MC_ROLL_P"][1:3] + (False,),  # MC_ROLL_P = MC_PITCH_P
+    "start_yaw_error_rad": (-math.pi, math.pi, False),  # a heading is off by half a turn at most
+    "drag_scale": (0.0, None, False),            # drag_coeff, linear_drag_n_per_m_s >= 0
+}
+ROBUST_RANGES = tuple(ROBUST_BOUNDS)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -505,10 +533,8 @@ def _robust(t, path):
     ranges = {}
     for key in ROBUST_RANGES:
         if g.has(key):
-            lo, hi = g.vector(key, length=2, lo=None if key in SIGNED_RANGES else 0.0)
-            if hi < lo:
-                raise ConfigError(f"{path}: 'tuning.robust.ranges.{key}' must be [lo, hi] with lo <= hi")
-            ranges[key] = (lo, hi)
+            lo, hi, lo_open = ROBUST_BOUNDS[key]
+            ranges[key] = g.span(key, lo=lo, lo_open=lo_open, hi=hi)
     g.done()
     listed = r.raw("trajectories", [])
     if not isinstance(listed, list):
@@ -524,7 +550,7 @@ def _robust(t, path):
         raise ConfigError(f"{path}: 'tuning.robust.attitude_loops' must be a list of {' | '.join(ATTITUDE_LOOPS)}")
     cfg = RobustConfig(draws=draws, seed=seed, risk=r.text("risk", default="cvar", choices=("cvar", "worst")),
                        cvar_share=r.number("cvar_share", default=0.25, lo=0.0, lo_open=True, hi=1.0),
-                       duration_s=r.positive("duration_s", default=10.0),
+                       duration_s=r.positive("duration_s", default=10.0, hi=DURATION_MAX_S),
                        gps_rate_hz=tuple(float(v) for v in rates), ranges=ranges, trajectories=trajectories,
                        validation_draws=validation_draws, checkpoints=checkpoints, corners=corners,
                        attitude_loops=tuple(loops),
@@ -551,7 +577,8 @@ def _corner(r):
     corner = {}
     for key in ROBUST_RANGES:
         if r.has(key):
-            corner[key] = r.number(key, lo=None if key in SIGNED_RANGES else 0.0)
+            lo, hi, lo_open = ROBUST_BOUNDS[key]
+            corner[key] = r.number(key, lo=lo, lo_open=lo_open, hi=hi)
     if r.has("gps_rate_hz"):
         corner["gps_rate_hz"] = _check_divides_plant_rate(r.positive("gps_rate_hz"), r.path, r._key("gps_rate_hz"))
     if r.has("attitude_loop"):
@@ -601,7 +628,7 @@ def _tuning(r, path):
     pos = t.sub("position", {})
     pos_w = weights(pos, "position")
     pos.done()
-    cfg = TuningConfig(duration_s=t.positive("duration_s", default=5.0),
+    cfg = TuningConfig(duration_s=t.positive("duration_s", default=5.0, hi=DURATION_MAX_S),
                        settle_band=t.number("settle_band", default=0.05, lo=0.0, lo_open=True, hi=1.0),
                        seeds=tuple(seeds), attitude_step_rad=step,
                        attitude_weights=att_w, position_weights=pos_w, robust=_robust(t, path))
@@ -689,7 +716,7 @@ def load_scenario(name_or_path):
     path = resolve("scenarios", name_or_path)
     r = _Reader(_read_yaml(path), path)
     r.raw("description", "")
-    duration = r.positive("duration_s")
+    duration = r.positive("duration_s", hi=DURATION_MAX_S)
 
     traj = _trajectory(r.sub("trajectory"))
 
@@ -707,7 +734,7 @@ def load_scenario(name_or_path):
         turbulence_intensity_m_s=w.number("turbulence_intensity_m_s", default=gust_max / 4.0, lo=0.0),
         turbulence_speed_m_s=w.positive("turbulence_speed_m_s", default=5.0),
         gust_rate_hz=w.number("gust_rate_hz", default=0.2, lo=0.0),
-        gust_duration_s=w.vector("gust_duration_s", length=2, default=(1.0, 3.0), lo=0.0, lo_open=True),
+        gust_duration_s=w.span("gust_duration_s", default=(1.0, 3.0), lo=0.0, lo_open=True),
     )
     w.done()
     g = env.sub("gps")

@@ -171,6 +171,7 @@ RCL_EXCEPT_MISSION, RCL_EXCEPT_HOLD, RCL_EXCEPT_OFFBOARD = 1, 2, 4   # COM_RCL_E
 # torque per normalized unit (offboard.config.torque_max_nm, PX4's control allocation).
 PARAM_AXES = ("ROLL", "PITCH", "YAW")  # as PX4 spells them in MC_{axis}RATE_* and MC_{axis}_P
 # the rate loop's gains the `rates` interface asks it through: MC_{axis}RATE_P and _K per axis
+# (> 0 wherever they are flown: fly refuses others, a vehicle file may not set them)
 RATE_GAIN_PARAMS = tuple(f"MC_{axis}RATE_{term}" for axis in PARAM_AXES for term in ("P", "K"))
 
 CASCADE_PARAMS = {

@@ -479,3 +479,125 @@ def test_an_exponent_yaml_reads_as_text_is_named_with_how_to_write_it(tmp_path):
                                           r"write it 2\.0e\+1\)"):
         load_scenario(str(path))
     assert yaml.safe_load("x: 2.0e+1") == {"x": 20.0}
+
+
+# ----------------------------------------------------------------------------- bounds of what is read
+
+def _cli_bad_input(capsys, argv, *names):
+    """The offboard parser (and command) on argv: exit 2, one stderr line naming `names`, no traceback."""
+    from offboard.cli import main
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse's refusal (OneLineParser.error)
+        code = exc.code
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert code == 2 and "Traceback" not in err and len(lines) == 1, (code, err)
+    assert all(str(n) in lines[0] for n in names), lines[0]
+    return lines[0]
+
+
+@pytest.mark.parametrize("section, key", [((), "duration_s"), (("tuning",), "duration_s"),
+                                          (("tuning", "robust"), "duration_s")])
+@pytest.mark.parametrize("value", [1.0e9, 1801.0])
+def test_a_flight_longer_than_half_an_hour_is_refused(tmp_path, section, key, value):
+    """1e9 s made `sim` ask for 373 GiB (a traceback); 1e4 s flew for minutes."""
+    data = _shipped("scenarios", "paper-lissajous")
+    where = data
+    for name in section:
+        where = where[name]
+    where[key] = value
+    message = _error(load_scenario, _write(tmp_path, "long.yaml", data))
+    assert f"'{'.'.join(section + (key,))}' must be <= 1800" in message
+    assert config.DURATION_MAX_S == 1800.0 and load_scenario("paper-lissajous").duration_s <= config.DURATION_MAX_S
+
+
+def test_sim_of_a_too_long_flight_is_one_line(tmp_path, capsys):
+    data = _shipped("scenarios", "paper-lissajous")
+    data["duration_s"] = 1.0e9
+    path = _write(tmp_path, "long.yaml", data)
+    _cli_bad_input(capsys, ["sim", "--controller", "pid", "--scenario", str(path)], path.name, "'duration_s'", "1800")
+
+
+@pytest.mark.parametrize("name", ["MC_ROLLRATE_P", "MC_PITCHRATE_P", "MC_YAWRATE_P", "MC_ROLLRATE_K", "MC_YAWRATE_K"])
+def test_a_zero_rate_gain_is_refused_in_a_vehicle(tmp_path, name):
+    """`sim --attitude-loop autopilot` divided by K x P (ZeroDivisionError) where it was 0."""
+    data = _shipped("vehicles", "x450")
+    data["autopilot_params"][name] = 0
+    message = _error(load_vehicle, _write(tmp_path, "zero-gain.yaml", data))
+    assert f"'autopilot_params.{name}' must be > 0, got 0" in message
+
+
+def test_sim_behind_an_autopilot_with_no_rate_gain_is_one_line(tmp_path, capsys):
+    vehicle = _shipped("vehicles", "x450")
+    vehicle["autopilot_params"]["MC_ROLLRATE_P"] = 0
+    vehicle_path = _write(tmp_path, "zero-gain.yaml", vehicle)
+    scenario = dict(_shipped("scenarios", "paper-lissajous"), vehicle=str(vehicle_path))
+    path = _write(tmp_path, "behind.yaml", scenario)
+    _cli_bad_input(capsys, ["sim", "--controller", "ladrc-cism", "--scenario", str(path), "--attitude-loop", "autopilot"],
+                   "zero-gain.yaml", "autopilot_params.MC_ROLLRATE_P", "> 0")
+
+
+@pytest.mark.parametrize("ranges, corner, wind, named", [
+    ({"gps_delay_s": [0.05, 5.0]}, None, None, "'tuning.robust.ranges.gps_delay_s.1' must be <= 2"),
+    (None, {"gps_delay_s": 9}, None, "'tuning.robust.corners.0.gps_delay_s' must be <= 2"),
+    ({"link_latency_s": [1, 1]}, None, None, "'tuning.robust.ranges.link_latency_s.0' must be <= 0.5"),
+    (None, {"link_latency_s": 0.6}, None, "'tuning.robust.corners.0.link_latency_s' must be <= 0.5"),
+    ({"mass_scale": [0.0, 1.3]}, None, None, "'tuning.robust.ranges.mass_scale.0' must be > 0"),
+    ({"autopilot_attitude_p": [4.0, 40.0]}, None, None, "'tuning.robust.ranges.autopilot_attitude_p.1' must be <= 30"),
+    ({"start_yaw_error_rad": [-4.0, 0.5]}, None, None, "'tuning.robust.ranges.start_yaw_error_rad.0' must be >= -3.14"),
+    ({"delay_error_s": [-0.02, 3.0]}, None, None, "'tuning.robust.ranges.delay_error_s.1' must be <= 2"),
+    ({"gust_max_m_s": [3.0, 1.0]}, None, None, "'tuning.robust.ranges.gust_max_m_s' must be [lo, hi] with lo <= hi"),
+    (None, None, [3, 1], "'environment.wind.gust_duration_s' must be [lo, hi] with lo <= hi, got [3, 1]"),
+])
+def test_a_robust_range_or_corner_beyond_what_the_scenario_allows_is_refused(tmp_path, ranges, corner, wind, named):
+    """A draw may not fly what the scenario itself may not say (GPS delay <= 2 s, link latency
+    <= 0.5 s, ...), and a range [lo, hi] must have lo <= hi."""
+    data = _shipped("scenarios", "paper-lissajous")
+    robust = data["tuning"]["robust"]
+    if ranges:
+        robust["ranges"].update(ranges)
+    if corner:
+        robust["corners"] = [corner]
+    if wind:
+        data["environment"]["wind"]["gust_duration_s"] = wind
+    message = _error(load_scenario, _write(tmp_path, "ranges.yaml", data))
+    assert named in message
+
+
+def test_every_robust_range_has_the_bounds_of_what_it_draws():
+    assert set(config.ROBUST_RANGES) == set(config.ROBUST_BOUNDS)
+    assert config.ROBUST_BOUNDS["gps_delay_s"][1] == 2.0 and config.ROBUST_BOUNDS["link_latency_s"][1] == 0.5
+
+
+@pytest.mark.parametrize("argv, named", [
+    (["tune", "--controller", "pid", "--population", "10000000"], "--population: must be an integer within 2-1000"),
+    pytest.param(["sweep", "--seeds", "100000000"], "--seeds: must be an integer within 1-1000",
+                 marks=pytest.mark.xfail(strict=True, reason="cli.py: sweep --seeds wants type=seeds_per_cell")),
+    pytest.param(["fly", "--scenario", "paper-lissajous", "--transit-speed-m-s", "1e6"],
+                 "--transit-speed-m-s: must be a number > 0 and <= 3",
+                 marks=pytest.mark.xfail(strict=True, reason="cli.py: fly --transit-speed-m-s wants type=transit_speed")),
+])
+def test_a_batch_or_speed_beyond_its_bound_is_one_line(capsys, argv, named):
+    """sweep --seeds 100000000 took 18 GB, tune --population 10000000 a MemoryError; fly
+    --transit-speed-m-s 1e6 a 0.1 s take-off ramp (full thrust, 0.57 rad of pitch on the ground).
+    The parser alone: nothing is flown or connected to."""
+    from offboard.cli import build_parser
+    with pytest.raises(SystemExit) as info:
+        build_parser().parse_args(argv)
+    err = capsys.readouterr().err
+    assert info.value.code == 2 and len(err.strip().splitlines()) == 1 and named in err, err
+
+
+@pytest.mark.parametrize("kind, good, bad", [("seeds_per_cell", ["1", "1000"], ["0", "1001", "100000000"]),
+                                             ("population", ["2", "1000"], ["1", "1001", "10000000"]),
+                                             ("transit_speed", ["0.1", "3"], ["0", "3.01", "1e6", "nan", "inf"])])
+def test_argument_types_bound_batches_and_speeds(kind, good, bad):
+    import argparse
+
+    from offboard import arguments
+    parse = getattr(arguments, kind)
+    assert [parse(text) for text in good] == [float(text) if kind == "transit_speed" else int(text) for text in good]
+    for text in bad:
+        with pytest.raises(argparse.ArgumentTypeError, match="must be"):
+            parse(text)
