@@ -5,6 +5,7 @@ stderr naming what is wrong and exit code 2, never a traceback.
 """
 import dataclasses
 import json
+import math
 import os
 import sys
 import time
@@ -14,7 +15,7 @@ import numpy as np
 
 from offboard import lag, metrics
 from offboard.arguments import (EXIT_BAD_INPUT, OneLineParser, non_negative, population, positive, positive_int, seed,
-                                signing_key)
+                                seeds_per_cell, signing_key, transit_speed)
 from offboard.config import (ATTITUDE_LOOPS, PLANT_RATE_HZ, ConfigError, divides_plant_rate, load_controller,
                              load_scenario)
 from offboard.logfile import LogError, write_sim_log
@@ -66,7 +67,7 @@ def build_parser():
     f.add_argument("--geofence-radius-m", type=positive, default=10.0, help="abort beyond this distance from the start point")
     f.add_argument("--geofence-alt-max-m", type=positive, default=30.0, help="abort above this altitude")
     f.add_argument("--settle-s", type=non_negative, default=3.0, help="hold at the start point before tracking")
-    f.add_argument("--transit-speed-m-s", type=positive, default=1.0, help="climb and return speed")
+    f.add_argument("--transit-speed-m-s", type=transit_speed, default=1.0, help="climb and return speed")
 
     c = sub.add_parser("check", help="go/no-go: the autopilot's failsafe settings and the link's real rates for offboard")
     c.add_argument("--connect", metavar="URL", help="as for fly (default udpin:0.0.0.0:14540); serial as DEVICE,BAUD")
@@ -114,7 +115,7 @@ def build_parser():
     w.add_argument("--gps-delay-s", type=non_negative, nargs="+", default=[0.05, 0.1, 0.2], metavar="S")
     w.add_argument("--gps-rate-hz", type=positive, nargs="+", metavar="R",
                    help="GPS rates (each must divide the 1000 Hz plant rate; default: the scenario's)")
-    w.add_argument("--seeds", type=positive_int, default=3, help="flights per cell, seeds 1..N")
+    w.add_argument("--seeds", type=seeds_per_cell, default=3, help="flights per cell, seeds 1..N")
     w.add_argument("--attitude-loop", choices=ATTITUDE_LOOPS, help="as for sim")
     w.add_argument("--broken-m", type=positive, default=2.0, help="a cell breaks when a flight's error exceeds this")
     w.add_argument("--out", default="runs/sweep", help="directory for sweep.csv and the heatmaps")
@@ -136,6 +137,48 @@ def _number_or_none(text):
         return None
 
 
+def check_writable(option, given, path=None):
+    """Raise ConfigError, one line, unless `path` (default `given`, the value of `option`) can
+    be written, before any work that writing it would lose: its folder made, then the file
+    opened for append and closed, which truncates nothing the user has there; a file this
+    check made is removed again (the real writer makes it)."""
+    path = Path(given if path is None else path)
+    where = "it" if str(path) == str(given) else str(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:  # mkdir's "File exists" would not say that it is a file
+        raise ConfigError(f"{option} {given}: cannot make the folder {path.parent} (a file is in the way)") from None
+    except OSError as exc:
+        raise ConfigError(f"{option} {given}: cannot make the folder {path.parent} ({exc.strerror or exc})") from None
+    existed = os.path.lexists(path)
+    try:
+        with open(path, "a"):
+            pass
+    except OSError as exc:
+        raise ConfigError(f"{option} {given}: cannot write {where} ({exc.strerror or exc})") from None
+    if not existed:
+        path.unlink(missing_ok=True)
+
+
+def json_line(obj):
+    """obj as one line of strict JSON: dataclasses as objects, numpy scalars as numbers, and a
+    non-finite number (a diverged flight's) as null; json.dumps would print NaN or Infinity,
+    which no JSON reader takes. Finite numbers are printed as before."""
+    def plain(v):
+        if dataclasses.is_dataclass(v) and not isinstance(v, type):
+            v = dataclasses.asdict(v)
+        if isinstance(v, dict):
+            return {k: plain(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [plain(x) for x in v]
+        if isinstance(v, np.generic):
+            v = v.item()
+        if isinstance(v, float) and not math.isfinite(v):
+            return None
+        return v
+    return json.dumps(plain(obj), allow_nan=False)
+
+
 def scenario_with_attitude_loop(args):
     """The scenario of --scenario, flown behind --attitude-loop where it is given."""
     scenario = load_scenario(args.scenario)
@@ -147,19 +190,25 @@ def cmd_sim(args):
     if args.seed is not None:
         scenario = scenario.with_seed(args.seed)
     controller = load_controller(args.controller)
+    if args.log:
+        check_writable("--log", args.log)  # before the flight, not after it
     from offboard.sim import simulate  # imported here so that `--help` stays fast
     result = simulate(scenario, controller)
     columns = result.columns
     finite = all(np.all(np.isfinite(v)) for v in columns.values())
+    log_failed = None
     if args.log:
-        write_sim_log(args.log, result, {"controller": controller.name, "scenario": scenario.name,
-                                         "seed": scenario.wind.seed, "source": "sim",
-                                         "position_delay_s": f"{scenario.estimator.position_delay_s:g}"})
-    entry = _entry(args.log, controller.name, scenario.name, columns)
+        try:
+            write_sim_log(args.log, result, {"controller": controller.name, "scenario": scenario.name,
+                                             "seed": scenario.wind.seed, "source": "sim",
+                                             "position_delay_s": f"{scenario.estimator.position_delay_s:g}"})
+        except OSError as exc:  # a full disk, found only now: the result is printed all the same
+            log_failed = f"offboard sim: --log {args.log}: the log was not written ({exc.strerror or exc})"
+    entry = _entry(None if log_failed else args.log, controller.name, scenario.name, columns)
     entry["axes"] = metrics.axis_metrics(columns)
     truth = metrics.axis_metrics(columns, truth=True)
     if args.json:
-        print(json.dumps({"logs": [entry]}, default=dataclasses.asdict))  # position_lag: a PositionLag
+        print(json_line({"logs": [entry]}))
     else:
         print(f"offboard sim: {controller.name} ({controller.path}) on {scenario.name}, seed {scenario.wind.seed}: "
               f"{entry['samples']} samples over {entry['duration_s']:.1f} s")
@@ -174,25 +223,22 @@ def cmd_sim(args):
                   + ", ".join(f"{a} {v:.1f}%" for a, v in inside.items()))
         if entry["position_lag"]:
             print(lag.describe(entry["position_lag"], scenario.estimator.position_delay_s))
-        if args.log:
+        if args.log and not log_failed:
             print(f"log: {args.log}")
+    if log_failed:
+        print(log_failed, file=sys.stderr)
     if not finite:
         print("offboard sim: the flight diverged (non-finite state)", file=sys.stderr)
-        return 1
-    return 0
+    return 1 if log_failed or not finite else 0
 
 
 def cmd_fly(args):
     scenario = position_scenario(load_scenario(args.scenario), "a mission needs a position reference")
     controller = fly_controller(args)
-    if args.log:  # before the link opens its .tlog beside it, and long before the vehicle flies
-        log = Path(args.log)
-        try:
-            log.parent.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise ConfigError(f"--log {args.log}: cannot make its folder ({exc.strerror or exc})") from None
-        if log.is_dir() or not os.access(log.parent, os.W_OK):
-            raise ConfigError(f"--log {args.log}: cannot write a log there")
+    if args.log:  # before the link opens its .tlog beside it, and long before the flight's stats are written
+        check_writable("--log", args.log)
+        for suffix in (".tlog", ".stats.json"):  # the names fly.fly gives them
+            check_writable("--log", args.log, Path(args.log).with_suffix(suffix))
     from offboard.fly import fly
     from offboard.link import LinkError
     try:
@@ -255,7 +301,8 @@ def cmd_report(args):
         if args.truth and "x_true" not in columns:
             raise LogError(f"{path}: --truth needs x_true, y_true, z_true (a sim log)")
         window = {k: v[keep] for k, v in columns.items()}
-        selected = metrics.scorable_rows(window)
+        selected = metrics.scorable_rows(window, truth=args.truth)
+        unmeasured = metrics.non_finite_measurement_rows(window, truth=args.truth)
         if not len(selected["t"]):
             missing = [c for a in metrics.AXES for c in (a, f"{a}_ref") if not np.isfinite(window[c]).any()]
             what = f" ({', '.join(missing)} never given)" if missing else ""
@@ -263,15 +310,19 @@ def cmd_report(args):
                            f"selected phase/window{what}")
         if "skipped" in meta:
             print(f"offboard report: {path}: skipped {meta['skipped']}", file=sys.stderr)
+        if unmeasured:  # a diverged flight is not to pass for a scored one (rows without a reference are fly's landing)
+            print(f"offboard report: {path}: {unmeasured} of {len(window['t'])} rows have a non-finite measurement "
+                  "and are left out of the scores", file=sys.stderr)
         entry = _entry(path, meta.get("controller"), meta.get("scenario"), selected)
         entry["axes"] = metrics.axis_metrics(selected, truth=args.truth)
+        entry["rows_non_finite"] = unmeasured
         entries.append(entry)
         windows.append(selected)
         name = meta.get("controller") or Path(path).name
         labels.append(f"{name} ({meta['source']})" if "source" in meta else name)
         told.append(_number_or_none(meta.get("position_delay_s")))  # what sim or fly was told, where it says
     if args.json:
-        print(json.dumps({"logs": entries}, default=dataclasses.asdict))
+        print(json_line({"logs": entries}))
     else:
         print(metrics.format_table(entries, labels) if len(entries) == 1 else metrics.format_comparison(entries, labels))
         for label, entry, told_s in zip(labels, entries, told):
@@ -283,6 +334,11 @@ def cmd_report(args):
             written = plot_logs(list(zip(labels, windows)), args.plot)
         except RuntimeError as exc:
             raise LogError(str(exc)) from None
+        except FileExistsError:  # the scores above are printed; mkdir's "File exists" would not say it is a file
+            raise ConfigError(f"--plot {args.plot}: cannot make the folder for the figures (a file is in the way)") \
+                from None
+        except OSError as exc:
+            raise ConfigError(f"--plot {args.plot}: cannot write the figures there ({exc.strerror or exc})") from None
         print(f"figures: {len(written)} PNG in {args.plot}", file=sys.stderr if args.json else sys.stdout)
     return 0
 
@@ -322,7 +378,6 @@ def open_pool(args):
 
 
 def cmd_tune(args):
-    from offboard.config import write_controller_yaml
     from offboard.tuning import stage_steps, tune
     scenario = load_scenario(args.scenario or ("paper-lissajous" if args.robust else "paper-step"))
     start = load_controller(args.controller)
@@ -340,6 +395,10 @@ def cmd_tune(args):
             import cma  # noqa: F401
         except ImportError:
             raise ConfigError("--optimizer cma needs the cma package: pip install '.[tune]'") from None
+    check_writable("--out", out)  # before the tuning, not after it
+    if not args.robust:  # the iteration curves beside it
+        for suffix in (".iterations.csv", ".iterations.png"):
+            check_writable("--out", out, out.with_suffix(suffix))
     with open_pool(args) as pool:
         if args.robust:
             return _tune_robust(args, start, scenario, out, pool)
@@ -348,15 +407,22 @@ def cmd_tune(args):
               f"{pool.describe()}", file=sys.stderr)
         cfg, stages = tune(start, scenario, args.optimizer, args.population, args.iterations, args.seed, Progress(),
                            pool=pool)
-    write_controller_yaml(cfg, out)
-    curves = out.with_suffix(".iterations.csv")
-    with open(curves, "w") as f:
-        f.write("iteration," + ",".join(f"{r.stage}_best_index" for r in stages) + "\n")
-        for i in range(args.iterations + 1):
-            f.write(f"{i}," + ",".join(f"{r.curve[i]:.6g}" for r in stages) + "\n")
     for r in stages:
         print(f"{r.stage} loop: index {r.start_cost:.5g} -> {r.best_cost:.5g} ({r.evaluations} candidates; "
               f"{', '.join(r.names)})")
+    if not write_tuned(cfg, out):
+        return 1
+    curves = out.with_suffix(".iterations.csv")
+    try:
+        with open(curves, "w") as f:
+            f.write("iteration," + ",".join(f"{r.stage}_best_index" for r in stages) + "\n")
+            for i in range(args.iterations + 1):
+                f.write(f"{i}," + ",".join(f"{r.curve[i]:.6g}" for r in stages) + "\n")
+    except OSError as exc:  # the gains are written; the curves alone are lost
+        print(f"wrote {out}")
+        print(f"offboard tune: --out {out}: the iteration curves {curves} were not written ({exc.strerror or exc})",
+              file=sys.stderr)
+        return 1
     print(f"wrote {out} (fly it: offboard sim --controller {out} --scenario paper-lissajous) and {curves}")
     try:
         from offboard.figures import plot_iteration_curves
@@ -367,7 +433,6 @@ def cmd_tune(args):
 
 
 def _tune_robust(args, start, scenario, out, pool):
-    from offboard.config import write_controller_yaml
     from offboard.tuning import tune_robust
     rc = scenario.tuning.robust
     print(f"offboard tune --robust: {start.name} from {start.path}, {args.optimizer}, population {args.population} x "
@@ -376,10 +441,26 @@ def _tune_robust(args, start, scenario, out, pool):
           file=sys.stderr)
     cfg, result = tune_robust(start, scenario, args.optimizer, args.population, args.iterations, args.seed,
                               Progress("best risk"), pool=pool)
-    write_controller_yaml(cfg, out)
     print(f"robust: risk {result.start_cost:.5g} -> {result.best_cost:.5g} ({result.evaluations} candidates)")
+    if not write_tuned(cfg, out):
+        return 1
     print(f"wrote {out}")
     return 0
+
+
+def write_tuned(cfg, out):
+    """Write the tuned controller to `out` (checked before the tuning); where that fails all
+    the same (a full disk), print its YAML on stdout so that the tuning is not lost, one line
+    on stderr, and False."""
+    from offboard.config import controller_yaml, write_controller_yaml
+    try:
+        write_controller_yaml(cfg, out)
+        return True
+    except OSError as exc:
+        print(controller_yaml(cfg), end="")
+        print(f"offboard tune: --out {out}: not written ({exc.strerror or exc}); the tuned controller is the YAML "
+              "printed on stdout", file=sys.stderr)
+        return False
 
 
 def cmd_sweep(args):
@@ -388,13 +469,16 @@ def cmd_sweep(args):
     from offboard.sweep import COLUMNS, sweep
     scenario = position_scenario(scenario_with_attitude_loop(args),
                                  "a sweep scores the position, which these leave to fall")
-    controllers = [(Path(c).stem if c.endswith((".yaml", ".yml")) else c, load_controller(c)) for c in args.controllers]
+    configs = [load_controller(c) for c in args.controllers]
+    controllers = list(zip(sweep_labels(args.controllers, configs), configs))
     for delay in args.gps_delay_s:
         if delay > 2.0:
             raise ConfigError(f"--gps-delay-s {delay:g}: at most 2 s")
     for rate in args.gps_rate_hz or ():
         if not divides_plant_rate(rate):
             raise ConfigError(f"--gps-rate-hz {rate:g}: must divide {PLANT_RATE_HZ:g} Hz (the plant rate)")
+    out = Path(args.out)
+    check_writable("--out", args.out, out / "sweep.csv")  # before the cells are flown, not after
     with open_pool(args) as pool:
         cells = len(controllers) * len(args.gust_m_s) * len(args.mass_scale) * len(args.gps_delay_s) * len(
             args.gps_rate_hz or [scenario.gps.rate_hz])
@@ -403,20 +487,25 @@ def cmd_sweep(args):
         rows = sweep(controllers, scenario, args.gust_m_s, args.mass_scale, args.gps_delay_s,
                      range(1, args.seeds + 1), args.broken_m, Progress("cell e_mse"), rates=args.gps_rate_hz,
                      pool=pool)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    with open(out / "sweep.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, COLUMNS)
-        writer.writeheader()
-        writer.writerows(rows)
     print(f"{scenario.name}: 3D true e_mse [m], mean over seeds 1-{args.seeds}; 'broke' = diverged or an error over "
           f"{args.broken_m:g} m")
-    print(f"{'controller':<14}{'gust m/s':>9}{'mass':>6}{'delay s':>8}{'gps Hz':>7}{'e_mse':>9}{'± std':>8}{'e_max':>8}")
+    width = max(14, *(len(label) + 1 for label, _ in controllers))  # labels in full: a/pid and b/pid differ
+    print(f"{'controller':<{width}}{'gust m/s':>9}{'mass':>6}{'delay s':>8}{'gps Hz':>7}{'e_mse':>9}{'± std':>8}"
+          f"{'e_max':>8}")
     for r in rows:
         e = "broke" if r["broken"] else f"{r['e_mse_xyz_m']:.4f}"
-        print(f"{r['controller'][:13]:<14}{r['gust_max_m_s']:>9g}{r['mass_scale']:>6g}{r['gps_delay_s']:>8g}"
+        print(f"{r['controller']:<{width}}{r['gust_max_m_s']:>9g}{r['mass_scale']:>6g}{r['gps_delay_s']:>8g}"
               f"{r['gps_rate_hz']:>7g}{e:>9}"
               f"{r['e_mse_xyz_std_m']:>8.4f}{r['e_max_m']:>8.3f}")
+    try:  # after the table is printed: a disk that fills during the sweep loses nothing flown
+        with open(out / "sweep.csv", "w", newline="") as f:
+            writer = csv.DictWriter(f, COLUMNS)
+            writer.writeheader()
+            writer.writerows(rows)
+    except OSError as exc:
+        print(f"offboard sweep: --out {args.out}: {out / 'sweep.csv'} was not written ({exc.strerror or exc})",
+              file=sys.stderr)
+        return 1
     print(f"table: {out / 'sweep.csv'}")
     try:
         from offboard.figures import plot_sweep
@@ -424,6 +513,32 @@ def cmd_sweep(args):
     except RuntimeError as exc:
         print(f"offboard sweep: no figures: {exc}", file=sys.stderr)
     return 0
+
+
+def sweep_labels(names, configs):
+    """A label per --controllers entry, for the sweep's rows and heatmaps: the name, or a
+    YAML's stem; where two are alike, the YAMLs' labels take as many of their folders as tell
+    them apart (a/ladrc-cism, b/ladrc-cism: the paths as the user gave them), so no row or
+    heatmap passes for another's. The same file twice: ConfigError."""
+    files = [Path(cfg.path).resolve() for cfg in configs]
+    for i, f in enumerate(files):
+        if f in files[:i]:
+            first = names[files.index(f)]
+            raise ConfigError(f"--controllers: {names[i]} is given twice" if names[i] == first else
+                              f"--controllers: {first} and {names[i]} are the same file ({f})")
+    parts = [files[i].with_suffix("").parts if n.endswith((".yaml", ".yml")) else (n,) for i, n in enumerate(names)]
+    depth = [1] * len(names)
+    while True:
+        labels = ["/".join(p[-d:]) for p, d in zip(parts, depth)]
+        alike = [i for i, label in enumerate(labels) if labels.count(label) > 1]
+        if not alike:
+            return labels
+        grow = [i for i in alike if depth[i] < len(parts[i]) - 1]  # parts[0] is the root, "/"
+        if not grow:
+            raise ConfigError(f"--controllers: {' and '.join(names[i] for i in alike)} would share the label "
+                              f"{labels[alike[0]]}")
+        for i in grow:
+            depth[i] += 1
 
 
 def main(argv=None):

@@ -903,14 +903,19 @@ def load_controller(name_or_path):
     return cfg
 
 
-def write_controller_yaml(cfg, path):
-    """Write a controller config as YAML that load_controller reads (gains to 5 digits)."""
+def controller_yaml(cfg):
+    """A controller config as the YAML text that load_controller reads (gains to 5 digits)."""
     data = cfg.to_yaml_dict()
     for loop in ("position", "attitude"):
         data[loop] = {a: {k: float(f"{v:.5g}") for k, v in g.items()} for a, g in data[loop].items()}
+    return yaml.safe_dump(data, sort_keys=False, width=100)
+
+
+def write_controller_yaml(cfg, path):
+    """Write controller_yaml(cfg) to path, its folder made."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(yaml.safe_dump(data, sort_keys=False, width=100))
+    path.write_text(controller_yaml(cfg))
 
 
 def controller_from_gains(base, position, attitude, origin):

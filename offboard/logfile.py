@@ -66,11 +66,14 @@ def write_sim_log(path, result, meta):
 
 
 def read_csv_log(path):
-    """(meta dict, {column: numpy array}, phase list). Raises LogError with one clear line."""
+    """(meta dict, {column: numpy array}, phase list). Raises LogError with one clear line. A
+    last line cut short (its writer stopped mid-row) is left out, meta['skipped'] saying so."""
     path = Path(path)
     text = read_text_file(path, LogError, "not a log the report reads (binary, but neither a ULog nor a MAVLink tlog)")
-    if text and not text.endswith("\n"):
-        raise LogError(f"{path}: line {text.count(chr(10)) + 1} is incomplete (truncated log)")
+    cut = None
+    if text and not text.endswith("\n"):  # a disk that filled, a power cut: the rows before it stand
+        cut = text.count("\n") + 1
+        text = text[:text.rindex("\n") + 1] if "\n" in text else ""
     lines = text.splitlines()
     meta = {}
     if lines and lines[0].startswith("#"):
@@ -82,10 +85,15 @@ def read_csv_log(path):
         raise LogError(f"{path}: empty log (no header row)")
     reader = csv.reader(lines)
     header = next(reader)
+    twice = [c for c in dict.fromkeys(header) if header.count(c) > 1]
+    if twice:  # the columns are read by name: one of the two would be silently lost
+        raise LogError(f"{path}: the header names column '{twice[0]}' {header.count(twice[0])} times")
     missing = [c for c in REQUIRED_COLUMNS if c not in header]
     if missing:
         raise LogError(f"{path}: not an offboard CSV log (missing column '{missing[0]}')")
     first = 2 + bool(meta)  # the line number of the first sample
+    if cut is not None:
+        meta["skipped"] = f"line {cut}, the last, cut short"
     body = [(n, line) for n, line in enumerate(lines[1:], start=first) if line]
     if not body:
         raise LogError(f"{path}: log has a header but no samples")

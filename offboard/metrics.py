@@ -57,13 +57,37 @@ def true_attitude_errors(columns):
             for axis in ANGLE_AXES}
 
 
-def scorable_rows(columns):
-    """The rows where every axis has a finite measurement and reference (fly logs carry no
-    reference while the autopilot lands the vehicle)."""
+def _referenced(columns):
+    """The rows with a finite reference on every axis."""
     keep = np.ones(len(columns["t"]), dtype=bool)
     for axis in AXES:
-        keep &= np.isfinite(columns[axis]) & np.isfinite(columns[f"{axis}_ref"])
+        keep &= np.isfinite(columns[f"{axis}_ref"])
+    return keep
+
+
+def _measured(columns, truth):
+    """The rows with a finite measurement on every axis (with truth, the true columns too,
+    where the log has them: what axis_metrics then scores)."""
+    keep = np.ones(len(columns["t"]), dtype=bool)
+    for axis in AXES:
+        keep &= np.isfinite(columns[axis])
+        if truth and f"{axis}_true" in columns:
+            keep &= np.isfinite(columns[f"{axis}_true"])
+    return keep
+
+
+def scorable_rows(columns, truth=False):
+    """The rows where every axis has a finite measurement and reference (fly logs carry no
+    reference while the autopilot lands the vehicle); with truth, a finite true one too."""
+    keep = _referenced(columns) & _measured(columns, truth)
     return {k: v[keep] for k, v in columns.items()}
+
+
+def non_finite_measurement_rows(columns, truth=False):
+    """How many rows scorable_rows leaves out for a non-finite measurement alone (every
+    reference there): a flight that diverged, which the report must say; rows without a
+    reference (fly's landing) are left out by design and not counted."""
+    return int(np.count_nonzero(_referenced(columns) & ~_measured(columns, truth)))
 
 
 def axis_metrics(columns, truth=False):

@@ -3,6 +3,7 @@
 import csv
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -377,11 +378,24 @@ def test_bad_header_only_log(run_offboard, sim_log, tmp_path):
     _assert_bad_input(run_offboard("report", path), path.name)
 
 
-def test_bad_truncated_log(run_offboard, sim_log, tmp_path):
+def test_a_log_cut_short_is_scored_to_its_last_whole_row_and_says_so(run_offboard, sim_log, tmp_path):
+    """A log whose writer stopped mid-row (a full disk, a power cut): the rows before stand."""
     text = sim_log.read_text()
     cut = text.index("\n", len(text) // 2) + 40  # 40 characters into a row, in its first fields
     path = tmp_path / "truncated.csv"
     path.write_text(text[:cut])
+    proc = run_offboard("report", path, "--json")
+    assert proc.returncode == 0, proc.stderr
+    whole_rows = text[:cut].count("\n") - 2  # less the comment line and the header
+    assert _one_json(proc)["logs"][0]["samples"] == whole_rows
+    assert f"skipped line {whole_rows + 3}, the last, cut short" in proc.stderr
+
+
+def test_bad_log_with_a_short_row_inside(run_offboard, sim_log, tmp_path):
+    lines = sim_log.read_text().splitlines(keepends=True)
+    lines[len(lines) // 2] = lines[len(lines) // 2][:40] + "\n"
+    path = tmp_path / "short-row.csv"
+    path.write_text("".join(lines))
     line = _assert_bad_input(run_offboard("report", path), path.name)
     assert "line" in line  # which line is short
 
@@ -393,10 +407,8 @@ def test_bad_log_truncated_in_last_field(run_offboard, sim_log, tmp_path):
     path = tmp_path / "truncated-last-field.csv"
     path.write_bytes(cut)
     proc = run_offboard("report", path, "--json")
-    if proc.returncode == 0:  # acceptable too: the incomplete row is dropped, not scored
-        assert _one_json(proc)["logs"][0]["samples"] == 1000
-    else:
-        _assert_bad_input(proc, path.name)
+    assert proc.returncode == 0, proc.stderr  # the incomplete row is dropped, not scored
+    assert _one_json(proc)["logs"][0]["samples"] == 1000 and "cut short" in proc.stderr
 
 
 def test_bad_log_of_wrong_kind_yaml(run_offboard, repo_root):
@@ -509,3 +521,172 @@ def test_a_reader_that_stops_early_gets_no_traceback(tmp_path):
         proc.kill()
     assert proc.returncode == 1
     assert "Traceback" not in err and "BrokenPipe" not in err, err
+
+
+# ----------------------------------------------------------------------------- output paths checked before the work
+
+def _short_scenario(tmp_path):
+    from conftest import scenario_file
+    return scenario_file(tmp_path, "short", "duration_s: 20", "duration_s: 2")
+
+
+def _strict_json(text):
+    """json.loads that refuses NaN and Infinity (Python's own reader takes them; JSON does not)."""
+    def refuse(name):
+        raise ValueError(f"not JSON: {name}")
+    return json.loads(text, parse_constant=refuse)
+
+
+@pytest.mark.parametrize("case", ["tlog-is-a-folder", "stats-is-a-folder", "unwritable-folder"])
+def test_bad_fly_log_beside_files_are_refused_before_connecting(run_offboard, tmp_path, case):
+    """fly writes PATH, PATH.tlog and PATH.stats.json: a folder in the way of either of the
+    last two, or a folder nothing can be made in, is one line before the link opens (the
+    .tlog's was a traceback when the link opened, the stats' one after the whole flight). The
+    check truncates nothing: a log already there is left as it was."""
+    log = tmp_path / "flight.csv"
+    log.write_text("an earlier flight\n")
+    if case == "tlog-is-a-folder":
+        (tmp_path / "flight.tlog").mkdir()
+        named = "flight.tlog"
+    elif case == "stats-is-a-folder":
+        (tmp_path / "flight.stats.json").mkdir()
+        named = "flight.stats.json"
+    else:
+        if not Path("/proc/self").is_dir():
+            pytest.skip("needs Linux's /proc, where no file can be made")
+        log, named = Path("/proc/offboard-test.csv"), "/proc/offboard-test.csv"
+    proc = run_offboard("fly", "--controller", "pid", "--scenario", _short_scenario(tmp_path), "--log", log,
+                        "--connect", "udpout:127.0.0.1:9", timeout_s=40)
+    _assert_bad_input(proc, "--log", named)
+    if case != "unwritable-folder":
+        assert log.read_text() == "an earlier flight\n"
+        assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["flight.csv", named, "short.yaml"])
+
+
+@pytest.mark.parametrize("case", ["a-folder", "under-a-file"])
+def test_bad_sim_log_path_is_refused_before_flying(run_offboard, tmp_path, case):
+    (tmp_path / "a-file").write_text("")
+    log = tmp_path / "a-folder" if case == "a-folder" else tmp_path / "a-file" / "flight.csv"
+    if case == "a-folder":
+        log.mkdir()
+    proc = run_offboard("sim", "--controller", "pid", "--scenario", _short_scenario(tmp_path), "--log", log)
+    _assert_bad_input(proc, "--log", "a-folder" if case == "a-folder" else "a-file")
+    assert proc.stdout == ""  # refused before the flight, not after it
+
+
+@pytest.mark.parametrize("as_json", [False, True], ids=["text", "json"])
+def test_sim_result_is_printed_when_the_log_cannot_be_written(run_offboard, tmp_path, as_json):
+    """A disk that is full (/dev/full) passes the check and fails the write: the flight's
+    scores are printed all the same, then one line naming the failure, exit 1."""
+    if not Path("/dev/full").exists():
+        pytest.skip("needs /dev/full")
+    proc = run_offboard("sim", "--controller", "pid", "--scenario", _short_scenario(tmp_path), "--log", "/dev/full",
+                        *(["--json"] if as_json else []))
+    assert "Traceback" not in proc.stderr and proc.returncode == 1, (proc.returncode, proc.stderr)
+    err = proc.stderr.strip().splitlines()
+    assert len(err) == 1 and "/dev/full" in err[0] and "No space left" in err[0], err
+    if as_json:
+        entry = _strict_json(proc.stdout)["logs"][0]
+        assert entry["path"] is None and entry["samples"] == 101 and set(entry["axes"]) == set(AXES)
+    else:
+        assert "e_mse" in proc.stdout and all(axis in proc.stdout for axis in AXES)
+        assert "log: /dev/full" not in proc.stdout
+
+
+def test_bad_sweep_out_is_refused_before_flying(run_offboard, tmp_path):
+    """--out a file: one line before any cell is flown (it failed after every cell had flown);
+    the sweep's banner on stderr would be a second line."""
+    blocker = tmp_path / "not-a-folder"
+    blocker.write_text("")
+    proc = run_offboard("sweep", "--controllers", "pid", "--scenario", _short_scenario(tmp_path), "--gust-m-s", "0",
+                        "--mass-scale", "1", "--gps-delay-s", "0.1", "--seeds", "1", "--workers", "1", "--out", blocker)
+    _assert_bad_input(proc, "--out", "not-a-folder")
+
+
+@pytest.mark.parametrize("case", ["a-folder", "under-a-file"])
+def test_bad_tune_out_is_refused_before_tuning(run_offboard, tmp_path, case):
+    (tmp_path / "a-file").write_text("")
+    out = tmp_path / "a-folder" if case == "a-folder" else tmp_path / "a-file" / "tuned.yaml"
+    if case == "a-folder":
+        out.mkdir()
+    proc = run_offboard("tune", "--controller", "pid", "--population", "2", "--iterations", "1", "--workers", "1",
+                        "--out", out)
+    _assert_bad_input(proc, "--out", case if case == "a-folder" else "a-file")  # the tuner's banner: a second line
+
+
+def test_tuned_gains_are_printed_when_they_cannot_be_written(run_offboard, tmp_path):
+    """The final write fails after all (a full disk): the tuned controller is printed as YAML
+    on stdout, which load_controller reads, one line says so, exit 1."""
+    if not Path("/dev/full").exists():
+        pytest.skip("needs /dev/full")
+    proc = run_offboard("tune", "--controller", "pid", "--population", "2", "--iterations", "1", "--workers", "1",
+                        "--out", "/dev/full")
+    assert "Traceback" not in proc.stderr and proc.returncode == 1, (proc.returncode, proc.stderr)
+    assert "/dev/full" in proc.stderr.strip().splitlines()[-1]
+    text = proc.stdout[proc.stdout.index("controller: pid"):]
+    path = tmp_path / "printed.yaml"
+    path.write_text(text)
+    from offboard.config import load_controller
+    cfg = load_controller(str(path))
+    assert cfg.name == "pid" and set(cfg.attitude) == {"roll", "pitch", "yaw"}
+
+
+def test_bad_report_plot_to_a_file_is_one_line(run_offboard, sim_log, tmp_path):
+    """--plot PATH where PATH is a file (FileExistsError from mkdir, a traceback): the scores
+    are printed, then one line, exit 2."""
+    pytest.importorskip("matplotlib")
+    blocker = tmp_path / "figures"
+    blocker.write_text("")
+    proc = run_offboard("report", sim_log, "--plot", blocker)
+    _assert_bad_input(proc, "--plot", "figures")
+    assert "e_mse" in proc.stdout
+
+
+def test_sweep_labels_tell_alike_stems_apart(run_offboard, repo_root, tmp_path):
+    """Two controller YAMLs named alike in different folders: their rows and heatmaps carry the
+    folder too (a/ladrc-cism, b/ladrc-cism), not one label for both and one heatmap over the
+    other; a name alone keeps its label; the same file twice is refused."""
+    for folder, source in (("a", "ladrc-cism.yaml"), ("b", "nominal/ladrc-cism.yaml")):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "ladrc-cism.yaml").write_text((repo_root / "configs" / "controllers" / source).read_text())
+    out = tmp_path / "sweep"
+    proc = run_offboard("sweep", "--controllers", "a/ladrc-cism.yaml", "b/ladrc-cism.yaml", "pid",
+                        "--scenario", _short_scenario(tmp_path), "--gust-m-s", "0", "--mass-scale", "1",
+                        "--gps-delay-s", "0.1", "--seeds", "1", "--workers", "1", "--out", out, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    with open(out / "sweep.csv", newline="") as f:
+        labels = [row["controller"] for row in csv.DictReader(f)]
+    assert labels == ["a/ladrc-cism", "b/ladrc-cism", "pid"]
+    assert "a/ladrc-cism " in proc.stdout and "b/ladrc-cism " in proc.stdout
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        pass
+    else:
+        assert {p.name for p in out.glob("sweep-*.png")} == {"sweep-a_ladrc-cism.png", "sweep-b_ladrc-cism.png",
+                                                             "sweep-pid.png"}
+    _assert_bad_input(run_offboard("sweep", "--controllers", "pid", "pid", "--out", tmp_path / "twice"),
+                      "--controllers", "pid", "twice")
+
+
+def test_sim_json_of_a_diverged_flight_is_json(monkeypatch, capsys, tmp_path):
+    """A flight whose state went non-finite: --json printed bare NaN, which no JSON reader
+    takes; now null, the finite numbers as they were, and exit 1 (diverged)."""
+    import offboard.sim
+    from offboard.cli import main
+    flown = offboard.sim.simulate
+
+    def diverging(*args, **kwargs):
+        result = flown(*args, **kwargs)
+        for name in ("x", "x_true"):
+            result.columns[name] = result.columns[name].copy()
+            result.columns[name][50:] = math.nan
+        return result
+
+    monkeypatch.setattr(offboard.sim, "simulate", diverging)
+    assert main(["sim", "--controller", "pid", "--scenario", str(_short_scenario(tmp_path)), "--json"]) == 1
+    out = capsys.readouterr()
+    entry = _strict_json(out.out)["logs"][0]
+    assert entry["axes"]["x"] == {"e_max": None, "e_mse": None}
+    assert isinstance(entry["axes"]["y"]["e_mse"], float) and math.isfinite(entry["axes"]["y"]["e_mse"])
+    assert "diverged" in out.err

@@ -572,11 +572,9 @@ def test_every_robust_range_has_the_bounds_of_what_it_draws():
 
 @pytest.mark.parametrize("argv, named", [
     (["tune", "--controller", "pid", "--population", "10000000"], "--population: must be an integer within 2-1000"),
-    pytest.param(["sweep", "--seeds", "100000000"], "--seeds: must be an integer within 1-1000",
-                 marks=pytest.mark.xfail(strict=True, reason="cli.py: sweep --seeds wants type=seeds_per_cell")),
-    pytest.param(["fly", "--scenario", "paper-lissajous", "--transit-speed-m-s", "1e6"],
-                 "--transit-speed-m-s: must be a number > 0 and <= 3",
-                 marks=pytest.mark.xfail(strict=True, reason="cli.py: fly --transit-speed-m-s wants type=transit_speed")),
+    (["sweep", "--seeds", "100000000"], "--seeds: must be an integer within 1-1000"),
+    (["fly", "--scenario", "paper-lissajous", "--transit-speed-m-s", "1e6"],
+     "--transit-speed-m-s: must be a number > 0 and <= 3"),
 ])
 def test_a_batch_or_speed_beyond_its_bound_is_one_line(capsys, argv, named):
     """sweep --seeds 100000000 took 18 GB, tune --population 10000000 a MemoryError; fly

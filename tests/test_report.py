@@ -375,13 +375,6 @@ def test_bad_tlog_crc_is_skipped_and_said(run_offboard, flight, tmp_path):
     assert len(read_log(path)[1]["t"]) == len(t["t"]) - 1
 
 
-def test_bad_truncated_csv(run_offboard, sim_log, tmp_path):
-    text = sim_log.read_text()
-    path = tmp_path / "cut.csv"
-    path.write_text(text[: text.index("\n", len(text) // 2) + 30])
-    _bad(run_offboard("report", path), "cut.csv", "line")
-
-
 def test_bad_truncated_ulog(run_offboard, sim_log, tmp_path):
     ulg = write_flight_ulog(tmp_path / "whole.ulg", read_csv_log(sim_log)[1])
     path = tmp_path / "cut.ulg"
@@ -418,3 +411,73 @@ def test_bad_log_among_good_ones_names_the_bad_one(run_offboard, sim_log, tmp_pa
     path = tmp_path / "empty.ulg"
     path.write_bytes(b"")
     _bad(run_offboard("report", sim_log, path), "empty.ulg")
+
+
+# ----------------------------------------------------------------------------- rows left out, said
+
+MEASUREMENTS = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "x_true", "y_true", "z_true")
+
+
+def _with_rows(sim_log, path, rows, columns, value):
+    """A copy of sim_log with `columns` set to `value` in the sample rows `rows`."""
+    lines = sim_log.read_text().splitlines()
+    header = lines[1].split(",")
+    for r in rows:
+        fields = lines[2 + r].split(",")
+        for c in columns:
+            fields[header.index(c)] = value
+        lines[2 + r] = ",".join(fields)
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_report_says_rows_with_a_non_finite_measurement(run_offboard, sim_log, tmp_path):
+    """A flight that diverged (600 of its 1001 rows NaN) was scored on the other 401 without a
+    word, exit 0: now one line per log says so, and --json counts them (rows_non_finite)."""
+    path = _with_rows(sim_log, tmp_path / "diverged.csv", range(401, 1001), MEASUREMENTS, "nan")
+    proc = run_offboard("report", path, "--json")
+    entry = _json(proc)["logs"][0]
+    assert entry["samples"] == 401 and entry["rows_non_finite"] == 600
+    assert proc.stderr.strip() == (f"offboard report: {path}: 600 of 1001 rows have a non-finite measurement and are "
+                                   "left out of the scores")
+    text = run_offboard("report", path, sim_log)
+    assert text.returncode == 0 and text.stderr.count("600 of 1001 rows have a non-finite measurement") == 1
+
+
+def test_report_says_nothing_of_rows_without_a_reference(run_offboard, sim_log, tmp_path):
+    """Rows without a reference (fly's landing) are left out by design, and not counted."""
+    refs = ("x_ref", "y_ref", "z_ref", "roll_ref", "pitch_ref", "yaw_ref")
+    path = _with_rows(sim_log, tmp_path / "landing.csv", range(901, 1001), refs + ("x",), "nan")
+    proc = run_offboard("report", path, "--json")
+    entry = _json(proc)["logs"][0]
+    assert entry["samples"] == 901 and entry["rows_non_finite"] == 0
+    assert proc.stderr == ""
+
+
+def test_report_json_of_non_finite_numbers_is_null(run_offboard, sim_log, tmp_path):
+    """A clock that reads inf in the last row made duration_s Infinity, which no JSON reader
+    takes: null now, the other numbers as they were."""
+    path = _with_rows(sim_log, tmp_path / "clock.csv", [1000], ["t"], "inf")
+    proc = run_offboard("report", path, "--json")
+    assert proc.returncode == 0, proc.stderr
+
+    def refuse(name):
+        raise ValueError(f"not JSON: {name}")
+
+    entry = json.loads(proc.stdout, parse_constant=refuse)["logs"][0]
+    assert entry["duration_s"] is None and entry["samples"] == 1001
+    assert entry["axes"] == _json(run_offboard("report", sim_log, "--json"))["logs"][0]["axes"]
+
+
+def test_bad_csv_with_a_column_named_twice(run_offboard, sim_log, tmp_path):
+    """A header that names x twice was read with the later column, silently."""
+    lines = sim_log.read_text().splitlines()
+    header = lines[1].split(",")
+    header[header.index("wind_x")] = "x"
+    lines[1] = ",".join(header)
+    path = tmp_path / "twice.csv"
+    path.write_text("\n".join(lines) + "\n")
+    _bad(run_offboard("report", path), "twice.csv", "'x'", "2 times")
+    from offboard.logfile import LogError
+    with pytest.raises(LogError, match="'x'"):
+        read_csv_log(path)
