@@ -238,7 +238,11 @@ def cmd_fly(args):
     if args.log:  # before the link opens its .tlog beside it, and long before the flight's stats are written
         check_writable("--log", args.log)
         for suffix in (".tlog", ".stats.json"):  # the names fly.fly gives them
-            check_writable("--log", args.log, Path(args.log).with_suffix(suffix))
+            beside = Path(args.log).with_suffix(suffix)
+            if beside == Path(args.log):  # two writers on one file: neither log would be readable
+                raise ConfigError(f"--log {args.log}: fly writes its {suffix} beside the CSV log, here under the same "
+                                  "name: give the CSV log another suffix (.csv)")
+            check_writable("--log", args.log, beside)
     from offboard.fly import fly
     from offboard.link import LinkError
     try:

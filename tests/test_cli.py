@@ -563,6 +563,14 @@ def test_bad_fly_log_beside_files_are_refused_before_connecting(run_offboard, tm
         assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["flight.csv", named, "short.yaml"])
 
 
+def test_bad_fly_log_named_as_its_own_tlog_is_refused(run_offboard, tmp_path):
+    """--log x.tlog: the CSV log and the tlog beside it would be one file."""
+    proc = run_offboard("fly", "--controller", "pid", "--scenario", _short_scenario(tmp_path), "--log",
+                        tmp_path / "flight.tlog", "--connect", "udpout:127.0.0.1:9", timeout_s=40)
+    _assert_bad_input(proc, "--log", "flight.tlog", "another suffix")
+    assert not (tmp_path / "flight.tlog").exists()
+
+
 @pytest.mark.parametrize("case", ["a-folder", "under-a-file"])
 def test_bad_sim_log_path_is_refused_before_flying(run_offboard, tmp_path, case):
     (tmp_path / "a-file").write_text("")
