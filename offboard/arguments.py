@@ -15,6 +15,9 @@ POPULATION_MAX = 1000  # tune's candidates per iteration (the default flies 30)
 # at 0.57 normalized thrust and 0.03 rad of tilt; 1e6 made the ramp 0.1 s, full thrust and 0.57
 # rad of pitch on the ground
 TRANSIT_SPEED_MAX_M_S = 3.0
+# local processes for tune and sweep: each spawned one costs ~0.8 s of CPU and a Python's
+# memory, and more than the cores gain nothing; a bigger pool is a Dask cluster (--scheduler)
+LOCAL_WORKERS_MAX = 256
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -35,6 +38,15 @@ def positive_int(text):
     value = int(text)
     if value < 1:
         raise argparse.ArgumentTypeError("must be an integer >= 1")
+    return value
+
+
+def local_workers(text):
+    """--workers: 1 to LOCAL_WORKERS_MAX processes of this machine."""
+    value = int(text)
+    if not 1 <= value <= LOCAL_WORKERS_MAX:
+        raise argparse.ArgumentTypeError(f"must be an integer within 1-{LOCAL_WORKERS_MAX} (local processes; "
+                                         "more: a Dask cluster, --scheduler)")
     return value
 
 

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from offboard import lag, metrics
-from offboard.arguments import (EXIT_BAD_INPUT, OneLineParser, non_negative, population, positive, positive_int, seed,
-                                seeds_per_cell, signing_key, transit_speed)
+from offboard.arguments import (EXIT_BAD_INPUT, OneLineParser, local_workers, non_negative, population, positive,
+                                positive_int, seed, seeds_per_cell, signing_key, transit_speed)
 from offboard.config import (ATTITUDE_LOOPS, PLANT_RATE_HZ, ConfigError, divides_plant_rate, load_controller,
                              load_scenario)
 from offboard.logfile import LogError, write_sim_log
@@ -26,7 +26,7 @@ from offboard.parallel import ClusterError
 def add_pool_arguments(parser):
     """--workers N | --scheduler ADDRESS: where `tune` and `sweep` fly their batches."""
     g = parser.add_mutually_exclusive_group()
-    g.add_argument("--workers", type=positive_int, metavar="N",
+    g.add_argument("--workers", type=local_workers, metavar="N",
                    help="local processes to fly on (default: all cores, os.cpu_count(); 1: this process alone; "
                         "a tuning stage splits its population only into chunks of 64 flights or more); "
                         "the results are the same for any N")

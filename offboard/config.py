@@ -696,11 +696,18 @@ class ScenarioConfig:
         return dataclasses.replace(self, wind=dataclasses.replace(self.wind, seed=int(seed)))
 
 
+# a trajectory in the local ENU frame of one multicopter flight: beyond these it is not one
+# (a center of 1e300 m lost the position's precision, and sim read an e_max of 0)
+TRAJECTORY_CENTER_MAX_M = 1.0e4
+TRAJECTORY_AMPLITUDE_MAX_M = 1.0e3
+
+
 def _trajectory(t):
+    c, a = TRAJECTORY_CENTER_MAX_M, TRAJECTORY_AMPLITUDE_MAX_M
     traj = TrajectoryConfig(
         type=t.text("type", choices=TRAJECTORY_TYPES),
-        center_m=t.vector("center_m"),
-        amplitude_m=t.vector("amplitude_m", default=(0.0, 0.0, 0.0)),
+        center_m=t.vector("center_m", lo=-c, hi=c),
+        amplitude_m=t.vector("amplitude_m", default=(0.0, 0.0, 0.0), lo=-a, hi=a),
         omega_rad_s=t.vector("omega_rad_s", default=(0.0, 0.0, 0.0)),
         phase_rad=t.vector("phase_rad", default=(0.0, 0.0, 0.0)),
         yaw_rad=t.number("yaw_rad", default=0.0),

@@ -575,6 +575,7 @@ def test_every_robust_range_has_the_bounds_of_what_it_draws():
     (["sweep", "--seeds", "100000000"], "--seeds: must be an integer within 1-1000"),
     (["fly", "--scenario", "paper-lissajous", "--transit-speed-m-s", "1e6"],
      "--transit-speed-m-s: must be a number > 0 and <= 3"),
+    (["sweep", "--workers", "1000000"], "--workers: must be an integer within 1-256"),
 ])
 def test_a_batch_or_speed_beyond_its_bound_is_one_line(capsys, argv, named):
     """sweep --seeds 100000000 took 18 GB, tune --population 10000000 a MemoryError; fly
@@ -599,3 +600,12 @@ def test_argument_types_bound_batches_and_speeds(kind, good, bad):
     for text in bad:
         with pytest.raises(argparse.ArgumentTypeError, match="must be"):
             parse(text)
+
+
+@pytest.mark.parametrize("key, value, named", [("center_m", [1.0e300, 0.0, 10.0], "'trajectory.center_m.0' must be <= 10000"),
+                                               ("amplitude_m", [0.0, -2.0e3, 0.0], "'trajectory.amplitude_m.1' must be >= -1000")])
+def test_a_trajectory_beyond_a_local_flight_is_refused(tmp_path, key, value, named):
+    """A center of 1e300 m lost the position's precision: sim read an e_max of 0."""
+    data = _shipped("scenarios", "paper-lissajous")
+    data["trajectory"][key] = value
+    assert named in _error(load_scenario, _write(tmp_path, "far.yaml", data))
