@@ -41,31 +41,24 @@ def positive_int(text):
     return value
 
 
-def local_workers(text):
-    """--workers: 1 to LOCAL_WORKERS_MAX processes of this machine."""
-    value = int(text)
-    if not 1 <= value <= LOCAL_WORKERS_MAX:
-        raise argparse.ArgumentTypeError(f"must be an integer within 1-{LOCAL_WORKERS_MAX} (local processes; "
-                                         "more: a Dask cluster, --scheduler)")
-    return value
+def _integer_within(name, lo, hi, why):
+    """An argparse type: an integer from lo to hi, `why` said when it is not (name: what
+    argparse calls the type in its own message, for text that is no integer)."""
+    def parse(text):
+        value = int(text)
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"must be an integer within {lo}-{hi} ({why})")
+        return value
+    parse.__name__ = name
+    return parse
 
 
-def seeds_per_cell(text):
-    """Flights per sweep cell, flown as one batch: 1 to SEEDS_MAX."""
-    value = int(text)
-    if not 1 <= value <= SEEDS_MAX:
-        raise argparse.ArgumentTypeError(f"must be an integer within 1-{SEEDS_MAX} (a cell's flights fly as one batch)")
-    return value
-
-
-def population(text):
-    """An optimiser's candidates per iteration: AFOA and CMA-ES both need two at least, and
-    an iteration flies them as one batch (POPULATION_MAX)."""
-    value = int(text)
-    if not 2 <= value <= POPULATION_MAX:
-        raise argparse.ArgumentTypeError(f"must be an integer within 2-{POPULATION_MAX} (the optimisers compare "
-                                         "candidates; an iteration flies them as one batch)")
-    return value
+local_workers = _integer_within("local_workers", 1, LOCAL_WORKERS_MAX,
+                                "local processes; more: a Dask cluster, --scheduler")
+seeds_per_cell = _integer_within("seeds_per_cell", 1, SEEDS_MAX, "a cell's flights fly as one batch")
+# AFOA and CMA-ES both need two candidates at least
+population = _integer_within("population", 2, POPULATION_MAX,
+                             "the optimisers compare candidates; an iteration flies them as one batch")
 
 
 def positive(text):
