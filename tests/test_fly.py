@@ -269,10 +269,22 @@ def test_sigint_lands_and_disarms_before_exit(sitl, tmp_path):
 
 
 def test_geofence_breach_aborts_to_land(sitl, tmp_path):
+    """The Lissajous keeps within 1.25 m of its start point, so a 2 m fence lets fly take off
+    (a track that leaves the fence is refused on the ground); a 20 m/s wind set in the track
+    blows the vehicle through it."""
     emulator = sitl("--scenario", "paper-lissajous", "--speed", SPEED)
     log = tmp_path / "fenced.csv"
-    # the Lissajous swings 1 m from its start point: a 0.5 m fence is breached while tracking
-    code, out, err = finish(start_fly(emulator.port, log, "--geofence-radius-m", "0.5"), timeout_s=90)
+    fly = start_fly(emulator.port, log, "--geofence-radius-m", "2")
+    gcs = None
+    try:
+        wait_for_phase(log, "track")
+        gcs = _gcs(emulator.port)
+        gcs.mav.param_set_send(1, 1, b"SIM_WIND_E", 20.0, 9)  # REAL32
+        code, out, err = finish(fly, timeout_s=90)
+    finally:
+        if gcs is not None:
+            gcs.close()
+        _stop(fly)
     assert code == 3, out + err
     assert "geofence" in out, out
     _, cols, phases = read_csv_log(log)

@@ -174,9 +174,9 @@ def test_workers_and_scheduler_together_is_one_line_and_exit_2(run_offboard):
 
 
 @pytest.mark.parametrize("command", [["sweep"], ["tune", "--controller", "pid"]])
-def test_scheduler_without_distributed_is_one_line_and_exit_2(monkeypatch, capsys, command):
+def test_scheduler_without_distributed_is_one_line_and_exit_2(monkeypatch, capsys, tmp_path, command):
     monkeypatch.setitem(sys.modules, "distributed", None)  # `import distributed` fails as when not installed
-    assert cli.main(command + ["--scheduler", "tcp://127.0.0.1:8786", "--out", os.devnull]) == 2
+    assert cli.main(command + ["--scheduler", "tcp://127.0.0.1:8786", "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
     assert "pip install '.[cluster]'" in err and len(err.strip().splitlines()) == 1
 
