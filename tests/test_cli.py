@@ -525,6 +525,11 @@ def test_a_reader_that_stops_early_gets_no_traceback(tmp_path):
 
 # ----------------------------------------------------------------------------- output paths checked before the work
 
+# a batch's first flight in a fresh install compiles its kernel (offboard.compiled: 35-70 s
+# here, more on a loaded machine; numba's cache is warm after it)
+FIRST_COMPILED_FLIGHT_S = 300
+
+
 def _short_scenario(tmp_path):
     from conftest import scenario_file
     return scenario_file(tmp_path, "short", "duration_s: 20", "duration_s: 2")
@@ -628,7 +633,7 @@ def test_tuned_gains_are_printed_when_they_cannot_be_written(run_offboard, tmp_p
     if not Path("/dev/full").exists():
         pytest.skip("needs /dev/full")
     proc = run_offboard("tune", "--controller", "pid", "--population", "2", "--iterations", "1", "--workers", "1",
-                        "--out", "/dev/full")
+                        "--out", "/dev/full", timeout_s=FIRST_COMPILED_FLIGHT_S)
     assert "Traceback" not in proc.stderr and proc.returncode == 1, (proc.returncode, proc.stderr)
     assert "/dev/full" in proc.stderr.strip().splitlines()[-1]
     text = proc.stdout[proc.stdout.index("controller: pid"):]
@@ -660,7 +665,8 @@ def test_sweep_labels_tell_alike_stems_apart(run_offboard, repo_root, tmp_path):
     out = tmp_path / "sweep"
     proc = run_offboard("sweep", "--controllers", "a/ladrc-cism.yaml", "b/ladrc-cism.yaml", "pid",
                         "--scenario", _short_scenario(tmp_path), "--gust-m-s", "0", "--mass-scale", "1",
-                        "--gps-delay-s", "0.1", "--seeds", "1", "--workers", "1", "--out", out, cwd=tmp_path)
+                        "--gps-delay-s", "0.1", "--seeds", "1", "--workers", "1", "--out", out, cwd=tmp_path,
+                        timeout_s=FIRST_COMPILED_FLIGHT_S)
     assert proc.returncode == 0, proc.stderr
     with open(out / "sweep.csv", newline="") as f:
         labels = [row["controller"] for row in csv.DictReader(f)]
