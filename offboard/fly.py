@@ -55,6 +55,17 @@ AUTOPILOT_LOST_S = 0.5
 # `rates` and `torque`: the companion closes the attitude loop on ATTITUDE (250 Hz); without
 # it for this long its last command would be flown on, PX4's offboard timeout being longer
 ATTITUDE_LOST_S = 0.1
+# What no multicopter's telemetry says, left out as a glitch (finite values only pass those
+# bounds): a velocity that steps by more than this plus 4 g over its sample's interval (one
+# sample 20 m/s off had the position loop ask the tilt limit); body rates beyond a gyro's
+# 2000 deg/s; a specific force beyond 4 g on any axis (HIGHRES_IMU is PX4's filtered one; 500
+# m/s^2 in one sample moved the accelerometer aid's disturbance to the tilt limit)
+VELOCITY_STEP_MAX_M_S = 2.0
+ACCEL_MAX_M_S2 = 40.0
+RATE_MAX_RAD_S = 35.0
+ANGLE_SLACK = 1e-3       # rad: an angle at its range's end, rounded
+STATUSTEXT_KEPT = 100    # the autopilot's last messages (a flood must not grow without bound)
+MODE_BEATS_TO_LEAVE = 2  # heartbeats in another mode before the flight gives OFFBOARD up: one may be a glitch
 ATTITUDE_TARGET_STALE_S = 0.5  # `position`: an autopilot attitude target older than this is not logged as the reference
 # `rates` and `torque`: roll and pitch swinging about the companion's attitude target by more
 # than this rms over the last ATTITUDE_SWING_WINDOW_S of the autopilot's clock: its attitude
@@ -133,16 +144,22 @@ class Telemetry:
         self.landed_state = 0
         self.gps_fix = 0
         self.home = None
-        self.statustext = []
+        self.statustext = collections.deque(maxlen=STATUSTEXT_KEPT)
         self.link_delays_s = collections.deque(maxlen=LINK_DELAY_SAMPLES)  # sample -> setpoint arrival
+        self.mode_beats = 0  # heartbeats in a row in the mode of the last
+        # (system, component) of the autopilot once its heartbeat has been heard (Flight.prepare):
+        # another system's or component's messages are not the vehicle's
+        self.source = None
 
     def update(self, msg):
         kind = msg.get_type()
+        if self.source is not None and (msg.get_srcSystem(), msg.get_srcComponent()) != self.source:
+            return None
         if msg.get_srcComponent() == 1:
             self.any_wall = self.clock()
         if kind == "LOCAL_POSITION_NED":
             values = (msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz)
-            if all(map(math.isfinite, values)):  # bad input never becomes a setpoint
+            if all(map(math.isfinite, values)) and self._plausible_position(msg):  # bad input never becomes a setpoint
                 self.pos = frames.ned_to_enu(msg.x, msg.y, msg.z)
                 self.vel = frames.ned_to_enu(msg.vx, msg.vy, msg.vz)
                 self.pos_time_ms = msg.time_boot_ms
@@ -151,7 +168,10 @@ class Telemetry:
                 return "position"
         elif kind == "ATTITUDE":
             values = (msg.roll, msg.pitch, msg.yaw, msg.rollspeed, msg.pitchspeed, msg.yawspeed)
-            if all(map(math.isfinite, values)):
+            # within MAVLink's own ranges (roll, yaw: +-pi; pitch: +-pi/2) and a gyro's
+            if all(map(math.isfinite, values)) and abs(msg.roll) <= ANGLE_SLACK + math.pi \
+                    and abs(msg.pitch) <= ANGLE_SLACK + 0.5 * math.pi and abs(msg.yaw) <= ANGLE_SLACK + math.pi \
+                    and max(abs(v) for v in values[3:]) <= RATE_MAX_RAD_S:
                 self.att = frames.euler_ned_frd_to_enu_flu(msg.roll, msg.pitch, msg.yaw)
                 self.rate = frames.frd_to_flu(msg.rollspeed, msg.pitchspeed, msg.yawspeed)
                 self.att_time_ms = msg.time_boot_ms
@@ -161,8 +181,8 @@ class Telemetry:
         elif kind == "HIGHRES_IMU" and msg.get_srcComponent() == 1:
             values = (msg.xacc, msg.yacc, msg.zacc)
             # finite, and on the autopilot's boot clock as ATTITUDE is (not a UNIX-epoch stamp)
-            if all(map(math.isfinite, values)) and self.att_time_ms is not None \
-                    and abs(msg.time_usec / 1000.0 - self.att_time_ms) < 500.0:
+            if all(map(math.isfinite, values)) and max(map(abs, values)) <= ACCEL_MAX_M_S2 \
+                    and self.att_time_ms is not None and abs(msg.time_usec / 1000.0 - self.att_time_ms) < 500.0:
                 self.specific_force = frames.frd_to_flu(*values)
                 self.specific_force_time_ms = msg.time_usec / 1000.0  # since boot, as PX4 stamps it
                 return "accel"
@@ -173,7 +193,9 @@ class Telemetry:
                 self.att_target_thrust_norm = msg.thrust
                 self.att_target_time_ms = msg.time_boot_ms
         elif kind == "HEARTBEAT" and msg.get_srcComponent() == 1 and msg.autopilot != mav.MAV_AUTOPILOT_INVALID:
-            self.main_mode, self.sub_mode = split_custom_mode(msg.custom_mode)
+            mode = split_custom_mode(msg.custom_mode)
+            self.mode_beats = self.mode_beats + 1 if mode == (self.main_mode, self.sub_mode) else 1
+            self.main_mode, self.sub_mode = mode
             self.armed = bool(msg.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED)
             self.heartbeat_wall = self.clock()
         elif kind == "EXTENDED_SYS_STATE":
@@ -192,6 +214,20 @@ class Telemetry:
                 self.link_delays_s.append(delay_s)
                 return "timesync"
         return None
+
+    def _plausible_position(self, msg):
+        """A position sample stamped no later than POSITION_LOST_S past the attitude's clock
+        (a stamp an hour ahead had the mission jump to its end and every later sample dropped
+        as old), whose velocity steps from the last by no more than VELOCITY_STEP_MAX_M_S plus
+        ACCEL_MAX_M_S2 over their interval."""
+        t_ms = msg.time_boot_ms
+        if self.att_time_ms is not None and t_ms - self.att_time_ms > POSITION_LOST_S * 1000.0:
+            return False
+        if self.vel is None or self.pos_time_ms is None or t_ms <= self.pos_time_ms:
+            return True  # the first, or an old one that on_position leaves out itself
+        step_max = VELOCITY_STEP_MAX_M_S + ACCEL_MAX_M_S2 * (t_ms - self.pos_time_ms) / 1000.0
+        new = frames.ned_to_enu(msg.vx, msg.vy, msg.vz)
+        return max(abs(a - b) for a, b in zip(new, self.vel)) <= step_max
 
 
 class Geofence:
@@ -359,6 +395,13 @@ class Flight:
             return True
         return now - tel.pos_wall > POSITION_LOST_S
 
+    def _clock_went_back(self):
+        """A position sample stamped more than POSITION_LOST_S before the last one flown: the
+        autopilot's clock went back (a reboot), and every later sample would be left out as old
+        (on_position) while the autopilot flew the last setpoint on to its own timeout."""
+        last, t_ms = self.last_pos_ms, self.tel.pos_time_ms
+        return last is not None and t_ms is not None and t_ms < last - POSITION_LOST_S * 1000.0
+
     def _attitude_lost(self):
         """`rates`/`torque`: no attitude sample for ATTITUDE_LOST_S of the autopilot's clock
         (read off its position stream; the streams both gone is the autopilot lost)."""
@@ -379,6 +422,7 @@ class Flight:
     def prepare(self):
         link, tel = self.link, self.tel
         link.wait_autopilot(10.0, on_message=tel.update)
+        tel.source = (link.target_system, link.target_component)  # from here on the autopilot's messages alone
         for name, rate in stream_rates(self.args.setpoint, self.scenario.estimator.accel_aided).items():
             link.set_message_rate(name, rate, on_message=tel.update)
         result = link.command(mav.MAV_CMD_REQUEST_MESSAGE, (mav.MAVLINK_MSG_ID_HOME_POSITION,), on_message=tel.update)
@@ -444,7 +488,7 @@ class Flight:
         result = self.link.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, (1.0,), timeout_s=0.5, retries=4,
                                    on_message=self._keep_streaming)
         if result != mav.MAV_RESULT_ACCEPTED:
-            raise LinkError(f"arming refused (MAV_RESULT {result}): {' / '.join(tel.statustext[-2:])}")
+            raise LinkError(f"arming refused (MAV_RESULT {result}): {' / '.join(list(tel.statustext)[-2:])}")
         self._stream_until(lambda: tel.armed, 3.0, "the heartbeat to show armed")
         return True
 
@@ -490,12 +534,15 @@ class Flight:
             kind = self.pump(0.1)
             now = self.clock()
             self._check_autopilot_alive()
+            if self._clock_went_back():
+                raise Aborted(f"the autopilot's clock went back {(self.last_pos_ms - tel.pos_time_ms) / 1000.0:.1f} s "
+                              "(a reboot?)")
             if self._position_lost(now):
                 raise Aborted(f"position telemetry lost for more than {POSITION_LOST_S:g} s")
             if self._attitude_lost():
                 raise Aborted(f"attitude telemetry lost for more than {ATTITUDE_LOST_S:g} s: --setpoint "
                               f"{self.args.setpoint} flies the companion's attitude loop on it")
-            if not self.in_offboard():
+            if not self.in_offboard() and tel.mode_beats >= MODE_BEATS_TO_LEAVE:
                 raise Aborted(f"the autopilot left OFFBOARD (mode {tel.main_mode}/{tel.sub_mode}): not fighting for it")
             if self.stop_requested:
                 raise Aborted("stopped by a signal: landing", land=True)
@@ -504,7 +551,11 @@ class Flight:
             elif kind == "accel":  # the accelerometer: how the disturbance moved (estimator.accel_aided)
                 self.ctrl.observe_specific_force(tel.specific_force, tel.att, tel.specific_force_time_ms / 1000.0)
             elif kind == "timesync":  # the link's delay, into the prediction horizon
-                self.ctrl.actuation_delay_s = min(statistics.median(tel.link_delays_s), LINK_DELAY_MAX_S)
+                round_trip_s = statistics.median(tel.link_delays_s)
+                if round_trip_s > LINK_DELAY_MAX_S and len(tel.link_delays_s) >= TORQUE_LINK_REPLIES_MIN:
+                    raise Aborted(f"the link's round trip is {1000.0 * round_trip_s:.0f} ms (at most "
+                                  f"{1000.0 * LINK_DELAY_MAX_S:.0f}): too slow to fly offboard on")
+                self.ctrl.actuation_delay_s = min(round_trip_s, LINK_DELAY_MAX_S)
                 if self.torque_link_margin is not None and len(tel.link_delays_s) >= TORQUE_LINK_REPLIES_MIN:
                     self._check_torque_link()
             elif kind == "attitude":

@@ -5,14 +5,16 @@ import math
 import os
 import types
 
+import numpy as np
 import pytest
 
 from conftest import scenario_file
 from inprocess import fly_in_process
 from offboard.config import ConfigError, load_scenario
 from offboard.controllers import CascadeController
-from offboard.fly import ATTITUDE_SWING_RMS_MAX_RAD, AttitudeSwing, geofence_for, track_outside_fence
+from offboard.fly import ATTITUDE_SWING_RMS_MAX_RAD, AttitudeSwing, Telemetry, geofence_for, track_outside_fence
 from offboard.link import TlogWriter
+from offboard.logfile import read_csv_log
 from offboard.trajectory import Trajectory
 
 FENCE_ARGS = types.SimpleNamespace(geofence_radius_m=10.0, geofence_alt_max_m=30.0)
@@ -111,3 +113,112 @@ def test_a_log_that_cannot_be_written_lands_the_vehicle_with_one_line(tmp_path, 
     assert len(aborted) == 1 and "the log cannot be written" in aborted[0], aborted
     assert "Traceback" not in out.err
     assert not wire.emu.ap.armed and (tmp_path / "full.stats.json").exists()
+
+
+# ----------------------------------------------------------------------------- telemetry that no vehicle sends
+
+def _message(build, system=1, component=1):
+    """A message as it arrives: built by build(encoder), packed as system/component, parsed."""
+    from pymavlink.dialects.v20 import common as mav
+    encoder = mav.MAVLink(None, srcSystem=system, srcComponent=component)
+    return mav.MAVLink(None).parse_buffer(build(encoder).pack(encoder))[0]
+
+
+def _position(t_ms, v_north=0.0, system=1):
+    return _message(lambda e: e.local_position_ned_encode(t_ms, 1.0, 2.0, -9.5, v_north, 0.0, 0.0), system)
+
+
+def _attitude(t_ms, roll=0.0, rate=0.0):
+    return _message(lambda e: e.attitude_encode(t_ms, roll, 0.0, 0.1, rate, 0.0, 0.0))
+
+
+def test_telemetry_hears_only_the_autopilot_once_it_is_known():
+    """Another system's LOCAL_POSITION_NED, 8 m off, was flown (the tilt limit, interleaved
+    with the vehicle's own); ATTITUDE and HEARTBEAT likewise."""
+    tel = Telemetry()
+    tel.source = (1, 1)
+    assert tel.update(_position(1000, system=2)) is None and tel.pos is None
+    assert tel.update(_position(1000)) == "position" and tel.pos == pytest.approx((2.0, 1.0, 9.5))
+
+
+def test_telemetry_leaves_out_what_no_multicopter_reports():
+    tel = Telemetry()
+    assert tel.update(_attitude(1000)) == "attitude"
+    assert tel.update(_position(1000)) == "position"
+    assert tel.update(_position(1020, v_north=20.0)) is None  # 20 m/s in 20 ms: 100 g
+    assert tel.update(_position(1020, v_north=2.5)) == "position"  # within 2 m/s + 4 g x 20 ms
+    assert tel.update(_position(1020 + 3_600_000)) is None  # an hour past the attitude's clock
+    assert tel.update(_attitude(1024, roll=10.0)) is None and tel.att_time_ms == 1000  # beyond +-pi
+    assert tel.update(_attitude(1024, rate=50.0)) is None  # beyond a gyro's 2000 deg/s
+    assert tel.update(_attitude(1024, roll=3.1)) == "attitude"
+    imu = _message(lambda e: e.highres_imu_encode(1_028_000, 500.0, 0.0, -9.8, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0))
+    assert tel.update(imu) is None
+    imu = _message(lambda e: e.highres_imu_encode(1_028_000, 3.0, 0.0, -9.8, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0))
+    assert tel.update(imu) == "accel"
+
+
+def _patched_telemetry(monkeypatch, change):
+    """Telemetry.update with change(msg, positions seen so far) applied to each message first:
+    the messages it returns are heard in turn, the first's kind returned (fly reacts to it)."""
+    original, positions = Telemetry.update, []
+
+    def update(self, msg):
+        if msg.get_type() == "LOCAL_POSITION_NED":
+            positions.append(msg.time_boot_ms)
+        kinds = [original(self, m) for m in change(msg, len(positions))]
+        return kinds[0]
+    monkeypatch.setattr(Telemetry, "update", update)
+
+
+def test_another_systems_wild_position_and_a_glitch_fly_as_nothing(tmp_path, monkeypatch):
+    """A second system 8 m off after every sample of the track, one velocity sample 20 m/s
+    off, one heartbeat in POSCTL: the mission completes, tracking as it does without them."""
+    def change(msg, n):
+        kind = msg.get_type()
+        if kind == "LOCAL_POSITION_NED" and n > 1200:
+            other = _message(lambda e: e.local_position_ned_encode(msg.time_boot_ms + 5, msg.x + 8.0, msg.y, msg.z,
+                                                                   0.0, 0.0, 0.0), system=2)
+            if n == 1300:
+                msg.vx += 20.0
+            return [msg, other]
+        if kind == "HEARTBEAT" and 1250 < n < 1260 and msg.get_srcSystem() == 1 and msg.autopilot != 8:
+            msg.custom_mode = 2 << 16  # POSCTL, for one beat
+        return [msg]
+    _patched_telemetry(monkeypatch, change)
+    log = tmp_path / "glitches.csv"
+    code, _ = fly_in_process(log=log)
+    assert code == 0
+    _, cols, phases = read_csv_log(log)
+    track = np.asarray(phases) == "track"
+    tilt = np.hypot(cols["roll_ref"][track], cols["pitch_ref"][track])
+    assert tilt.max() < 0.2, tilt.max()  # the nominal track asks 0.07 rad at most
+
+
+def test_a_clock_that_goes_back_hands_over_at_once(tmp_path, monkeypatch, capsys):
+    """The autopilot's clock 30 s back from the track on (a reboot): every later sample was
+    older than the last flown and left out, the vehicle flying the last setpoint on until the
+    autopilot's own timeout (or the line blamed a lost position); now a hand-over on the first
+    such sample, one line naming it."""
+    def change(msg, n):
+        if n > 1200 and hasattr(msg, "time_boot_ms"):
+            msg.time_boot_ms -= 30_000
+        return [msg]
+    _patched_telemetry(monkeypatch, change)
+    code, _ = fly_in_process(log=tmp_path / "reboot.csv")
+    assert code == 3
+    aborted = [line for line in capsys.readouterr().out.splitlines() if "aborted" in line]
+    assert len(aborted) == 1 and "clock went back 30.0 s" in aborted[0], aborted
+
+
+def test_a_link_too_slow_to_fly_on_hands_over(tmp_path, monkeypatch, capsys):
+    """TIMESYNC replies saying 0.9 s (accepted as under 1 s): the prediction was held at 0.25 s
+    and the loop shook to the tilt limit, exit 0; now a hand-over, one line."""
+    def change(msg, n):
+        if msg.get_type() == "TIMESYNC" and n > 1200:
+            msg.tc1 += 900_000_000
+        return [msg]
+    _patched_telemetry(monkeypatch, change)
+    code, _ = fly_in_process(log=tmp_path / "slow.csv")
+    assert code == 3
+    aborted = [line for line in capsys.readouterr().out.splitlines() if "aborted" in line]
+    assert len(aborted) == 1 and "too slow to fly offboard on" in aborted[0], aborted
