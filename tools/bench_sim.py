@@ -4,15 +4,13 @@
     python tools/bench_sim.py [--repeats 5]
 
 Prints medians over repeats of: the 20 s paper-lissajous `sim` (one vehicle, floats), one
-hybrid controller step (position + attitude update) for one vehicle (also held on one CPU)
-and per vehicle at N=1024, and batch closed-loop vehicle-steps per second at N=30 and N=1024 (compiled,
+hybrid controller step (position + attitude update) for one vehicle and per vehicle at
+N=1024, and batch closed-loop vehicle-steps per second at N=30 and N=1024 (compiled,
 offboard.compiled, when numba is installed, and the numpy batch for comparison).
 """
 import argparse
-import contextlib
 import json
 import importlib.util
-import os
 import statistics
 import sys
 import time
@@ -25,25 +23,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from offboard.config import load_controller, load_scenario  # noqa: E402
 from offboard.controllers import Reference, controller_for  # noqa: E402
 from offboard.sim import simulate  # noqa: E402
-
-
-@contextlib.contextmanager
-def held_on_one_cpu():
-    """This process held on the CPU it runs on, where the OS allows it (Linux): left free on
-    this 2-core machine, the one-vehicle step measured 21-22 us in some processes and 27-34
-    us in others, and 19.4-23 us in every process held on one CPU (either), which is the
-    cost of the step without the scheduler moving the process between cores. Yields the
-    CPU, or None where the OS does not hold processes."""
-    if not hasattr(os, "sched_setaffinity"):
-        yield None
-        return
-    allowed = os.sched_getaffinity(0)
-    cpu = min(allowed)
-    os.sched_setaffinity(0, {cpu})
-    try:
-        yield cpu
-    finally:
-        os.sched_setaffinity(0, allowed)
 
 
 def median_time(fn, repeats):
@@ -87,11 +66,6 @@ def main():
     one = statistics.median(controller_step_us(sc, cfg, None) for _ in range(args.repeats))
     print(f"ladrc-cism controller step (position + attitude update), one vehicle: median {one:.1f} us (target < 20 us)")
     figures["controller_step_us"] = one
-    with held_on_one_cpu() as cpu:
-        if cpu is not None:
-            held = statistics.median(controller_step_us(sc, cfg, None) for _ in range(args.repeats))
-            print(f"  the same held on CPU {cpu} (no migration between cores): median {held:.1f} us")
-            figures["controller_step_one_cpu_us"] = held
     batch = statistics.median(controller_step_us(sc, cfg, 1024, steps=200) for _ in range(args.repeats))
     print(f"ladrc-cism controller step at N=1024: median {batch:.0f} us, {batch / 1024 * 1000:.0f} ns per vehicle")
     figures["controller_step_n1024_ns_per_vehicle"] = batch / 1024 * 1000

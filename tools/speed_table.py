@@ -29,7 +29,6 @@ TUNE_GOAL = ("tune", "--controller", "ladrc-cism", "--population", "30", "--iter
 ROWS = (
     ("sim_20s_wall_s", "`sim` of the 20 s paper-lissajous, one vehicle [s]", "< 1", "bench_sim"),
     ("controller_step_us", "ladrc-cism controller step, one vehicle [us]", "< 20", "bench_sim"),
-    ("controller_step_one_cpu_us", "the same, the process held on one CPU [us]", "", "bench_sim"),
     ("batch_n30_numba_m_steps_s", "batch closed loop, N=30 [M vehicle-steps/s]", ">= 3", "bench_sim"),
     ("batch_n1024_numba_m_steps_s", "batch closed loop, N=1024 [M vehicle-steps/s]", ">= 8", "bench_sim"),
     ("tune_command_wall_s", f"`offboard {' '.join(TUNE_GOAL)}`, both loops, start included [s]", "< 12",
