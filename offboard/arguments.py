@@ -91,6 +91,13 @@ def percent(text):
     return value
 
 
+def log_path(text):
+    """A log's path: not empty (--log '' had meant no log, silently)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must be a path (leave --log out for no log)")
+    return text
+
+
 def signing_key(text):
     """A MAVLink 2 signing key: 64 hex digits (32 bytes)."""
     try:

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from offboard import lag, metrics
-from offboard.arguments import (EXIT_BAD_INPUT, OneLineParser, local_workers, non_negative, population, positive,
-                                positive_int, seed, seeds_per_cell, signing_key, transit_speed)
+from offboard.arguments import (EXIT_BAD_INPUT, OneLineParser, local_workers, log_path, non_negative, population,
+                                positive, positive_int, seed, seeds_per_cell, signing_key, transit_speed)
 from offboard.config import (ATTITUDE_LOOPS, PLANT_RATE_HZ, ConfigError, divides_plant_rate, load_controller,
                              load_scenario)
 from offboard.logfile import LogError, write_sim_log
@@ -42,7 +42,7 @@ def build_parser():
     s = sub.add_parser("sim", help="fly a scenario in one process (no MAVLink) and score it")
     s.add_argument("--controller", required=True, help="ladrc-cism | ladrc | pid, or a controller YAML path")
     s.add_argument("--scenario", required=True, help="a name in configs/scenarios/ or a YAML path")
-    s.add_argument("--log", help="write the CSV log here")
+    s.add_argument("--log", type=log_path, help="write the CSV log here")
     s.add_argument("--json", action="store_true", help="print the report as JSON")
     s.add_argument("--seed", type=seed, help="reseed every random process of the scenario")
     s.add_argument("--attitude-loop", choices=ATTITUDE_LOOPS,
@@ -61,7 +61,7 @@ def build_parser():
                         "companion); torque: SET_ACTUATOR_CONTROL_TARGET (PX4 <= 1.13, sitl-plant); position: "
                         "SET_POSITION_TARGET_LOCAL_NED of the mission's reference (position, velocity, acceleration, "
                         "yaw), flown by the autopilot's own controller (the baseline; no --controller)")
-    f.add_argument("--log", help="CSV log; PATH.tlog and PATH.stats.json are written beside it")
+    f.add_argument("--log", type=log_path, help="CSV log; PATH.tlog and PATH.stats.json are written beside it")
     f.add_argument("--signing-key", type=signing_key, metavar="HEX", help="MAVLink 2 signing key, 64 hex digits")
     f.add_argument("--no-arm", action="store_true", help="rehearse everything short of arming")
     f.add_argument("--geofence-radius-m", type=positive, default=10.0, help="abort beyond this distance from the start point")

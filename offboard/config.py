@@ -33,14 +33,24 @@ class ConfigError(ValueError):
 # ----------------------------------------------------------------------------- helpers
 
 def read_text_file(path, error, not_text):
-    """A UTF-8 file's text, or `error` (an exception class) with one line naming the file:
-    unreadable, or binary (then the line says `not_text`)."""
+    """A UTF-8 file's text (a byte-order mark dropped), or `error` (an exception class) with
+    one line naming the file: not a regular file, unreadable, or binary (then the line says
+    `not_text`)."""
+    refuse_special_file(path, error)
     try:
-        return path.read_bytes().decode("utf-8")
+        return path.read_bytes().decode("utf-8-sig")
     except OSError as exc:
         raise error(f"{path}: cannot read: {exc.strerror}") from None
     except UnicodeDecodeError:
         raise error(f"{path}: {not_text}") from None
+
+
+def refuse_special_file(path, error):
+    """`error` with one line where path is a device or a pipe: /dev/zero read on until the
+    memory ran out, a FIFO waited for a writer for ever."""
+    path = Path(path)
+    if path.exists() and not path.is_file() and not path.is_dir():
+        raise error(f"{path}: not a regular file (a device or a pipe)")
 
 
 def _read_yaml(path):

@@ -43,6 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from offboard import frames, px4
+from offboard.config import refuse_special_file
 from offboard.logfile import LogError, read_csv_log
 
 ULOG_MAGIC = b"ULog\x01\x12\x35"
@@ -57,6 +58,7 @@ COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw",
 def read_log(path):
     """(meta, columns, phases) of a CSV, .tlog or .ulg log, told apart by content."""
     path = Path(path)
+    refuse_special_file(path, LogError)
     try:
         with open(path, "rb") as f:
             head = f.read(16)

@@ -3,6 +3,7 @@
 import csv
 import json
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -704,3 +705,30 @@ def test_sim_json_of_a_diverged_flight_is_json(monkeypatch, capsys, tmp_path):
     assert entry["axes"]["x"] == {"e_max": None, "e_mse": None}
     assert isinstance(entry["axes"]["y"]["e_mse"], float) and math.isfinite(entry["axes"]["y"]["e_mse"])
     assert "diverged" in out.err
+
+
+@pytest.mark.parametrize("argv", [["sim", "--log", ""], ["fly", "--log", " "]])
+def test_bad_empty_log_path(run_offboard, argv):
+    """--log '' had meant no log, silently."""
+    _assert_bad_input(run_offboard(*argv), "--log")
+
+
+@pytest.mark.parametrize("command", [["report"], ["sim", "--scenario", "paper-lissajous", "--controller"]])
+def test_bad_device_or_pipe_is_refused_unread(run_offboard, tmp_path, command):
+    """--controller /dev/zero read on until the memory ran out; a FIFO given to report waited
+    for a writer for ever."""
+    if not hasattr(os, "mkfifo"):
+        pytest.skip("needs os.mkfifo")
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    _assert_bad_input(run_offboard(*command, fifo, timeout_s=30), "pipe", "not a regular file")
+    if Path("/dev/zero").exists():
+        _assert_bad_input(run_offboard(*command, "/dev/zero", timeout_s=30), "/dev/zero", "not a regular file")
+
+
+def test_a_log_with_a_byte_order_mark_reads(run_offboard, sim_log, tmp_path):
+    path = tmp_path / "bom.csv"
+    path.write_bytes(b"\xef\xbb\xbf" + sim_log.read_bytes())
+    proc = run_offboard("report", path, "--json")
+    assert proc.returncode == 0, proc.stderr
+    assert _one_json(proc)["logs"][0]["samples"] == 1001
