@@ -266,18 +266,25 @@ def fly_controller(args):
     torque; refused in position (the autopilot's own cascade flies, and a log that named our
     controller would mislead), rather than silently ignored. None in position."""
     if args.setpoint == "position":
-        if args.controller is not None:
-            raise ConfigError(f"--controller {args.controller}: not used with --setpoint position (the autopilot's "
-                              "own controller flies the reference); leave it out")
+        refuse_controller_in_position(args)
         return None
     if args.controller is None:
         raise ConfigError(f"--setpoint {args.setpoint} needs --controller (ladrc-cism | ladrc | pid, or a YAML path)")
     return load_controller(args.controller)
 
 
+def refuse_controller_in_position(args):
+    """`fly` and `check`: no --controller with --setpoint position, where the autopilot's own
+    controller flies the reference (a check or a log that named ours would mislead)."""
+    if args.setpoint == "position" and args.controller is not None:
+        raise ConfigError(f"--controller {args.controller}: not used with --setpoint position (the autopilot's "
+                          "own controller flies the reference); leave it out")
+
+
 def cmd_check(args):
     from offboard.check import run_check
     from offboard.link import LinkError
+    refuse_controller_in_position(args)
     try:
         return run_check(args)
     except LinkError as exc:  # the link could not be opened

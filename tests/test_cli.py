@@ -732,3 +732,9 @@ def test_a_log_with_a_byte_order_mark_reads(run_offboard, sim_log, tmp_path):
     proc = run_offboard("report", path, "--json")
     assert proc.returncode == 0, proc.stderr
     assert _one_json(proc)["logs"][0]["samples"] == 1001
+
+
+def test_bad_check_of_position_with_a_controller(run_offboard):
+    """fly refuses the pair; check took it and ignored the controller."""
+    _assert_bad_input(run_offboard("check", "--setpoint", "position", "--controller", "pid",
+                                   "--connect", "udpout:127.0.0.1:9"), "--controller", "position")
