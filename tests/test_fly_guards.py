@@ -20,6 +20,15 @@ from offboard.trajectory import Trajectory
 FENCE_ARGS = types.SimpleNamespace(geofence_radius_m=10.0, geofence_alt_max_m=30.0)
 
 
+def _aborted_once(capsys, *phrases):
+    """fly's one "aborted" line, holding every phrase; no traceback."""
+    out = capsys.readouterr()
+    aborted = [line for line in out.out.splitlines() if "aborted" in line]
+    assert len(aborted) == 1 and all(p in aborted[0] for p in phrases), aborted
+    assert "Traceback" not in out.err
+    return aborted[0]
+
+
 def test_the_swing_is_the_rms_of_roll_and_pitch_about_their_targets_over_the_window():
     swing = AttitudeSwing(2.0)
     rms = [swing.add(0.004 * k, 0.3, -0.4) for k in range(600)]
@@ -85,11 +94,8 @@ def test_a_non_finite_attitude_target_is_not_sent_and_the_vehicle_is_handed_over
         return target
     monkeypatch.setattr(CascadeController, "update_position", breaking)
     code, wire = fly_in_process(log=tmp_path / "nan.csv")
-    out = capsys.readouterr()
     assert code == 3
-    aborted = [line for line in out.out.splitlines() if "aborted" in line]
-    assert len(aborted) == 1 and "non-finite attitude setpoint" in aborted[0], aborted
-    assert "Traceback" not in out.err
+    _aborted_once(capsys, "non-finite attitude setpoint")
 
 
 def test_a_log_that_cannot_be_written_lands_the_vehicle_with_one_line(tmp_path, monkeypatch, capsys):
@@ -107,11 +113,8 @@ def test_a_log_that_cannot_be_written_lands_the_vehicle_with_one_line(tmp_path, 
         return original(self, values)
     monkeypatch.setattr(CsvLogWriter, "write", filling)
     code, wire = fly_in_process(log=tmp_path / "full.csv")
-    out = capsys.readouterr()
     assert code == 3
-    aborted = [line for line in out.out.splitlines() if "aborted" in line]
-    assert len(aborted) == 1 and "the log cannot be written" in aborted[0], aborted
-    assert "Traceback" not in out.err
+    _aborted_once(capsys, "the log cannot be written")
     assert not wire.emu.ap.armed and (tmp_path / "full.stats.json").exists()
 
 
@@ -206,8 +209,7 @@ def test_a_clock_that_goes_back_hands_over_at_once(tmp_path, monkeypatch, capsys
     _patched_telemetry(monkeypatch, change)
     code, _ = fly_in_process(log=tmp_path / "reboot.csv")
     assert code == 3
-    aborted = [line for line in capsys.readouterr().out.splitlines() if "aborted" in line]
-    assert len(aborted) == 1 and "clock went back 30.0 s" in aborted[0], aborted
+    _aborted_once(capsys, "clock went back 30.0 s")
 
 
 def test_a_link_too_slow_to_fly_on_hands_over(tmp_path, monkeypatch, capsys):
@@ -220,5 +222,4 @@ def test_a_link_too_slow_to_fly_on_hands_over(tmp_path, monkeypatch, capsys):
     _patched_telemetry(monkeypatch, change)
     code, _ = fly_in_process(log=tmp_path / "slow.csv")
     assert code == 3
-    aborted = [line for line in capsys.readouterr().out.splitlines() if "aborted" in line]
-    assert len(aborted) == 1 and "too slow to fly offboard on" in aborted[0], aborted
+    _aborted_once(capsys, "too slow to fly offboard on")
