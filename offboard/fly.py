@@ -559,11 +559,10 @@ class Flight:
                 if self.torque_link_margin is not None and len(tel.link_delays_s) >= TORQUE_LINK_REPLIES_MIN:
                     self._check_torque_link()
             elif kind == "attitude":
-                if self.args.setpoint not in POSITION_RATE_SETPOINTS:  # the companion's attitude loop
-                    self._check_attitude_swing()
                 if self.args.setpoint in POSITION_RATE_SETPOINTS:  # the autopilot flies it; the history hears it
                     self.ctrl.observe_attitude(tel.att, tel.att_time_ms / 1000.0)
-                else:
+                else:  # the companion's attitude loop
+                    self._check_attitude_swing()
                     self.on_attitude()
             if self.display is not None:
                 self.display.update(self, now)
