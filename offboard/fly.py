@@ -132,6 +132,7 @@ class Telemetry:
         self.att = (0.0, 0.0, 0.0)
         self.rate = (0.0, 0.0, 0.0)
         self.att_time_ms = None
+        self.att_wall = None
         self.att_target = None            # the autopilot's own attitude target (roll, pitch, yaw ENU/FLU)
         self.att_target_thrust_norm = None
         self.att_target_time_ms = None
@@ -175,6 +176,7 @@ class Telemetry:
                 self.att = frames.euler_ned_frd_to_enu_flu(msg.roll, msg.pitch, msg.yaw)
                 self.rate = frames.frd_to_flu(msg.rollspeed, msg.pitchspeed, msg.yawspeed)
                 self.att_time_ms = msg.time_boot_ms
+                self.att_wall = self.clock()
                 rx_wall = getattr(msg, "rx_wall", None)
                 self.rx_wall = self.clock() if rx_wall is None else rx_wall
                 return "attitude"
@@ -217,11 +219,12 @@ class Telemetry:
 
     def _plausible_position(self, msg):
         """A position sample stamped no later than POSITION_LOST_S past the attitude's clock
-        (a stamp an hour ahead had the mission jump to its end and every later sample dropped
-        as old), whose velocity steps from the last by no more than VELOCITY_STEP_MAX_M_S plus
-        ACCEL_MAX_M_S2 over their interval."""
+        while that streams (a stamp an hour ahead had the mission jump to its end and every
+        later sample dropped as old), whose velocity steps from the last by no more than
+        VELOCITY_STEP_MAX_M_S plus ACCEL_MAX_M_S2 over their interval."""
         t_ms = msg.time_boot_ms
-        if self.att_time_ms is not None and t_ms - self.att_time_ms > POSITION_LOST_S * 1000.0:
+        attitude_streams = self.att_wall is not None and self.clock() - self.att_wall <= POSITION_LOST_S
+        if attitude_streams and t_ms - self.att_time_ms > POSITION_LOST_S * 1000.0:
             return False
         if self.vel is None or self.pos_time_ms is None or t_ms <= self.pos_time_ms:
             return True  # the first, or an old one that on_position leaves out itself

@@ -160,6 +160,17 @@ def test_telemetry_leaves_out_what_no_multicopter_reports():
     assert tel.update(imu) == "accel"
 
 
+def test_a_position_is_judged_by_the_attitudes_clock_only_while_that_streams():
+    """Positions go on when ATTITUDE stops: a clock read off a stream that is gone judges
+    nothing (in rates and torque that loss hands the vehicle over by itself)."""
+    wall = [0.0]
+    tel = Telemetry(clock=lambda: wall[0])
+    assert tel.update(_attitude(1000)) == "attitude"
+    assert tel.update(_position(1000 + 600)) is None  # 0.6 s past the attitude that streams
+    wall[0] = 0.6  # no ATTITUDE for 0.6 s
+    assert tel.update(_position(1000 + 600)) == "position"
+
+
 def _patched_telemetry(monkeypatch, change):
     """Telemetry.update with change(msg, positions seen so far) applied to each message first:
     the messages it returns are heard in turn, the first's kind returned (fly reacts to it)."""
