@@ -235,15 +235,14 @@ def cmd_sim(args):
 def cmd_fly(args):
     scenario = position_scenario(load_scenario(args.scenario), "a mission needs a position reference")
     controller = fly_controller(args)
+    from offboard.fly import files_beside_log, fly
     if args.log:  # before the link opens its .tlog beside it, and long before the flight's stats are written
         check_writable("--log", args.log)
-        for suffix in (".tlog", ".stats.json"):  # the names fly.fly gives them
-            beside = Path(args.log).with_suffix(suffix)
+        for beside in files_beside_log(args.log):
             if beside == Path(args.log):  # two writers on one file: neither log would be readable
-                raise ConfigError(f"--log {args.log}: fly writes its {suffix} beside the CSV log, here under the same "
-                                  "name: give the CSV log another suffix (.csv)")
+                raise ConfigError(f"--log {args.log}: fly writes its {beside.suffix} beside the CSV log, here under "
+                                  "the same name: give the CSV log another suffix (.csv)")
             check_writable("--log", args.log, beside)
-    from offboard.fly import fly
     from offboard.link import LinkError
     try:
         return fly(args, scenario, controller)

@@ -49,7 +49,7 @@ POSITION_LOST_S = 0.5
 TIMESYNC_PERIOD_MS = 500        # how often the link's delay is measured (autopilot clock)
 LINK_DELAY_SAMPLES = 9          # its median over the last few
 LINK_DELAY_MAX_S = 0.25         # beyond this, a link too slow to fly offboard on; not predicted further
-TORQUE_LINK_REPLIES_MIN = 3  # judged on the median of at least this many (the first can be late)
+LINK_REPLIES_MIN = 3  # the link's delay judged on the median of at least this many (the first can be late)
 TRACK_MOTION_ROWS = 60_000  # the last 10 min at 100 Hz: enough for the position's lag, bounded
 AUTOPILOT_LOST_S = 0.5
 # `rates` and `torque`: the companion closes the attitude loop on ATTITUDE (250 Hz); without
@@ -160,19 +160,18 @@ class Telemetry:
             self.any_wall = self.clock()
         if kind == "LOCAL_POSITION_NED":
             values = (msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz)
-            if all(map(math.isfinite, values)) and self._plausible_position(msg):  # bad input never becomes a setpoint
+            vel = frames.ned_to_enu(msg.vx, msg.vy, msg.vz)
+            # bad input never becomes a setpoint
+            if all(map(math.isfinite, values)) and self._plausible_position(msg.time_boot_ms, vel):
                 self.pos = frames.ned_to_enu(msg.x, msg.y, msg.z)
-                self.vel = frames.ned_to_enu(msg.vx, msg.vy, msg.vz)
+                self.vel = vel
                 self.pos_time_ms = msg.time_boot_ms
                 self.pos_wall = self.clock()
                 self.rx_wall = getattr(msg, "rx_wall", self.pos_wall)
                 return "position"
         elif kind == "ATTITUDE":
             values = (msg.roll, msg.pitch, msg.yaw, msg.rollspeed, msg.pitchspeed, msg.yawspeed)
-            # within MAVLink's own ranges (roll, yaw: +-pi; pitch: +-pi/2) and a gyro's
-            if all(map(math.isfinite, values)) and abs(msg.roll) <= ANGLE_SLACK + math.pi \
-                    and abs(msg.pitch) <= ANGLE_SLACK + 0.5 * math.pi and abs(msg.yaw) <= ANGLE_SLACK + math.pi \
-                    and max(abs(v) for v in values[3:]) <= RATE_MAX_RAD_S:
+            if all(map(math.isfinite, values)) and _plausible_attitude(values):
                 self.att = frames.euler_ned_frd_to_enu_flu(msg.roll, msg.pitch, msg.yaw)
                 self.rate = frames.frd_to_flu(msg.rollspeed, msg.pitchspeed, msg.yawspeed)
                 self.att_time_ms = msg.time_boot_ms
@@ -217,20 +216,26 @@ class Telemetry:
                 return "timesync"
         return None
 
-    def _plausible_position(self, msg):
-        """A position sample stamped no later than POSITION_LOST_S past the attitude's clock
-        while that streams (a stamp an hour ahead had the mission jump to its end and every
-        later sample dropped as old), whose velocity steps from the last by no more than
-        VELOCITY_STEP_MAX_M_S plus ACCEL_MAX_M_S2 over their interval."""
-        t_ms = msg.time_boot_ms
+    def _plausible_position(self, t_ms, vel):
+        """A position sample of time t_ms stamped no later than POSITION_LOST_S past the
+        attitude's clock while that streams (a stamp an hour ahead had the mission jump to its
+        end and every later sample dropped as old), whose velocity vel (ENU) steps from the
+        last by no more than VELOCITY_STEP_MAX_M_S plus ACCEL_MAX_M_S2 over their interval."""
         attitude_streams = self.att_wall is not None and self.clock() - self.att_wall <= POSITION_LOST_S
         if attitude_streams and t_ms - self.att_time_ms > POSITION_LOST_S * 1000.0:
             return False
         if self.vel is None or self.pos_time_ms is None or t_ms <= self.pos_time_ms:
             return True  # the first, or an old one that on_position leaves out itself
         step_max = VELOCITY_STEP_MAX_M_S + ACCEL_MAX_M_S2 * (t_ms - self.pos_time_ms) / 1000.0
-        new = frames.ned_to_enu(msg.vx, msg.vy, msg.vz)
-        return max(abs(a - b) for a, b in zip(new, self.vel)) <= step_max
+        return max(abs(a - b) for a, b in zip(vel, self.vel)) <= step_max
+
+
+def _plausible_attitude(values):
+    """ATTITUDE's (roll, pitch, yaw, and their body rates) within MAVLink's own ranges (roll,
+    yaw: +-pi; pitch: +-pi/2) and a gyro's (RATE_MAX_RAD_S)."""
+    roll, pitch, yaw = values[:3]
+    return (abs(roll) <= math.pi + ANGLE_SLACK and abs(pitch) <= 0.5 * math.pi + ANGLE_SLACK
+            and abs(yaw) <= math.pi + ANGLE_SLACK and max(map(abs, values[3:])) <= RATE_MAX_RAD_S)
 
 
 class Geofence:
@@ -246,6 +251,12 @@ class Geofence:
         if airborne and pos[2] < self.alt_min:
             return f"geofence: altitude {pos[2]:.1f} m below {self.alt_min:g} m"
         return None
+
+
+def files_beside_log(log_path):
+    """(the .tlog, the .stats.json) fly writes beside its CSV log (cli checks them before)."""
+    log_path = Path(log_path)
+    return log_path.with_suffix(".tlog"), log_path.with_suffix(".stats.json")
 
 
 def geofence_for(start_point, args):
@@ -555,11 +566,12 @@ class Flight:
                 self.ctrl.observe_specific_force(tel.specific_force, tel.att, tel.specific_force_time_ms / 1000.0)
             elif kind == "timesync":  # the link's delay, into the prediction horizon
                 round_trip_s = statistics.median(tel.link_delays_s)
-                if round_trip_s > LINK_DELAY_MAX_S and len(tel.link_delays_s) >= TORQUE_LINK_REPLIES_MIN:
+                judged = len(tel.link_delays_s) >= LINK_REPLIES_MIN
+                if judged and round_trip_s > LINK_DELAY_MAX_S:
                     raise Aborted(f"the link's round trip is {1000.0 * round_trip_s:.0f} ms (at most "
                                   f"{1000.0 * LINK_DELAY_MAX_S:.0f}): too slow to fly offboard on")
                 self.ctrl.actuation_delay_s = min(round_trip_s, LINK_DELAY_MAX_S)
-                if self.torque_link_margin is not None and len(tel.link_delays_s) >= TORQUE_LINK_REPLIES_MIN:
+                if judged and self.torque_link_margin is not None:
                     self._check_torque_link()
             elif kind == "attitude":
                 if self.args.setpoint in POSITION_RATE_SETPOINTS:  # the autopilot flies it; the history hears it
@@ -787,7 +799,7 @@ def fly(args, scenario, controller_cfg, connect=Link, clock=time.monotonic):
         raise ConfigError(f"{scenario.path}: {outside}")
     log_path = Path(args.log) if args.log else None
     link = connect(args.connect, signing_key=args.signing_key,
-                   tlog_path=str(log_path.with_suffix(".tlog")) if log_path else None)
+                   tlog_path=str(files_beside_log(log_path)[0]) if log_path else None)
     flight = None
     writer = None
     code = EXIT_FAILED
@@ -847,7 +859,7 @@ def fly(args, scenario, controller_cfg, connect=Link, clock=time.monotonic):
         link.close()
         if flight is not None and log_path:
             stats = flight.stats()
-            stats_path = log_path.with_suffix(".stats.json")
+            stats_path = files_beside_log(log_path)[1]
             try:
                 stats_path.write_text(json.dumps(stats, indent=2, default=dataclasses.asdict))
             except OSError as exc:  # the figures are printed below all the same
