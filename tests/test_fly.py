@@ -144,7 +144,9 @@ def test_full_mission_in_gusts(sitl, tmp_path, setpoint):
 
 
 def test_companion_killed_the_emulator_fails_safe_and_lands(sitl, tmp_path):
-    emulator = sitl("--scenario", "paper-lissajous", "--speed", SPEED)
+    # at MISSION_SPEED: it must still be flying when killed, and at 8 a loaded machine's 33 ms
+    # stalls made a 260 ms round trip of emulator time, which fly rightly hands over on
+    emulator = sitl("--scenario", "paper-lissajous", "--speed", MISSION_SPEED)
     log = tmp_path / "killed.csv"
     fly = start_fly(emulator.port, log, "--setpoint", "attitude")
     try:
