@@ -4,8 +4,6 @@ Bad input (unknown controller, malformed or incomplete YAML, a bad log) gets one
 stderr naming what is wrong and exit code 2, never a traceback.
 """
 import dataclasses
-import json
-import math
 import os
 import sys
 import time
@@ -18,7 +16,7 @@ from offboard.arguments import (EXIT_BAD_INPUT, OneLineParser, local_workers, lo
                                 positive, positive_int, seed, seeds_per_cell, signing_key, transit_speed)
 from offboard.config import (ATTITUDE_LOOPS, PLANT_RATE_HZ, ConfigError, divides_plant_rate, load_controller,
                              load_scenario)
-from offboard.logfile import LogError, write_sim_log
+from offboard.logfile import LogError, strict_json, write_sim_log
 from offboard.mission import SETPOINTS
 from offboard.parallel import ClusterError
 
@@ -160,25 +158,6 @@ def check_writable(option, given, path=None):
         path.unlink(missing_ok=True)
 
 
-def json_line(obj):
-    """obj as one line of strict JSON: dataclasses as objects, numpy scalars as numbers, and a
-    non-finite number (a diverged flight's) as null; json.dumps would print NaN or Infinity,
-    which no JSON reader takes. Finite numbers are printed as before."""
-    def plain(v):
-        if dataclasses.is_dataclass(v) and not isinstance(v, type):
-            v = dataclasses.asdict(v)
-        if isinstance(v, dict):
-            return {k: plain(x) for k, x in v.items()}
-        if isinstance(v, (list, tuple)):
-            return [plain(x) for x in v]
-        if isinstance(v, np.generic):
-            v = v.item()
-        if isinstance(v, float) and not math.isfinite(v):
-            return None
-        return v
-    return json.dumps(plain(obj), allow_nan=False)
-
-
 def scenario_with_attitude_loop(args):
     """The scenario of --scenario, flown behind --attitude-loop where it is given."""
     scenario = load_scenario(args.scenario)
@@ -208,7 +187,7 @@ def cmd_sim(args):
     entry["axes"] = metrics.axis_metrics(columns)
     truth = metrics.axis_metrics(columns, truth=True)
     if args.json:
-        print(json_line({"logs": [entry]}))
+        print(strict_json({"logs": [entry]}))
     else:
         print(f"offboard sim: {controller.name} ({controller.path}) on {scenario.name}, seed {scenario.wind.seed}: "
               f"{entry['samples']} samples over {entry['duration_s']:.1f} s")
@@ -332,7 +311,7 @@ def cmd_report(args):
         labels.append(f"{name} ({meta['source']})" if "source" in meta else name)
         told.append(_number_or_none(meta.get("position_delay_s")))  # what sim or fly was told, where it says
     if args.json:
-        print(json_line({"logs": entries}))
+        print(strict_json({"logs": entries}))
     else:
         print(metrics.format_table(entries, labels) if len(entries) == 1 else metrics.format_comparison(entries, labels))
         for label, entry, told_s in zip(labels, entries, told):

@@ -21,8 +21,6 @@ Exit codes: 0 completed, 1 failed (link or autopilot), 2 bad input, 3 aborted (a
 failsafe of ours, a mode taken away, a signal: the vehicle was handed to the autopilot).
 """
 import collections
-import dataclasses
-import json
 import math
 import signal
 import statistics
@@ -37,7 +35,7 @@ from offboard.controllers import AttitudeTarget, controller_for
 from offboard.display import StatusDisplay, say
 from offboard.floatmath import wrap_pi
 from offboard.link import Link, LinkError, mav
-from offboard.logfile import CsvLogWriter
+from offboard.logfile import CsvLogWriter, strict_json
 from offboard.mission import (ATTITUDE_RATE_HZ, AUTOPILOT_CONTROLLER, POSITION_RATE_HZ, POSITION_RATE_SETPOINTS,
                               Mission, stream_rates)
 from offboard.px4 import MAIN_AUTO as PX4_MAIN_AUTO, MAIN_OFFBOARD as PX4_MAIN_OFFBOARD, \
@@ -861,7 +859,7 @@ def fly(args, scenario, controller_cfg, connect=Link, clock=time.monotonic):
             stats = flight.stats()
             stats_path = files_beside_log(log_path)[1]
             try:
-                stats_path.write_text(json.dumps(stats, indent=2, default=dataclasses.asdict))
+                stats_path.write_text(strict_json(stats, indent=2))
             except OSError as exc:  # the figures are printed below all the same
                 say(f"offboard fly: the stats {stats_path} were not written: {exc}", sys.stderr)
             _print_stats(stats)

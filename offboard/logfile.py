@@ -5,6 +5,8 @@ The first line is a comment naming the controller and the scenario
 flushed at least every half second, so a killed process loses at most that much.
 """
 import csv
+import dataclasses
+import json
 import math
 import time
 from pathlib import Path
@@ -15,6 +17,25 @@ from offboard.config import read_text_file
 
 REQUIRED_COLUMNS = ("t", "phase", "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw",
                     "x_ref", "y_ref", "z_ref", "roll_ref", "pitch_ref", "yaw_ref", "thrust_n")
+
+
+def strict_json(obj, indent=None):
+    """obj as strict JSON text (report --json's line, fly's stats): dataclasses as objects,
+    numpy scalars as numbers, and a non-finite number (a diverged flight's) as null;
+    json.dumps would print NaN or Infinity, which no JSON reader takes."""
+    def plain(v):
+        if dataclasses.is_dataclass(v) and not isinstance(v, type):
+            v = dataclasses.asdict(v)
+        if isinstance(v, dict):
+            return {k: plain(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [plain(x) for x in v]
+        if isinstance(v, np.generic):
+            v = v.item()
+        if isinstance(v, float) and not math.isfinite(v):
+            return None
+        return v
+    return json.dumps(plain(obj), indent=indent, allow_nan=False)
 
 
 class LogError(ValueError):

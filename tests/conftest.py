@@ -1,4 +1,5 @@
 """Shared fixtures: the repository root and a runner for the `offboard` CLI as a subprocess."""
+import json
 import os
 import subprocess
 import sys
@@ -20,6 +21,13 @@ def scenario_file(tmp_path, name, old, new, base="paper-lissajous"):
     path = tmp_path / f"{name}.yaml"
     path.write_text(text.replace(old, new))
     return path
+
+
+def load_strict_json(text):
+    """json.loads that refuses NaN and Infinity (Python's own reader takes them; JSON does not)."""
+    def refuse(name):
+        raise ValueError(f"not JSON: {name}")
+    return json.loads(text, parse_constant=refuse)
 
 
 def _env():

@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 import yaml
 
+from conftest import load_strict_json
+
 AXES = ("x", "y", "z", "roll", "pitch", "yaw")
 ANGLES = ("roll", "pitch", "yaw")
 DESIGN_COLUMNS = ("t", "phase", "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw",
@@ -536,13 +538,6 @@ def _short_scenario(tmp_path):
     return scenario_file(tmp_path, "short", "duration_s: 20", "duration_s: 2")
 
 
-def _strict_json(text):
-    """json.loads that refuses NaN and Infinity (Python's own reader takes them; JSON does not)."""
-    def refuse(name):
-        raise ValueError(f"not JSON: {name}")
-    return json.loads(text, parse_constant=refuse)
-
-
 @pytest.mark.parametrize("case", ["tlog-is-a-folder", "stats-is-a-folder", "unwritable-folder"])
 def test_bad_fly_log_beside_files_are_refused_before_connecting(run_offboard, tmp_path, case):
     """fly writes PATH, PATH.tlog and PATH.stats.json: a folder in the way of either of the
@@ -600,7 +595,7 @@ def test_sim_result_is_printed_when_the_log_cannot_be_written(run_offboard, tmp_
     err = proc.stderr.strip().splitlines()
     assert len(err) == 1 and "/dev/full" in err[0] and "No space left" in err[0], err
     if as_json:
-        entry = _strict_json(proc.stdout)["logs"][0]
+        entry = load_strict_json(proc.stdout)["logs"][0]
         assert entry["path"] is None and entry["samples"] == 101 and set(entry["axes"]) == set(AXES)
     else:
         assert "e_mse" in proc.stdout and all(axis in proc.stdout for axis in AXES)
@@ -701,7 +696,7 @@ def test_sim_json_of_a_diverged_flight_is_json(monkeypatch, capsys, tmp_path):
     monkeypatch.setattr(offboard.sim, "simulate", diverging)
     assert main(["sim", "--controller", "pid", "--scenario", str(_short_scenario(tmp_path)), "--json"]) == 1
     out = capsys.readouterr()
-    entry = _strict_json(out.out)["logs"][0]
+    entry = load_strict_json(out.out)["logs"][0]
     assert entry["axes"]["x"] == {"e_max": None, "e_mse": None}
     assert isinstance(entry["axes"]["y"]["e_mse"], float) and math.isfinite(entry["axes"]["y"]["e_mse"])
     assert "diverged" in out.err

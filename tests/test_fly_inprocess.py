@@ -10,12 +10,11 @@ the start and settles instead of starting in perfect hover, and it flies on tele
 e_mse <= 1.6 x sim + 0.01 m and e_max <= 2 x sim + 0.05 m. Measured here (seed 1):
 attitude x 0.051 / 0.19, y 0.033 / 0.10, z 0.023 / 0.072 m.
 """
-import json
 
 import numpy as np
 import pytest
 
-from conftest import scenario_file
+from conftest import scenario_file, load_strict_json
 from inprocess import InProcessEmulator, fly_in_process
 from offboard import lag, metrics, px4
 from offboard.config import load_controller, load_scenario
@@ -49,7 +48,7 @@ def phase_runs(phases):
 
 
 def stats_of(log):
-    return json.loads(log.with_suffix(".stats.json").read_text())
+    return load_strict_json(log.with_suffix(".stats.json").read_text())
 
 
 @pytest.mark.parametrize("setpoint", ["attitude", "rates", "torque"])

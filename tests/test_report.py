@@ -8,6 +8,7 @@ below pi 2.4e-7 rad. A per-sample error therefore differs by at most about 1e-6 
 formats, and so do e_max and e_mse (both are 1-Lipschitz in the errors); the tests allow
 1e-5, ten times that.
 """
+import dataclasses
 import json
 import math
 import os
@@ -17,10 +18,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, load_strict_json
 from inprocess import fly_in_process
 from offboard import metrics
-from offboard.logfile import read_csv_log
+from offboard.logfile import read_csv_log, strict_json
 from offboard.logs import read_log
 from ulog_writer import FLIGHT_TOPICS, write_flight_ulog
 
@@ -481,3 +482,15 @@ def test_bad_csv_with_a_column_named_twice(run_offboard, sim_log, tmp_path):
     from offboard.logfile import LogError
     with pytest.raises(LogError, match="'x'"):
         read_csv_log(path)
+
+
+def test_strict_json_writes_no_nan():
+    """report --json's line and fly's stats: a non-finite number (a diverged flight's) is
+    null, numpy scalars and dataclasses plain, so that any JSON reader takes the text."""
+    @dataclasses.dataclass
+    class Figures:
+        e_max: float
+
+    text = strict_json({"track": {"x": Figures(math.nan)}, "lag": [np.float64(0.25), math.inf], "n": np.int64(3)},
+                       indent=2)
+    assert load_strict_json(text) == {"track": {"x": {"e_max": None}}, "lag": [0.25, None], "n": 3}
