@@ -127,12 +127,13 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, accel_period, at
     drag = None if attitude_only or pos_law.drag_per_mass is None else tuple(
         (float(a), float(b)) for a, b in pos_law.drag_per_mass)
     flags = (attitude_only, ladrc_law, att_kind, ladrc_law and pos_law.velocity_aided, pos_law.feedforward,
-             ctrl.attitude_aided, ctrl.adapt_thrust, ctrl.thrust_handover)
+             ctrl.attitude_aided, ctrl.adapt_thrust, ctrl.thrust_handover, ctrl.adapt_authority)
     cfg = imu.cfg
     out = np.empty((n, rows, N_COLUMNS)).transpose(2, 1, 0)  # a vehicle's rows in turn, as the kernel writes them
     effort = np.zeros((2, n))
+    authority_gains = tuple(float(g) for g in ctrl.authority_gains)
     args = (np.array(plant.x, order="F"), np.array(plant.stepper.c, order="F"), mixer, cism, pid_att, att_params,
-            ladrc_att, ladrc, pid_pos, pos_params, drag, limits, targets, float(traj.yaw_rad), flags,
+            ladrc_att, ladrc, pid_pos, pos_params, drag, limits, targets, float(traj.yaw_rad), flags, authority_gains,
             float(step_time_s), steps, dt, gps.period_steps, gps.delay_steps, imu.period_steps, position_period,
             plant.WIND_PERIOD_STEPS, imu_noise, tilt, float(cfg.attitude_noise_std_rad),
             float(cfg.gyro_noise_std_rad_s), gps_noise, float(gps.cfg.noise_std_m),
@@ -198,7 +199,8 @@ def _compiled_functions():
             laws.leso_velocity_aided_gains,
             laws.leso_initial_state, laws.ladrc_command, laws.drag_acceleration, laws.thrust_attitude_from_acceleration,
             laws.roll_pitch_from_thrust_direction, laws.thrust_direction, controllers.cism_attitude_command,
-            controllers.limited_torque, controllers.ladrc_position_command, controllers._drag_at_estimates,
+            controllers.limited_torque, controllers.authority_start, controllers.refined_authority,
+            controllers._refined_authority_axis, controllers.ladrc_position_command, controllers._drag_at_estimates,
             controllers.refined_thrust_scale, controllers.thrust_handover_shift, controllers.ladrc_hand_over,
             controllers.pid_hand_over, controllers.thrust_along, controllers.position_interval,
             controllers.pid_position_command, controllers._pid_velocity_axis, controllers._drag_at,
@@ -312,14 +314,15 @@ def _history_spans(times, acc, a1, a2, meta, t0_s, t1_s, t2_s, both):
 # ----------------------------------------------------------------------------- the flight
 
 def _fly(first, stop, X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_params, drag, limits, targets,
-         yaw_ref, flags, step_time_s, steps, dt, gps_period, gps_delay, imu_period, position_period, wind_period,
+         yaw_ref, flags, authority_gains, step_time_s, steps, dt, gps_period, gps_delay, imu_period, position_period, wind_period,
          imu_noise, tilt, att_std, gyro_std, gps_noise, gps_std, gps_vel_std, estimate_params, accel_noise, aid_params,
          force_noise, round_trip, fifo0, wind0, wind_params, turbulence_noise, gust_draws, gust_state, lumped_noise,
          lumped_gains, refs, control_refs, out, effort):
     """The flights of X's vehicles first to stop - 1, one after another, into out and
     effort (fly's)."""
     m = floatmath
-    attitude_only, ladrc_law, att_kind, velocity_aided, feedforward, attitude_aided, adapt_thrust, handover = flags
+    (attitude_only, ladrc_law, att_kind, velocity_aided, feedforward, attitude_aided, adapt_thrust, handover,
+     adapt_authority) = flags
     att_d_alpha, rate_max = att_params
     speed_max, pos_d_cutoff_hz = pos_params
     attitude_dt = imu_period * dt
@@ -368,6 +371,11 @@ def _fly(first, stop, X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, 
         b0_att = (leso_att[0].b0, leso_att[1].b0, leso_att[2].b0)
         z_att = (zero3, zero3, zero3)
         trig = (0.0, 1.0, 0.0, 1.0)  # LADRC's demand's attitude_trig, level until its first
+        # CascadeController's torque authority: refined_authority's state, started at the first attitude sample
+        authority = (1.0, 1.0)
+        authority_state = controllers.authority_start(zero3, authority)
+        authority_started = False
+        sent = zero3
         pos_d_alpha = 0.0
         count = fifo0.shape[0]
         for k in range(count):
@@ -550,6 +558,13 @@ def _fly(first, stop, X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, 
                 if started and attitude_aided:  # CascadeController.observe_attitude
                     a = controllers.thrust_along(att, target[3], mass * scale, m)
                     _history_record(times, acc, a1, a2, meta, i * dt, a[0], a[1], a[2])
+                if adapt_authority:  # CascadeController._refine_authority
+                    if not authority_started:
+                        authority_state = controllers.authority_start(rate, authority)
+                        authority_started = True
+                    else:
+                        authority_state = controllers.refined_authority(authority_state, rate, sent, authority_gains, m)
+                        authority = (authority_state[0][8], authority_state[1][8])
                 if att_kind == CISM:
                     accel, sigma, _ = controllers.cism_attitude_command(sigma, att, rate, target[0], target[1],
                                                                         target[2], cc, m)
@@ -568,7 +583,7 @@ def _fly(first, stop, X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, 
                     accel, (rate_integral, rate_prev, rate_accel) = controllers.pid_rate_command(
                         (rate_integral, rate_prev, rate_accel, rate_excess), rate_sp, rate, rate_gains, att_d_alpha,
                         attitude_dt)
-                limited, tq = controllers.limited_torque(accel, amax, inertia, m)
+                limited, sent, tq = controllers.limited_torque(accel, amax, inertia, authority, m)
                 if att_kind == PID:  # the laws' applied()
                     rate_excess = (accel[0] - limited[0], accel[1] - limited[1], accel[2] - limited[2])
                 elif att_kind == LADRC:

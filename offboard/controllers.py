@@ -558,6 +558,71 @@ def thrust_handover_shift(accel_z, scale_before, scale):
     return (accel_z + laws.GRAVITY_M_S2) * (scale_before / scale - 1.0)
 
 
+# The torque authority refined in flight, as the hover thrust is: per body axis x, y (roll,
+# pitch), the angular acceleration a torque makes on the plant over what it makes on the model
+# (its arms, inertia and thrust curve), so that the laws' demands are sent as the torque that
+# makes them. A real 450 frame's arms (0.225 m) on the paper's L (0.63 m) with 1.3 x the
+# inertia leave 0.28 of it: CISM's and LADRC's attitude loops, tuned on the model, then ring
+# at about 1 Hz, and a GPS delay told 0.02-0.04 s long is enough to shake them (0.3-0.5 rad).
+# Yaw is left out: its authority is the rotors' drag, which the mixer gives up first when
+# the motors saturate, and the estimate would read that as a weak plant.
+AUTHORITY_BAND_HZ = (0.3, 4.0)     # compared within: above a slow disturbance torque the loop holds against, below the gyro's noise
+AUTHORITY_MEMORY_S = 2.0           # the comparison's memory
+AUTHORITY_TAU_S = 1.5              # the scale follows the comparison slowly
+# At most twice the model's torque for a demand: made up in full, that frame's loop crossed
+# over where its slower motors and the link's delay left it no phase (`fly --setpoint torque`
+# at 10 ms each way left the geofence, `rates` at 30 ms swung 0.2 rad); at half, its loop
+# gain is 0.55 of the model's, inside the plants the gains were tuned on (docs/robustness.md)
+AUTHORITY_BOUNDS = (0.5, 1.5)
+AUTHORITY_EXCITATION_RAD_S2 = 1.0  # the demand's rms within the band below which the estimate holds (calm hover tells nothing)
+
+
+def authority_gains(dt_s, motor_time_constant_s):
+    """The refinement's filter gains for attitude samples dt_s apart and the model's motors:
+    (dt, motor lag, band's fast and slow low-passes, memory, follow)."""
+    exp = floatmath.exp
+    return (dt_s, 1.0 - exp(-dt_s / motor_time_constant_s), 1.0 - exp(-6.283185307179586 * AUTHORITY_BAND_HZ[1] * dt_s),
+            1.0 - exp(-6.283185307179586 * AUTHORITY_BAND_HZ[0] * dt_s), dt_s / AUTHORITY_MEMORY_S, dt_s / AUTHORITY_TAU_S)
+
+
+def authority_start(rate, authority):
+    """refined_authority's state at a first attitude sample (or the first after a pause):
+    per axis x, y (rate before, the model motors' output, the band's four low-passes, the
+    two sums, the authority), at rest, from the authority held."""
+    zero = 0.0 * authority[0]
+    return ((rate[0], zero, zero, zero, zero, zero, zero, zero, authority[0]),
+            (rate[1], zero, zero, zero, zero, zero, zero, zero, authority[1]))
+
+
+def refined_authority(state, rate, sent, gains, m):
+    """The state after an attitude sample with body rates `rate` [rad/s], `sent` the model's
+    angular acceleration of the torque sent at the sample before (limited_torque's): the
+    measured acceleration, (rate - rate before) / dt, and the sent one through the model's
+    motors, both band-passed (AUTHORITY_BAND_HZ: a constant torque the law holds against
+    would otherwise read as no authority at all), are compared over AUTHORITY_MEMORY_S by
+    least squares, and the authority follows their ratio, bounded, where the demand moved
+    enough to tell. Pure, per vehicle or batch (m)."""
+    return (_refined_authority_axis(state[0], rate[0], sent[0], gains, m),
+            _refined_authority_axis(state[1], rate[1], sent[1], gains, m))
+
+
+def _refined_authority_axis(s, rate, sent, gains, m):
+    rate_prev, motors, accel_fast, accel_slow, sent_fast, sent_slow, cross, power, authority = s
+    dt, motor_gain, fast, slow, memory, follow = gains
+    motors = motors + motor_gain * (sent - motors)
+    accel_fast = accel_fast + fast * ((rate - rate_prev) / dt - accel_fast)
+    accel_slow = accel_slow + slow * (accel_fast - accel_slow)
+    sent_fast = sent_fast + fast * (motors - sent_fast)
+    sent_slow = sent_slow + slow * (sent_fast - sent_slow)
+    accel_band, sent_band = accel_fast - accel_slow, sent_fast - sent_slow
+    cross = cross + memory * (accel_band * sent_band - cross)
+    power = power + memory * (sent_band * sent_band - power)
+    least = AUTHORITY_EXCITATION_RAD_S2 * AUTHORITY_EXCITATION_RAD_S2
+    ratio = m.clip(cross / m.maximum(power, least), AUTHORITY_BOUNDS[0], AUTHORITY_BOUNDS[1])
+    authority = m.where(power > least, authority + follow * (ratio - authority), authority)
+    return rate, motors, accel_fast, accel_slow, sent_fast, sent_slow, cross, power, authority
+
+
 def ladrc_hand_over(z, b0_z, shift):
     """LadrcPosition's observers after a thrust_handover_shift: the vertical one's disturbance
     estimate takes the shift over (the law cancels z3, so its demand moves by the shift)."""
@@ -671,6 +736,10 @@ class CascadeController:
             self.attitude = CismAttitude(cfg.attitude, attitude_dt_s)
         else:
             self.attitude = LadrcAttitude(cfg.attitude, attitude_dt_s)
+        # the torque authority refined (refined_authority) for the controller's own attitude law,
+        # not for the autopilot's (PX4 refines none); fly turns it off on the ground, as the thrust's
+        self.adapt_authority = attitude_loop == "controller" and self.attitude is not None
+        self.authority_gains = authority_gains(attitude_dt_s, vehicle.motor_time_constant_s)
         self.target = None
         self.m = ops  # until reset picks for the values it is given
 
@@ -696,6 +765,9 @@ class CascadeController:
         self._thrust_acting_n = self.target.thrust_n
         self.disturbance_history = None         # accel_aided: started at the first accelerometer sample after it
         self.t_s = None
+        self.authority = (1.0 + zero, 1.0 + zero)  # on body x, y: the plant's over the model's (refined_authority)
+        self.authority_state = None                # started at the first attitude sample it refines on
+        self._sent = (zero, zero, zero)            # the model's acceleration of the last torque (limited_torque)
 
     def update_position(self, pos, vel, ref, t_s=None):
         """One position-loop sample of time t_s [s] (the autopilot's clock; None: one nominal
@@ -786,7 +858,19 @@ class CascadeController:
         the sample's time, for the position loop's history (attitude_aided)."""
         if t_s is not None:
             self.observe_attitude(att, t_s)
+        if self.adapt_authority:
+            self._refine_authority(rate)
+        else:  # started afresh when it resumes (its rate before would be old), from the authority held
+            self.authority_state = None
         return self._torque(self.attitude.command(att, rate, self.target))
+
+    def _refine_authority(self, rate):
+        state = self.authority_state
+        if state is None:
+            self.authority_state = authority_start(rate, self.authority)
+            return
+        state = self.authority_state = refined_authority(state, rate, self._sent, self.authority_gains, self.m)
+        self.authority = (state[0][8], state[1][8])
 
     def set_target(self, target):
         """An attitude target from outside (an offboard attitude setpoint)."""
@@ -797,7 +881,8 @@ class CascadeController:
         return self._torque(self.attitude.rate_command(rate_sp, rate))
 
     def _torque(self, accel):
-        limited, torque = limited_torque(accel, self.ang_accel_max, self.model.inertia_kg_m2, self.m)
+        limited, self._sent, torque = limited_torque(accel, self.ang_accel_max, self.model.inertia_kg_m2,
+                                                     self.authority, self.m)
         self.attitude.applied(limited)
         return torque
 
@@ -805,17 +890,22 @@ class CascadeController:
         out = self.position.internals()
         out.update(self.attitude.internals() if self.attitude is not None else {})
         out["thrust_scale"] = self.thrust_scale
+        out["authority_roll"], out["authority_pitch"] = self.authority
         return out
 
 
-def limited_torque(accel, ang_accel_max, inertia_kg_m2, m):
-    """An angular acceleration demand [rad/s^2] within +-ang_accel_max per axis, and the
-    torque [N m] it takes at the model's inertia: (limited, torque)."""
+def limited_torque(accel, ang_accel_max, inertia_kg_m2, authority, m):
+    """An angular acceleration demand [rad/s^2] within what the torque limit makes on the
+    plant (+-ang_accel_max per axis, times the authority refined on x and y), and the torque
+    [N m] that makes it there: (limited, sent, torque), sent the acceleration that torque
+    makes on the model (refined_authority compares it with the measured one)."""
     ax, ay, az = accel
     lx, ly, lz = ang_accel_max
-    limited = (m.clip(ax, -lx, lx), m.clip(ay, -ly, ly), m.clip(az, -lz, lz))
+    bx, by = authority
+    limited = (m.clip(ax, -bx * lx, bx * lx), m.clip(ay, -by * ly, by * ly), m.clip(az, -lz, lz))
+    sent = (limited[0] / bx, limited[1] / by, limited[2])
     ix, iy, iz = inertia_kg_m2
-    return limited, (ix * limited[0], iy * limited[1], iz * limited[2])
+    return limited, sent, (ix * sent[0], iy * sent[1], iz * sent[2])
 
 
 def make_controller(cfg, vehicle, position_dt_s, attitude_dt_s, measurement_delay_s=0.0, attitude_aided=True,

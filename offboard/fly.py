@@ -630,7 +630,8 @@ class Flight:
             self.latencies_ms.append((self.clock() - tel.rx_wall) * 1000.0)
             target, self.thrust_norm = self._autopilot_target(t_ms)
         else:
-            self.ctrl.adapt_thrust = tel.pos[2] > HOVER_REFINE_MIN_ALT_M
+            # the hover thrust and the torque authority refined in the air only (the ground holds the vehicle)
+            self.ctrl.adapt_thrust = self.ctrl.adapt_authority = tel.pos[2] > HOVER_REFINE_MIN_ALT_M
             target = self.ctrl.update_position(tel.pos, tel.vel, command, t_ms / 1000.0)  # dt from the timestamps
             self.thrust_norm = self._thrust_norm(target.thrust_n)
         if self.args.setpoint == "attitude":

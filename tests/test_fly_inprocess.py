@@ -278,20 +278,27 @@ WEAK_FRAME = ("plant_overrides: {}", "plant_overrides: {mass_kg: 1.9695, inertia
 
 def test_an_attitude_loop_that_shakes_over_the_link_hands_the_vehicle_to_the_hold(tmp_path, capsys):
     """In `rates` the companion's attitude loop closes over the link. On a weak frame with
-    20 ms each way it swings (roll 0.6-0.7 rad rms between processes) and flew on to the
-    geofence or to 1-2.6 m of error; now `fly` hands it to the autopilot's hold once roll and
+    20 ms each way it swung (roll 0.6-0.7 rad rms between processes) and flew on to the
+    geofence or to 1-2.6 m of error; `fly` hands it to the autopilot's hold once roll and
     pitch swing more than ATTITUDE_SWING_RMS_MAX_RAD about their targets, exit 3, one line.
-    The same frame on a plain link completes."""
+    With the torque authority refined (controllers.refined_authority) the frame flies up to
+    40-50 ms each way (x / y e_mse 0.068 / 0.041 m at 20 ms); at 80 ms it still shakes."""
     scenario = scenario_file(tmp_path, "weak-frame", *WEAK_FRAME)
-    code, wire = fly_in_process(scenario=str(scenario), setpoint="rates", log=tmp_path / "slow.csv", latency_ms=20)
+    code, wire = fly_in_process(scenario=str(scenario), setpoint="rates", log=tmp_path / "slow.csv", latency_ms=80)
     assert code == 3
     aborted = [line for line in capsys.readouterr().out.splitlines() if "aborted" in line]
     assert len(aborted) == 1 and "swung" in aborted[0] and "rates" in aborted[0], aborted
     assert wire.emu.ap.armed and wire.emu.ap.mode == "AUTO.LOITER"
     _, _, phases = read_csv_log(tmp_path / "slow.csv")
     assert "track" not in phases
-    code, _ = fly_in_process(scenario=str(scenario), setpoint="rates", log=tmp_path / "plain.csv")
+    code, _ = fly_in_process(scenario=str(scenario), setpoint="rates", log=tmp_path / "20ms.csv", latency_ms=20)
     assert code == 0
+    _, cols, phases = read_csv_log(tmp_path / "20ms.csv")
+    track = np.array([p == "track" for p in phases])
+    m = metrics.axis_metrics({k: v[track] for k, v in cols.items()})
+    assert m["x"]["e_mse"] < 0.1 and m["y"]["e_mse"] < 0.1, m
+    for axis in ("roll", "pitch"):  # read at its bound
+        assert cols[f"authority_{axis}"][track][-1] == pytest.approx(0.5, rel=1e-4)
 
 
 # px4-sih-lissajous in `attitude` on the emulator flying PX4's own loops at PX4's defaults, as
