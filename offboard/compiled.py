@@ -563,7 +563,7 @@ def _fly(first, stop, X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, 
                         authority_state = controllers.authority_start(rate, authority)
                         authority_started = True
                     else:
-                        authority_state = controllers.refined_authority(authority_state, rate, sent, authority_gains, m)
+                        authority_state = controllers.refined_authority(authority_state, rate, sent, amax, authority_gains, m)
                         authority = (authority_state[0][8], authority_state[1][8])
                 if att_kind == CISM:
                     accel, sigma, _ = controllers.cism_attitude_command(sigma, att, rate, target[0], target[1],

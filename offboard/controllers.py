@@ -575,6 +575,7 @@ AUTHORITY_TAU_S = 1.5              # the scale follows the comparison slowly
 # gain is 0.55 of the model's, inside the plants the gains were tuned on (docs/robustness.md)
 AUTHORITY_BOUNDS = (0.5, 1.5)
 AUTHORITY_EXCITATION_RAD_S2 = 1.0  # the demand's rms within the band below which the estimate holds (calm hover tells nothing)
+AUTHORITY_LINEAR_SHARE = 0.5       # of the torque limit: beyond it the motors may saturate
 
 
 def authority_gains(dt_s, motor_time_constant_s):
@@ -594,19 +595,23 @@ def authority_start(rate, authority):
             (rate[1], zero, zero, zero, zero, zero, zero, zero, authority[1]))
 
 
-def refined_authority(state, rate, sent, gains, m):
+def refined_authority(state, rate, sent, sent_max, gains, m):
     """The state after an attitude sample with body rates `rate` [rad/s], `sent` the model's
-    angular acceleration of the torque sent at the sample before (limited_torque's): the
-    measured acceleration, (rate - rate before) / dt, and the sent one through the model's
-    motors, both band-passed (AUTHORITY_BAND_HZ: a constant torque the law holds against
-    would otherwise read as no authority at all), are compared over AUTHORITY_MEMORY_S by
-    least squares, and the authority follows their ratio, bounded, where the demand moved
-    enough to tell. Pure, per vehicle or batch (m)."""
-    return (_refined_authority_axis(state[0], rate[0], sent[0], gains, m),
-            _refined_authority_axis(state[1], rate[1], sent[1], gains, m))
+    angular acceleration of the torque sent at the sample before (limited_torque's), sent_max
+    the model's limits of it on x, y (its ang_accel_max): the measured acceleration, (rate -
+    rate before) / dt, and the sent one through the model's motors, both band-passed
+    (AUTHORITY_BAND_HZ: a constant torque the law holds against would otherwise read as no
+    authority at all), are compared over AUTHORITY_MEMORY_S by least squares, and the
+    authority follows their ratio, bounded, where the demand moved enough to tell. Samples
+    of a torque beyond AUTHORITY_LINEAR_SHARE of the limit are left out of the comparison:
+    there the motors saturate and the plant makes less than its authority, and a law that
+    chatters between its limits would read that as a weak plant and be given more gain.
+    Pure, per vehicle or batch (m)."""
+    return (_refined_authority_axis(state[0], rate[0], sent[0], sent_max[0], gains, m),
+            _refined_authority_axis(state[1], rate[1], sent[1], sent_max[1], gains, m))
 
 
-def _refined_authority_axis(s, rate, sent, gains, m):
+def _refined_authority_axis(s, rate, sent, sent_max, gains, m):
     rate_prev, motors, accel_fast, accel_slow, sent_fast, sent_slow, cross, power, authority = s
     dt, motor_gain, fast, slow, memory, follow = gains
     motors = motors + motor_gain * (sent - motors)
@@ -615,11 +620,15 @@ def _refined_authority_axis(s, rate, sent, gains, m):
     sent_fast = sent_fast + fast * (motors - sent_fast)
     sent_slow = sent_slow + slow * (sent_fast - sent_slow)
     accel_band, sent_band = accel_fast - accel_slow, sent_fast - sent_slow
-    cross = cross + memory * (accel_band * sent_band - cross)
-    power = power + memory * (sent_band * sent_band - power)
+    linear = abs(sent) < AUTHORITY_LINEAR_SHARE * sent_max
+    cross = m.where(linear, cross + memory * (accel_band * sent_band - cross), cross)
+    power = m.where(linear, power + memory * (sent_band * sent_band - power), power)
     least = AUTHORITY_EXCITATION_RAD_S2 * AUTHORITY_EXCITATION_RAD_S2
     ratio = m.clip(cross / m.maximum(power, least), AUTHORITY_BOUNDS[0], AUTHORITY_BOUNDS[1])
-    authority = m.where(power > least, authority + follow * (ratio - authority), authority)
+    # where the excitation tells, towards the ratio; at a torque near the limit, back towards
+    # the model's: a loop chattering between its limits is given no more gain
+    goal = m.where(linear, m.where(power > least, ratio, authority), 1.0)
+    authority = authority + follow * (goal - authority)
     return rate, motors, accel_fast, accel_slow, sent_fast, sent_slow, cross, power, authority
 
 
@@ -869,7 +878,8 @@ class CascadeController:
         if state is None:
             self.authority_state = authority_start(rate, self.authority)
             return
-        state = self.authority_state = refined_authority(state, rate, self._sent, self.authority_gains, self.m)
+        state = self.authority_state = refined_authority(state, rate, self._sent, self.ang_accel_max, self.authority_gains,
+                                                         self.m)
         self.authority = (state[0][8], state[1][8])
 
     def set_target(self, target):

@@ -9,7 +9,7 @@ import pytest
 
 from offboard import floatmath
 from offboard.config import load_controller, load_scenario
-from offboard.controllers import (AUTHORITY_BOUNDS, authority_gains, authority_start, controller_for, limited_torque,
+from offboard.controllers import (AUTHORITY_BOUNDS, AUTHORITY_LINEAR_SHARE, authority_gains, authority_start, controller_for, limited_torque,
                                   refined_authority)
 from offboard.metrics import true_attitude_errors
 from offboard.sim import simulate
@@ -17,6 +17,7 @@ from offboard.tuning import drawn_scenario
 
 DT_S = 0.004
 MODEL_MOTOR_S = 0.03
+SENT_MAX_RAD_S2 = 200.0  # the torque limit, as angular acceleration on the model
 # a real 450 frame's arms (0.225 m) on the paper's L (0.63 m), 1.3 x the inertia, slow motors
 WEAK_FRAME = {"arm_length_m": 0.225, "inertia_scale": 1.3, "motor_time_constant_s": 0.06}
 
@@ -40,7 +41,7 @@ def fly_axis(authority_true, seconds=12.0, motor_s=MODEL_MOTOR_S, disturbance_ra
         motors += (1.0 - math.exp(-DT_S / motor_s)) * (sent[0] - motors)
         rate += DT_S * (authority_true * motors + disturbance_rad_s2)
         measured = rate + gyro_noise_rad_s * rng.standard_normal()
-        state = refined_authority(state, (measured, measured), sent, gains, floatmath)
+        state = refined_authority(state, (measured, measured), sent, (SENT_MAX_RAD_S2, SENT_MAX_RAD_S2), gains, floatmath)
         authority = (state[0][8], state[1][8])
     return authority[0]
 
@@ -72,6 +73,16 @@ def test_a_calm_hover_holds_the_authority_and_the_bounds_hold():
     assert fly_axis(0.6, amplitude_rad_s2=0.2) == 1.0
     assert fly_axis(0.28, seconds=20.0) == pytest.approx(AUTHORITY_BOUNDS[0], rel=1e-3) == 0.5
     assert fly_axis(2.0, seconds=20.0, amplitude_rad_s2=10.0) == pytest.approx(AUTHORITY_BOUNDS[1], rel=1e-3)
+
+
+def test_a_demand_near_the_torque_limit_hands_back_the_models_gain():
+    """Beyond AUTHORITY_LINEAR_SHARE of the limit the motors may saturate, and the plant makes
+    less than its authority: a law chattering between its limits (the nominal-tuned CISM on
+    60 ms motors, 60% of its samples at the limit) read 0.64 and was given more gain for it,
+    which shook it more. There the authority goes back towards the model's instead."""
+    within = fly_axis(0.6, amplitude_rad_s2=0.5 * AUTHORITY_LINEAR_SHARE * SENT_MAX_RAD_S2)
+    often_beyond = fly_axis(0.6, amplitude_rad_s2=2.5 * AUTHORITY_LINEAR_SHARE * SENT_MAX_RAD_S2)
+    assert within == pytest.approx(0.6, rel=0.05) and often_beyond > within + 0.1
 
 
 def test_limited_torque_sends_the_demand_as_the_plant_takes_it():
