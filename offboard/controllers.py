@@ -620,15 +620,17 @@ def _refined_authority_axis(s, rate, sent, sent_max, gains, m):
     sent_fast = sent_fast + fast * (motors - sent_fast)
     sent_slow = sent_slow + slow * (sent_fast - sent_slow)
     accel_band, sent_band = accel_fast - accel_slow, sent_fast - sent_slow
+    # booleans as 0 and 1 (floats, arrays and numba alike): fewer calls on the attitude rate
     linear = abs(sent) < AUTHORITY_LINEAR_SHARE * sent_max
-    cross = m.where(linear, cross + memory * (accel_band * sent_band - cross), cross)
-    power = m.where(linear, power + memory * (sent_band * sent_band - power), power)
+    taken = memory * linear  # 0: a torque beyond the linear share is left out of the comparison
+    cross = cross + taken * (accel_band * sent_band - cross)
+    power = power + taken * (sent_band * sent_band - power)
     least = AUTHORITY_EXCITATION_RAD_S2 * AUTHORITY_EXCITATION_RAD_S2
     ratio = m.clip(cross / m.maximum(power, least), AUTHORITY_BOUNDS[0], AUTHORITY_BOUNDS[1])
     # where the excitation tells, towards the ratio; at a torque near the limit, back towards
     # the model's: a loop chattering between its limits is given no more gain
-    goal = m.where(linear, m.where(power > least, ratio, authority), 1.0)
-    authority = authority + follow * (goal - authority)
+    told = linear & (power > least)
+    authority = authority + follow * (told * (ratio - authority) + (1 - linear) * (1.0 - authority))
     return rate, motors, accel_fast, accel_slow, sent_fast, sent_slow, cross, power, authority
 
 

@@ -55,7 +55,9 @@ assumptions:
     Erratum, kept as printed: a 450 mm frame has arms of about 0.225 m (motor to centre), not
     the paper's L = 0.63 m, so this model has about 2.8 times the roll/pitch torque
     authority of a real X450. Controllers meant for a real frame should be checked with
-    plant_overrides {arm_length_m: 0.225}.
+    plant_overrides {arm_length_m: 0.225}. In `rates` and `torque` the controller refines
+    the torque authority in flight (at most twice the model's torque for a demand), and a
+    real frame flown on this file reads its bound: give a real frame its own arms.
   drag_coeff: >
     Not given. 0.5 rho Cd A with Cd ~ 1 and a frontal area of ~0.08 m^2 for a 450 frame
     with battery gives ~0.05 N/(m/s)^2 horizontally; more vertically (props and arms face
