@@ -688,17 +688,15 @@ class Flight:
         tel = self.tel
         self.attitude_samples += 1
         torque = self.ctrl.update_attitude(tel.att, tel.rate, tel.att_time_ms / 1000.0)
+        # checked before the limits: min and max pass a NaN on as the limit (min(1.0, nan) is 1.0)
+        if not all(map(math.isfinite, torque)):
+            raise Aborted(f"non-finite {'torque' if self.args.setpoint == 'torque' else 'rate'} setpoint (not sent)")
         if self.args.setpoint == "torque":
             norm = frames.flu_to_frd(*(max(-1.0, min(1.0, tq / tm)) for tq, tm in zip(torque, self.torque_max)))
-            if not all(map(math.isfinite, norm)):
-                raise Aborted("non-finite torque setpoint (not sent)")
             self.link.send_torque(tel.att_time_ms * 1000, norm, self.thrust_norm)
         else:
             rate_sp = [w + k * tq for w, k, tq in zip(tel.rate, self.rate_per_torque, torque)]
-            rate_sp = [max(-4.0, min(4.0, r)) for r in rate_sp]
-            rates_frd = frames.flu_to_frd(*rate_sp)
-            if not all(map(math.isfinite, rates_frd)):
-                raise Aborted("non-finite rate setpoint (not sent)")
+            rates_frd = frames.flu_to_frd(*(max(-4.0, min(4.0, r)) for r in rate_sp))
             self.link.send_rates(tel.att_time_ms, rates_frd, self.thrust_norm)
         self.setpoints_sent += 1
         self.latencies_ms.append((self.clock() - tel.rx_wall) * 1000.0)

@@ -98,6 +98,24 @@ def test_a_non_finite_attitude_target_is_not_sent_and_the_vehicle_is_handed_over
     _aborted_once(capsys, "non-finite attitude setpoint")
 
 
+@pytest.mark.parametrize("setpoint", ["rates", "torque"])
+def test_a_non_finite_torque_is_not_sent_as_the_limit(tmp_path, monkeypatch, capsys, setpoint):
+    """The controller's torque turning NaN: exit 3 with one line. The limits were applied
+    first, and min(1.0, nan) is 1.0: a NaN went out as full torque on its axis (`torque`) or
+    as a 4 rad/s rate setpoint (`rates`), and the flight flew on."""
+    original = CascadeController.update_attitude
+    calls = []
+
+    def breaking(self, att, rate, t_s=None):
+        torque = original(self, att, rate, t_s)
+        calls.append(t_s)
+        return (math.nan, torque[1], torque[2]) if len(calls) > 6000 else torque
+    monkeypatch.setattr(CascadeController, "update_attitude", breaking)
+    code, wire = fly_in_process(setpoint=setpoint, log=tmp_path / "nan.csv")
+    assert code == 3
+    _aborted_once(capsys, f"non-finite {'torque' if setpoint == 'torque' else 'rate'} setpoint (not sent)")
+
+
 def test_a_log_that_cannot_be_written_lands_the_vehicle_with_one_line(tmp_path, monkeypatch, capsys):
     """The CSV log failing mid-flight (a full disk): exit 3, one line, landed and disarmed,
     the stats written; it was a fault of ours before, with a traceback and the landing's own
