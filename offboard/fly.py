@@ -31,7 +31,7 @@ from pathlib import Path
 
 from offboard import frames, lag, margins, metrics, px4
 from offboard.config import ConfigError
-from offboard.controllers import AttitudeTarget, controller_for
+from offboard.controllers import AUTHORITY_BOUNDS, AttitudeTarget, controller_for
 from offboard.display import StatusDisplay, say
 from offboard.floatmath import wrap_pi
 from offboard.link import Link, LinkError, mav
@@ -782,6 +782,8 @@ class Flight:
                             for a in "xyz"}
         out["position_lag"] = lag.position_lag(*zip(*self.track_motion)) if self.track_motion else None
         out["position_delay_told_s"] = self.position_delay_told_s
+        if self.args.setpoint in ("rates", "torque") and self.attitude_samples:  # the companion's attitude law flew
+            out["torque_authority"] = dict(zip(("roll", "pitch"), map(float, self.ctrl.authority)))
         return out
 
 
@@ -888,6 +890,22 @@ def _print_stats(s):
         say("track: " + ", ".join(f"{a} e_max {v['e_max']:.4f} e_mse {v['e_mse']:.4f} m" for a, v in s["track"].items()))
     if s.get("position_lag"):
         say(lag.describe(s["position_lag"], s["position_delay_told_s"]))
+    if s.get("torque_authority"):
+        say(describe_authority(s["torque_authority"]))
+
+
+def describe_authority(authority):
+    """One line on the torque authority the flight read (controllers.refined_authority), and
+    what it means where a bound held it: the vehicle file's arms, inertia or thrust curve
+    are not the vehicle's."""
+    text = ("torque authority read: " + ", ".join(f"{axis} {value:.2f}" for axis, value in authority.items())
+            + " of the model's angular acceleration")
+    low, high = AUTHORITY_BOUNDS
+    bound = [axis for axis, value in authority.items() if not low * 1.01 < value < high * 0.99]
+    if bound:
+        text += (f" ({' and '.join(bound)} at the bound of {low:g}-{high:g}: the vehicle file's arm_length_m, "
+                 "inertia or thrust_coeff is not this vehicle's, and the laws fly it with less margin)")
+    return text
 
 
 class _NullWriter:

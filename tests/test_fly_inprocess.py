@@ -70,6 +70,11 @@ def test_full_mission_in_gusts(tmp_path, setpoint):
     # the GPS as late as the companion was told: no word on it (tests/test_lag.py: when it is not)
     assert stats["position_delay_told_s"] == 0.1
     assert stats["position_lag"] is None or abs(stats["position_lag"]["lag_s"] - 0.1) <= lag.MISMATCH_S
+    # the model's own vehicle reads the model's torque authority (where the companion's attitude law flies)
+    if setpoint == "attitude":
+        assert "torque_authority" not in stats
+    else:
+        assert stats["torque_authority"] == pytest.approx({"roll": 1.0, "pitch": 1.0}, abs=0.1)
     # the stream, both ways, readable by pymavlink as mavlogdump reads it
     tlog = mavutil.mavlink_connection(str(log.with_suffix(".tlog")))
     kinds = set()
@@ -291,8 +296,12 @@ def test_an_attitude_loop_that_shakes_over_the_link_hands_the_vehicle_to_the_hol
     assert wire.emu.ap.armed and wire.emu.ap.mode == "AUTO.LOITER"
     _, _, phases = read_csv_log(tmp_path / "slow.csv")
     assert "track" not in phases
+    capsys.readouterr()
     code, _ = fly_in_process(scenario=str(scenario), setpoint="rates", log=tmp_path / "20ms.csv", latency_ms=20)
     assert code == 0
+    said = [line for line in capsys.readouterr().out.splitlines() if "torque authority read" in line]
+    assert len(said) == 1 and "roll and pitch at the bound" in said[0] and "arm_length_m" in said[0], said
+    assert stats_of(tmp_path / "20ms.csv")["torque_authority"] == pytest.approx({"roll": 0.5, "pitch": 0.5}, rel=1e-3)
     _, cols, phases = read_csv_log(tmp_path / "20ms.csv")
     track = np.array([p == "track" for p in phases])
     m = metrics.axis_metrics({k: v[track] for k, v in cols.items()})
