@@ -9,8 +9,8 @@ import pytest
 
 from offboard import floatmath
 from offboard.config import load_controller, load_scenario
-from offboard.controllers import (AUTHORITY_BOUNDS, AUTHORITY_LINEAR_SHARE, authority_gains, authority_start, controller_for, limited_torque,
-                                  refined_authority)
+from offboard.controllers import (AUTHORITY_BOUNDS, AUTHORITY_LINEAR_SHARE, authority_gains, authority_start,
+                                  controller_for, limited_torque, refined_authority)
 from offboard.metrics import true_attitude_errors
 from offboard.sim import simulate
 from offboard.tuning import drawn_scenario
@@ -54,7 +54,7 @@ def test_the_authority_is_read_from_the_gyro(authority_true):
 def test_a_constant_disturbance_the_demand_holds_against_does_not_read_as_authority():
     """A torque the law holds against (a centre of gravity off the middle): the demand's mean
     opposes it and nothing turns; compared as they are, that would read as no authority at
-    all. Band-passed, it reads nothing."""
+    all. Band-passed, the authority is read as it is."""
     assert fly_axis(1.0, disturbance_rad_s2=8.0) == pytest.approx(1.0, rel=0.05)
 
 
@@ -71,7 +71,8 @@ def test_a_calm_hover_holds_the_authority_and_the_bounds_hold():
     beyond the bounds is read at the bound: a real 450 frame's (0.28) at half the model's,
     so that its demands are sent as at most twice the model's torque."""
     assert fly_axis(0.6, amplitude_rad_s2=0.2) == 1.0
-    assert fly_axis(0.28, seconds=20.0) == pytest.approx(AUTHORITY_BOUNDS[0], rel=1e-3) == 0.5
+    assert AUTHORITY_BOUNDS[0] == 0.5
+    assert fly_axis(0.28, seconds=20.0) == pytest.approx(AUTHORITY_BOUNDS[0], rel=1e-3)
     assert fly_axis(2.0, seconds=20.0, amplitude_rad_s2=10.0) == pytest.approx(AUTHORITY_BOUNDS[1], rel=1e-3)
 
 
