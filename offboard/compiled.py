@@ -199,8 +199,8 @@ def _compiled_functions():
             laws.leso_velocity_aided_gains,
             laws.leso_initial_state, laws.ladrc_command, laws.drag_acceleration, laws.thrust_attitude_from_acceleration,
             laws.roll_pitch_from_thrust_direction, laws.thrust_direction, controllers.cism_attitude_command,
-            controllers.limited_torque, controllers.authority_start, controllers.refined_authority,
-            controllers._refined_authority_axis, controllers.ladrc_position_command, controllers._drag_at_estimates,
+            controllers.limited_torque, controllers.authority_start, controllers.authority_of,
+            controllers.refined_authority, controllers._refined_authority_axis, controllers.ladrc_position_command, controllers._drag_at_estimates,
             controllers.refined_thrust_scale, controllers.thrust_handover_shift, controllers.ladrc_hand_over,
             controllers.pid_hand_over, controllers.thrust_along, controllers.position_interval,
             controllers.pid_position_command, controllers._pid_velocity_axis, controllers._drag_at,
@@ -314,8 +314,8 @@ def _history_spans(times, acc, a1, a2, meta, t0_s, t1_s, t2_s, both):
 # ----------------------------------------------------------------------------- the flight
 
 def _fly(first, stop, X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, pid_pos, pos_params, drag, limits, targets,
-         yaw_ref, flags, authority_gains, step_time_s, steps, dt, gps_period, gps_delay, imu_period, position_period, wind_period,
-         imu_noise, tilt, att_std, gyro_std, gps_noise, gps_std, gps_vel_std, estimate_params, accel_noise, aid_params,
+         yaw_ref, flags, authority_gains, step_time_s, steps, dt, gps_period, gps_delay, imu_period, position_period,
+         wind_period, imu_noise, tilt, att_std, gyro_std, gps_noise, gps_std, gps_vel_std, estimate_params, accel_noise, aid_params,
          force_noise, round_trip, fifo0, wind0, wind_params, turbulence_noise, gust_draws, gust_state, lumped_noise,
          lumped_gains, refs, control_refs, out, effort):
     """The flights of X's vehicles first to stop - 1, one after another, into out and
@@ -563,8 +563,9 @@ def _fly(first, stop, X, C, mixer, cism, pid_att, att_params, ladrc_att, ladrc, 
                         authority_state = controllers.authority_start(rate, authority)
                         authority_started = True
                     else:
-                        authority_state = controllers.refined_authority(authority_state, rate, sent, amax, authority_gains, m)
-                        authority = (authority_state[0][8], authority_state[1][8])
+                        authority_state = controllers.refined_authority(authority_state, rate, sent, amax,
+                                                                        authority_gains, m)
+                        authority = controllers.authority_of(authority_state)
                 if att_kind == CISM:
                     accel, sigma, _ = controllers.cism_attitude_command(sigma, att, rate, target[0], target[1],
                                                                         target[2], cc, m)

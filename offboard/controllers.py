@@ -566,7 +566,8 @@ def thrust_handover_shift(accel_z, scale_before, scale):
 # at about 1 Hz, and a GPS delay told 0.02-0.04 s long is enough to shake them (0.3-0.5 rad).
 # Yaw is left out: its authority is the rotors' drag, which the mixer gives up first when
 # the motors saturate, and the estimate would read that as a weak plant.
-AUTHORITY_BAND_HZ = (0.3, 4.0)     # compared within: above a slow disturbance torque the loop holds against, below the gyro's noise
+# compared within: above a slow disturbance torque the loop holds against, below the gyro's noise
+AUTHORITY_BAND_HZ = (0.3, 4.0)
 AUTHORITY_MEMORY_S = 2.0           # the comparison's memory
 AUTHORITY_TAU_S = 1.5              # the scale follows the comparison slowly
 # At most twice the model's torque for a demand: made up in full, that frame's loop crossed
@@ -574,16 +575,17 @@ AUTHORITY_TAU_S = 1.5              # the scale follows the comparison slowly
 # at 10 ms each way left the geofence, `rates` at 30 ms swung 0.2 rad); at half, its loop
 # gain is 0.55 of the model's, inside the plants the gains were tuned on (docs/robustness.md)
 AUTHORITY_BOUNDS = (0.5, 1.5)
-AUTHORITY_EXCITATION_RAD_S2 = 1.0  # the demand's rms within the band below which the estimate holds (calm hover tells nothing)
+# the demand's rms within the band below which the estimate holds (a calm hover tells nothing)
+AUTHORITY_EXCITATION_RAD_S2 = 1.0
 AUTHORITY_LINEAR_SHARE = 0.5       # of the torque limit: beyond it the motors may saturate
 
 
 def authority_gains(dt_s, motor_time_constant_s):
     """The refinement's filter gains for attitude samples dt_s apart and the model's motors:
     (dt, motor lag, band's fast and slow low-passes, memory, follow)."""
-    exp = floatmath.exp
-    return (dt_s, 1.0 - exp(-dt_s / motor_time_constant_s), 1.0 - exp(-6.283185307179586 * AUTHORITY_BAND_HZ[1] * dt_s),
-            1.0 - exp(-6.283185307179586 * AUTHORITY_BAND_HZ[0] * dt_s), dt_s / AUTHORITY_MEMORY_S, dt_s / AUTHORITY_TAU_S)
+    slow_hz, fast_hz = AUTHORITY_BAND_HZ
+    return (dt_s, 1.0 - floatmath.exp(-dt_s / motor_time_constant_s), lowpass_alpha(fast_hz, dt_s, floatmath),
+            lowpass_alpha(slow_hz, dt_s, floatmath), dt_s / AUTHORITY_MEMORY_S, dt_s / AUTHORITY_TAU_S)
 
 
 def authority_start(rate, authority):
@@ -593,6 +595,11 @@ def authority_start(rate, authority):
     zero = 0.0 * authority[0]
     return ((rate[0], zero, zero, zero, zero, zero, zero, zero, authority[0]),
             (rate[1], zero, zero, zero, zero, zero, zero, zero, authority[1]))
+
+
+def authority_of(state):
+    """The authority (x, y) that refined_authority's state holds."""
+    return state[0][8], state[1][8]
 
 
 def refined_authority(state, rate, sent, sent_max, gains, m):
@@ -880,9 +887,9 @@ class CascadeController:
         if state is None:
             self.authority_state = authority_start(rate, self.authority)
             return
-        state = self.authority_state = refined_authority(state, rate, self._sent, self.ang_accel_max, self.authority_gains,
-                                                         self.m)
-        self.authority = (state[0][8], state[1][8])
+        state = self.authority_state = refined_authority(state, rate, self._sent, self.ang_accel_max,
+                                                         self.authority_gains, self.m)
+        self.authority = authority_of(state)
 
     def set_target(self, target):
         """An attitude target from outside (an offboard attitude setpoint)."""

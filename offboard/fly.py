@@ -152,19 +152,20 @@ class Telemetry:
 
     def update(self, msg):
         kind = msg.get_type()
+        now = self.clock()  # when it arrived: one reading for all it sets
         if self.source is not None and (msg.get_srcSystem(), msg.get_srcComponent()) != self.source:
             return None
         if msg.get_srcComponent() == 1:
-            self.any_wall = self.clock()
+            self.any_wall = now
         if kind == "LOCAL_POSITION_NED":
             values = (msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz)
             vel = frames.ned_to_enu(msg.vx, msg.vy, msg.vz)
             # bad input never becomes a setpoint
-            if all(map(math.isfinite, values)) and self._plausible_position(msg.time_boot_ms, vel):
+            if all(map(math.isfinite, values)) and self._plausible_position(msg.time_boot_ms, vel, now):
                 self.pos = frames.ned_to_enu(msg.x, msg.y, msg.z)
                 self.vel = vel
                 self.pos_time_ms = msg.time_boot_ms
-                self.pos_wall = self.clock()
+                self.pos_wall = now
                 self.rx_wall = getattr(msg, "rx_wall", self.pos_wall)
                 return "position"
         elif kind == "ATTITUDE":
@@ -173,9 +174,9 @@ class Telemetry:
                 self.att = frames.euler_ned_frd_to_enu_flu(msg.roll, msg.pitch, msg.yaw)
                 self.rate = frames.frd_to_flu(msg.rollspeed, msg.pitchspeed, msg.yawspeed)
                 self.att_time_ms = msg.time_boot_ms
-                self.att_wall = self.clock()
+                self.att_wall = now
                 rx_wall = getattr(msg, "rx_wall", None)
-                self.rx_wall = self.clock() if rx_wall is None else rx_wall
+                self.rx_wall = now if rx_wall is None else rx_wall
                 return "attitude"
         elif kind == "HIGHRES_IMU" and msg.get_srcComponent() == 1:
             values = (msg.xacc, msg.yacc, msg.zacc)
@@ -196,7 +197,7 @@ class Telemetry:
             self.mode_beats = self.mode_beats + 1 if mode == (self.main_mode, self.sub_mode) else 1
             self.main_mode, self.sub_mode = mode
             self.armed = bool(msg.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED)
-            self.heartbeat_wall = self.clock()
+            self.heartbeat_wall = now
         elif kind == "EXTENDED_SYS_STATE":
             self.landed_state = msg.landed_state
         elif kind == "GPS_RAW_INT":
@@ -214,12 +215,12 @@ class Telemetry:
                 return "timesync"
         return None
 
-    def _plausible_position(self, t_ms, vel):
+    def _plausible_position(self, t_ms, vel, now):
         """A position sample of time t_ms stamped no later than POSITION_LOST_S past the
         attitude's clock while that streams (a stamp an hour ahead had the mission jump to its
         end and every later sample dropped as old), whose velocity vel (ENU) steps from the
         last by no more than VELOCITY_STEP_MAX_M_S plus ACCEL_MAX_M_S2 over their interval."""
-        attitude_streams = self.att_wall is not None and self.clock() - self.att_wall <= POSITION_LOST_S
+        attitude_streams = self.att_wall is not None and now - self.att_wall <= POSITION_LOST_S
         if attitude_streams and t_ms - self.att_time_ms > POSITION_LOST_S * 1000.0:
             return False
         if self.vel is None or self.pos_time_ms is None or t_ms <= self.pos_time_ms:

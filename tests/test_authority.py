@@ -9,8 +9,8 @@ import pytest
 
 from offboard import floatmath
 from offboard.config import load_controller, load_scenario
-from offboard.controllers import (AUTHORITY_BOUNDS, AUTHORITY_LINEAR_SHARE, authority_gains, authority_start,
-                                  controller_for, limited_torque, refined_authority)
+from offboard.controllers import (AUTHORITY_BOUNDS, AUTHORITY_LINEAR_SHARE, authority_gains, authority_of,
+                                  authority_start, controller_for, limited_torque, refined_authority)
 from offboard.metrics import true_attitude_errors
 from offboard.sim import simulate
 from offboard.tuning import drawn_scenario
@@ -42,7 +42,7 @@ def fly_axis(authority_true, seconds=12.0, motor_s=MODEL_MOTOR_S, disturbance_ra
         rate += DT_S * (authority_true * motors + disturbance_rad_s2)
         measured = rate + gyro_noise_rad_s * rng.standard_normal()
         state = refined_authority(state, (measured, measured), sent, (SENT_MAX_RAD_S2, SENT_MAX_RAD_S2), gains, floatmath)
-        authority = (state[0][8], state[1][8])
+        authority = authority_of(state)
     return authority[0]
 
 

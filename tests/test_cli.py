@@ -572,14 +572,21 @@ def test_bad_fly_log_named_as_its_own_tlog_is_refused(run_offboard, tmp_path):
     assert not (tmp_path / "flight.tlog").exists()
 
 
+def _unwritable(tmp_path, case, name):
+    """(a path that cannot be written, the word the refusal names): a folder, or a file under
+    a file."""
+    (tmp_path / "a-file").write_text("")
+    if case == "a-folder":
+        (tmp_path / "a-folder").mkdir()
+        return tmp_path / "a-folder", "a-folder"
+    return tmp_path / "a-file" / name, "a-file"
+
+
 @pytest.mark.parametrize("case", ["a-folder", "under-a-file"])
 def test_bad_sim_log_path_is_refused_before_flying(run_offboard, tmp_path, case):
-    (tmp_path / "a-file").write_text("")
-    log = tmp_path / "a-folder" if case == "a-folder" else tmp_path / "a-file" / "flight.csv"
-    if case == "a-folder":
-        log.mkdir()
+    log, named = _unwritable(tmp_path, case, "flight.csv")
     proc = run_offboard("sim", "--controller", "pid", "--scenario", _short_scenario(tmp_path), "--log", log)
-    _assert_bad_input(proc, "--log", "a-folder" if case == "a-folder" else "a-file")
+    _assert_bad_input(proc, "--log", named)
     assert proc.stdout == ""  # refused before the flight, not after it
 
 
@@ -614,13 +621,10 @@ def test_bad_sweep_out_is_refused_before_flying(run_offboard, tmp_path):
 
 @pytest.mark.parametrize("case", ["a-folder", "under-a-file"])
 def test_bad_tune_out_is_refused_before_tuning(run_offboard, tmp_path, case):
-    (tmp_path / "a-file").write_text("")
-    out = tmp_path / "a-folder" if case == "a-folder" else tmp_path / "a-file" / "tuned.yaml"
-    if case == "a-folder":
-        out.mkdir()
+    out, named = _unwritable(tmp_path, case, "tuned.yaml")
     proc = run_offboard("tune", "--controller", "pid", "--population", "2", "--iterations", "1", "--workers", "1",
                         "--out", out)
-    _assert_bad_input(proc, "--out", case if case == "a-folder" else "a-file")  # the tuner's banner: a second line
+    _assert_bad_input(proc, "--out", named)  # the tuner's banner: a second line
 
 
 def test_tuned_gains_are_printed_when_they_cannot_be_written(run_offboard, tmp_path):
