@@ -131,7 +131,8 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, accel_period, at
     cfg = imu.cfg
     out = np.empty((n, rows, N_COLUMNS)).transpose(2, 1, 0)  # a vehicle's rows in turn, as the kernel writes them
     effort = np.zeros((2, n))
-    authority_gains = tuple(float(g) for g in ctrl.authority_gains)
+    dt_s, lags, *filters = ctrl.authority_gains
+    authority_gains = (float(dt_s), tuple(float(g) for g in lags), *(float(g) for g in filters))
     args = (np.array(plant.x, order="F"), np.array(plant.stepper.c, order="F"), mixer, cism, pid_att, att_params,
             ladrc_att, ladrc, pid_pos, pos_params, drag, limits, targets, float(traj.yaw_rad), flags, authority_gains,
             float(step_time_s), steps, dt, gps.period_steps, gps.delay_steps, imu.period_steps, position_period,
@@ -200,7 +201,8 @@ def _compiled_functions():
             laws.leso_initial_state, laws.ladrc_command, laws.drag_acceleration, laws.thrust_attitude_from_acceleration,
             laws.roll_pitch_from_thrust_direction, laws.thrust_direction, controllers.cism_attitude_command,
             controllers.limited_torque, controllers.authority_start, controllers.authority_of,
-            controllers.refined_authority, controllers._refined_authority_axis, controllers.ladrc_position_command, controllers._drag_at_estimates,
+            controllers.refined_authority, controllers._refined_authority_axis, controllers._lag_fit,
+            controllers.ladrc_position_command, controllers._drag_at_estimates,
             controllers.refined_thrust_scale, controllers.thrust_handover_shift, controllers.ladrc_hand_over,
             controllers.pid_hand_over, controllers.thrust_along, controllers.position_interval,
             controllers.pid_position_command, controllers._pid_velocity_axis, controllers._drag_at,

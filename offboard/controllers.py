@@ -578,67 +578,96 @@ AUTHORITY_BOUNDS = (0.5, 1.5)
 # the demand's rms within the band below which the estimate holds (a calm hover tells nothing)
 AUTHORITY_EXCITATION_RAD_S2 = 1.0
 AUTHORITY_LINEAR_SHARE = 0.5       # of the torque limit: beyond it the motors may saturate
+# the sent torque fitted through motors as slow as the model's, twice and four times, the best
+# fit taken: through the model's alone, a plant's motors twice as slow read 0.87 and four times
+# 0.6, the gain 1.7 x where the loop had the least phase to spare
+AUTHORITY_MOTOR_LAGS = (1.0, 2.0, 4.0)
+AUTHORITY_FIT_BLEND = 0.05         # two lags whose fits explain within this share of each other are blended
 
 
 def authority_gains(dt_s, motor_time_constant_s):
     """The refinement's filter gains for attitude samples dt_s apart and the model's motors:
-    (dt, motor lag, band's fast and slow low-passes, memory, follow)."""
+    (dt, the motor lags' gains (AUTHORITY_MOTOR_LAGS), band's fast and slow low-passes,
+    memory, follow)."""
     slow_hz, fast_hz = AUTHORITY_BAND_HZ
-    return (dt_s, 1.0 - floatmath.exp(-dt_s / motor_time_constant_s), lowpass_alpha(fast_hz, dt_s, floatmath),
-            lowpass_alpha(slow_hz, dt_s, floatmath), dt_s / AUTHORITY_MEMORY_S, dt_s / AUTHORITY_TAU_S)
+    lags = tuple(1.0 - floatmath.exp(-dt_s / (k * motor_time_constant_s)) for k in AUTHORITY_MOTOR_LAGS)
+    return (dt_s, lags, lowpass_alpha(fast_hz, dt_s, floatmath), lowpass_alpha(slow_hz, dt_s, floatmath),
+            dt_s / AUTHORITY_MEMORY_S, dt_s / AUTHORITY_TAU_S)
 
 
 def authority_start(rate, authority):
     """refined_authority's state at a first attitude sample (or the first after a pause):
-    per axis x, y (rate before, the model motors' output, the band's four low-passes, the
-    two sums, the authority), at rest, from the authority held."""
+    per axis x, y (rate before, the band's four low-passes, per motor lag its fit (the band's
+    demand through it, the two sums), the authority), at rest, from the authority held."""
     zero = 0.0 * authority[0]
-    return ((rate[0], zero, zero, zero, zero, zero, zero, zero, authority[0]),
-            (rate[1], zero, zero, zero, zero, zero, zero, zero, authority[1]))
+    fit = (zero, zero, zero)
+    fits = (fit, fit, fit)
+    return ((rate[0], zero, zero, zero, zero, fits, authority[0]),
+            (rate[1], zero, zero, zero, zero, fits, authority[1]))
 
 
 def authority_of(state):
     """The authority (x, y) that refined_authority's state holds."""
-    return state[0][8], state[1][8]
+    return state[0][6], state[1][6]
 
 
 def refined_authority(state, rate, sent, sent_max, gains, m):
     """The state after an attitude sample with body rates `rate` [rad/s], `sent` the model's
     angular acceleration of the torque sent at the sample before (limited_torque's), sent_max
     the model's limits of it on x, y (its ang_accel_max): the measured acceleration, (rate -
-    rate before) / dt, and the sent one through the model's motors, both band-passed
-    (AUTHORITY_BAND_HZ: a constant torque the law holds against would otherwise read as no
-    authority at all), are compared over AUTHORITY_MEMORY_S by least squares, and the
-    authority follows their ratio, bounded, where the demand moved enough to tell. Samples
-    of a torque beyond AUTHORITY_LINEAR_SHARE of the limit are left out of the comparison:
-    there the motors saturate and the plant makes less than its authority, and a law that
-    chatters between its limits would read that as a weak plant and be given more gain.
-    Pure, per vehicle or batch (m)."""
+    rate before) / dt, and the sent one, both band-passed (AUTHORITY_BAND_HZ: a constant
+    torque the law holds against would otherwise read as no authority at all), the sent one
+    through motors of each of AUTHORITY_MOTOR_LAGS, are compared over AUTHORITY_MEMORY_S by
+    least squares, and the authority follows the ratio of the lag that fits best, bounded,
+    where the demand moved enough to tell. Samples of a torque beyond AUTHORITY_LINEAR_SHARE
+    of the limit are left out of the comparison: there the motors saturate and the plant
+    makes less than its authority, and a law that chatters between its limits would read
+    that as a weak plant and be given more gain. Pure, per vehicle or batch (m)."""
     return (_refined_authority_axis(state[0], rate[0], sent[0], sent_max[0], gains, m),
             _refined_authority_axis(state[1], rate[1], sent[1], sent_max[1], gains, m))
 
 
 def _refined_authority_axis(s, rate, sent, sent_max, gains, m):
-    rate_prev, motors, accel_fast, accel_slow, sent_fast, sent_slow, cross, power, authority = s
-    dt, motor_gain, fast, slow, memory, follow = gains
-    motors = motors + motor_gain * (sent - motors)
+    rate_prev, accel_fast, accel_slow, sent_fast, sent_slow, fits, authority = s
+    dt, lags, fast, slow, memory, follow = gains
     accel_fast = accel_fast + fast * ((rate - rate_prev) / dt - accel_fast)
     accel_slow = accel_slow + slow * (accel_fast - accel_slow)
-    sent_fast = sent_fast + fast * (motors - sent_fast)
+    sent_fast = sent_fast + fast * (sent - sent_fast)
     sent_slow = sent_slow + slow * (sent_fast - sent_slow)
+    # the band-pass and the motors are linear: the band's demand is lagged, not each lag's band
     accel_band, sent_band = accel_fast - accel_slow, sent_fast - sent_slow
     # booleans as 0 and 1 (floats, arrays and numba alike): fewer calls on the attitude rate
     linear = abs(sent) < AUTHORITY_LINEAR_SHARE * sent_max
     taken = memory * linear  # 0: a torque beyond the linear share is left out of the comparison
-    cross = cross + taken * (accel_band * sent_band - cross)
-    power = power + taken * (sent_band * sent_band - power)
+    fits = (_lag_fit(fits[0], lags[0], sent_band, accel_band, taken),
+            _lag_fit(fits[1], lags[1], sent_band, accel_band, taken),
+            _lag_fit(fits[2], lags[2], sent_band, accel_band, taken))
     least = AUTHORITY_EXCITATION_RAD_S2 * AUTHORITY_EXCITATION_RAD_S2
-    ratio = m.clip(cross / m.maximum(power, least), AUTHORITY_BOUNDS[0], AUTHORITY_BOUNDS[1])
+    # the lag whose demand explains most of the measured acceleration (cross^2 / power: the
+    # least-squares fit's share, whatever the lagged demand's scale), and its sums; two that
+    # explain within AUTHORITY_FIT_BLEND of each other blended, so that the choice is
+    # continuous (a rounding cannot pick another lag: the compiled and numpy paths agree)
+    _, cross, power = fits[0]
+    for _, cross_k, power_k in fits[1:]:
+        share_k, share = cross_k * abs(cross_k) * power, cross * abs(cross) * power_k  # both times power * power_k
+        toward = m.clip(0.5 + (share_k - share) / (AUTHORITY_FIT_BLEND * (abs(share_k) + abs(share)) + 1e-30), 0.0, 1.0)
+        cross, power = cross + toward * (cross_k - cross), power + toward * (power_k - power)
+    # the excitation is the demand's through the model's motors (a slower lag's is smaller);
+    # the floor on the power only keeps a division by nothing finite where nothing tells
+    told = linear & (fits[0][2] > least)
+    ratio = m.clip(cross / m.maximum(power, 1e-6 * least), AUTHORITY_BOUNDS[0], AUTHORITY_BOUNDS[1])
     # where the excitation tells, towards the ratio; at a torque near the limit, back towards
     # the model's: a loop chattering between its limits is given no more gain
-    told = linear & (power > least)
     authority = authority + follow * (told * (ratio - authority) + (1 - linear) * (1.0 - authority))
-    return rate, motors, accel_fast, accel_slow, sent_fast, sent_slow, cross, power, authority
+    return rate, accel_fast, accel_slow, sent_fast, sent_slow, fits, authority
+
+
+def _lag_fit(fit, lag, sent_band, accel_band, taken):
+    """One motor lag's fit: the band's demand through it, and the least-squares sums of the
+    measured acceleration on it (taken: the sample's weight)."""
+    lagged, cross, power = fit
+    lagged = lagged + lag * (sent_band - lagged)
+    return lagged, cross + taken * (accel_band * lagged - cross), power + taken * (lagged * lagged - power)
 
 
 def ladrc_hand_over(z, b0_z, shift):

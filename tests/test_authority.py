@@ -58,12 +58,13 @@ def test_a_constant_disturbance_the_demand_holds_against_does_not_read_as_author
     assert fly_axis(1.0, disturbance_rad_s2=8.0) == pytest.approx(1.0, rel=0.05)
 
 
-def test_motors_slower_than_the_model_read_a_little_low():
-    """The model's motors (0.03 s) stand between the torque sent and the acceleration; a
-    plant's twice as slow reads the authority about a tenth low (0.87: the gain that much
-    high), not wildly; faster ones a little high."""
-    assert 0.8 < fly_axis(1.0, motor_s=0.06) < 0.95
-    assert 1.0 < fly_axis(1.0, motor_s=0.02) < 1.05
+@pytest.mark.parametrize("motor_s", [0.02, 0.06, 0.12])
+def test_motors_faster_or_slower_than_the_models_do_not_move_the_authority_far(motor_s):
+    """The model's motors (0.03 s) stand between the torque sent and the acceleration. Fitted
+    through them alone, motors twice as slow read 0.87 and four times 0.6 (the gain 1.7 x
+    where the loop had the least phase to spare); fitted through them, motors twice and four
+    times as slow, the best fit taken, within an eighth over 0.02-0.12 s."""
+    assert fly_axis(1.0, motor_s=motor_s) == pytest.approx(1.0, abs=0.125)
 
 
 def test_a_calm_hover_holds_the_authority_and_the_bounds_hold():
