@@ -892,20 +892,24 @@ def _print_stats(s):
     if s.get("position_lag"):
         say(lag.describe(s["position_lag"], s["position_delay_told_s"]))
     if s.get("torque_authority"):
-        say(describe_authority(s["torque_authority"]))
+        say(describe_authority(s["torque_authority"], s["setpoint_interface"]))
 
 
-def describe_authority(authority):
+def describe_authority(authority, setpoint):
     """One line on the torque authority the flight read (controllers.refined_authority), and
     what it means where a bound held it: the vehicle file's arms, inertia or thrust curve
-    are not the vehicle's."""
+    are not the vehicle's, or in `rates` the link is slow (the autopilot's rate loop answers
+    a setpoint made for a rate the vehicle has since left: the model itself reads 0.97 on a
+    plain link, 0.75 / 0.64 / 0.55 at 10 / 20 / 30 ms each way against sitl-plant)."""
     text = ("torque authority read: " + ", ".join(f"{axis} {value:.2f}" for axis, value in authority.items())
             + " of the model's angular acceleration")
     low, high = AUTHORITY_BOUNDS
     bound = [axis for axis, value in authority.items() if not low * 1.01 < value < high * 0.99]
     if bound:
-        text += (f" ({' and '.join(bound)} at the bound of {low:g}-{high:g}: the vehicle file's arm_length_m, "
-                 "inertia or thrust_coeff is not this vehicle's, and the laws fly it with less margin)")
+        cause = "the vehicle file's arm_length_m, inertia or thrust_coeff is not this vehicle's"
+        if setpoint == "rates":
+            cause += ", or the link is slow for the rates interface (try --setpoint attitude)"
+        text += f" ({' and '.join(bound)} at the bound of {low:g}-{high:g}: {cause}, and the laws fly it with less margin)"
     return text
 
 

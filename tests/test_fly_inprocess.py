@@ -301,6 +301,7 @@ def test_an_attitude_loop_that_shakes_over_the_link_hands_the_vehicle_to_the_hol
     assert code == 0
     said = [line for line in capsys.readouterr().out.splitlines() if "torque authority read" in line]
     assert len(said) == 1 and "roll and pitch at the bound" in said[0] and "arm_length_m" in said[0], said
+    assert "the link is slow for the rates interface" in said[0], said  # the other cause in `rates`
     assert stats_of(tmp_path / "20ms.csv")["torque_authority"] == pytest.approx({"roll": 0.5, "pitch": 0.5}, rel=1e-3)
     _, cols, phases = read_csv_log(tmp_path / "20ms.csv")
     track = np.array([p == "track" for p in phases])
