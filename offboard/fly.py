@@ -899,7 +899,7 @@ def describe_authority(authority, setpoint):
     """One line on the torque authority the flight read (controllers.refined_authority), and
     what it means where a bound held it: the vehicle file's arms, inertia or thrust curve
     are not the vehicle's, or in `rates` the link is slow (the autopilot's rate loop answers
-    a setpoint made for a rate the vehicle has since left: the model itself reads 0.97 on a
+    a setpoint made for a rate the vehicle has since left: the model itself reads 1.00 on a
     plain link, 0.75 / 0.64 / 0.55 at 10 / 20 / 30 ms each way against sitl-plant)."""
     text = ("torque authority read: " + ", ".join(f"{axis} {value:.2f}" for axis, value in authority.items())
             + " of the model's angular acceleration")
