@@ -117,6 +117,17 @@ def test_a_weak_frame_told_a_long_gps_delay_no_longer_shakes_the_attitude_loop()
         np.testing.assert_allclose(result.internals[f"authority_{axis}"][-1], AUTHORITY_BOUNDS[0], rtol=1e-4)
 
 
+def test_motors_four_times_the_models_read_the_models_authority_in_flight():
+    """The model's arms and inertia on motors of 0.12 s (its own 0.03): read through the model's
+    motors alone, ladrc's flight read 0.57 and its attitude loop, given 1.75 x the gain, rang
+    (0.139 rad attitude e_mse against 0.040 unrefined); through the bank, about 1."""
+    scenario = drawn_scenario(load_scenario("paper-lissajous"), {"motor_time_constant_s": 0.12}, None,
+                              load_scenario("paper-lissajous").trajectory)
+    result = simulate(scenario, load_controller("ladrc"), seeds=1)
+    for axis in ("roll", "pitch"):
+        assert result.internals[f"authority_{axis}"][-1] == pytest.approx(1.0, abs=0.1)
+
+
 def test_the_model_reads_its_own_authority():
     result = simulate(load_scenario("paper-lissajous"), load_controller("ladrc-cism"), seeds=[1, 2])
     for axis in ("roll", "pitch"):
