@@ -131,10 +131,8 @@ def fly(plant, ctrl, traj, mixer_model, steps, position_period, accel_period, at
     cfg = imu.cfg
     out = np.empty((n, rows, N_COLUMNS)).transpose(2, 1, 0)  # a vehicle's rows in turn, as the kernel writes them
     effort = np.zeros((2, n))
-    dt_s, lags, *filters = ctrl.authority_gains
-    authority_gains = (float(dt_s), tuple(float(g) for g in lags), *(float(g) for g in filters))
     args = (np.array(plant.x, order="F"), np.array(plant.stepper.c, order="F"), mixer, cism, pid_att, att_params,
-            ladrc_att, ladrc, pid_pos, pos_params, drag, limits, targets, float(traj.yaw_rad), flags, authority_gains,
+            ladrc_att, ladrc, pid_pos, pos_params, drag, limits, targets, float(traj.yaw_rad), flags, ctrl.authority_gains,
             float(step_time_s), steps, dt, gps.period_steps, gps.delay_steps, imu.period_steps, position_period,
             plant.WIND_PERIOD_STEPS, imu_noise, tilt, float(cfg.attitude_noise_std_rad),
             float(cfg.gyro_noise_std_rad_s), gps_noise, float(gps.cfg.noise_std_m),

@@ -577,6 +577,7 @@ AUTHORITY_TAU_S = 1.5              # the scale follows the comparison slowly
 AUTHORITY_BOUNDS = (0.5, 1.5)
 # the demand's rms within the band below which the estimate holds (a calm hover tells nothing)
 AUTHORITY_EXCITATION_RAD_S2 = 1.0
+_AUTHORITY_LEAST_POWER = AUTHORITY_EXCITATION_RAD_S2 * AUTHORITY_EXCITATION_RAD_S2
 AUTHORITY_LINEAR_SHARE = 0.5       # of the torque limit: beyond it the motors may saturate
 # the sent torque fitted through motors as slow as the model's, twice and four times, the best
 # fit taken: through the model's alone, a plant's motors twice as slow read 0.87 and four times
@@ -642,7 +643,6 @@ def _refined_authority_axis(s, rate, sent, sent_max, gains, m):
     fits = (_lag_fit(fits[0], lags[0], sent_band, accel_band, taken),
             _lag_fit(fits[1], lags[1], sent_band, accel_band, taken),
             _lag_fit(fits[2], lags[2], sent_band, accel_band, taken))
-    least = AUTHORITY_EXCITATION_RAD_S2 * AUTHORITY_EXCITATION_RAD_S2
     # the lag whose demand explains most of the measured acceleration (cross^2 / power: the
     # least-squares fit's share, whatever the lagged demand's scale), and its sums; two that
     # explain within AUTHORITY_FIT_BLEND of each other blended, so that the choice is
@@ -654,8 +654,8 @@ def _refined_authority_axis(s, rate, sent, sent_max, gains, m):
         cross, power = cross + toward * (cross_k - cross), power + toward * (power_k - power)
     # the excitation is the demand's through the model's motors (a slower lag's is smaller);
     # the floor on the power only keeps a division by nothing finite where nothing tells
-    told = linear & (fits[0][2] > least)
-    ratio = m.clip(cross / m.maximum(power, 1e-6 * least), AUTHORITY_BOUNDS[0], AUTHORITY_BOUNDS[1])
+    told = linear & (fits[0][2] > _AUTHORITY_LEAST_POWER)
+    ratio = m.clip(cross / m.maximum(power, 1e-6 * _AUTHORITY_LEAST_POWER), AUTHORITY_BOUNDS[0], AUTHORITY_BOUNDS[1])
     # where the excitation tells, towards the ratio; at a torque near the limit, back towards
     # the model's: a loop chattering between its limits is given no more gain
     authority = authority + follow * (told * (ratio - authority) + (1 - linear) * (1.0 - authority))

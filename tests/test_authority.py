@@ -99,9 +99,10 @@ def test_limited_torque_sends_the_demand_as_the_plant_takes_it():
     assert torque == pytest.approx((1.2, -2.0, 0.4))
 
 
-def weak_frame_scenario(**more):
-    return drawn_scenario(load_scenario("paper-lissajous"), dict(WEAK_FRAME, **more), None,
-                          load_scenario("paper-lissajous").trajectory)
+def lissajous_with(**values):
+    """paper-lissajous with some of its tuning.robust.ranges' quantities set, as a draw is made."""
+    base = load_scenario("paper-lissajous")
+    return drawn_scenario(base, values, None, base.trajectory)
 
 
 def test_a_weak_frame_told_a_long_gps_delay_no_longer_shakes_the_attitude_loop():
@@ -109,7 +110,7 @@ def test_a_weak_frame_told_a_long_gps_delay_no_longer_shakes_the_attitude_loop()
     refinement (measured 2026-12-24) ladrc-cism's own attitude loop rang at 1 Hz, attitude
     e_mse up to 0.37 rad; refined, 0.044. The frame's authority (0.357 of the arms over
     1.3 of the inertia: 0.27) is read at the bound, half the model's."""
-    scenario = weak_frame_scenario(gps_delay_s=0.1, delay_error_s=0.04)
+    scenario = lissajous_with(**WEAK_FRAME, gps_delay_s=0.1, delay_error_s=0.04)
     result = simulate(scenario, load_controller("ladrc-cism"), seeds=[1, 2, 3])
     worst = max(float(np.max(e)) for e in true_attitude_errors(result.columns).values())
     assert worst < 0.08, worst
@@ -121,9 +122,7 @@ def test_motors_four_times_the_models_read_the_models_authority_in_flight():
     """The model's arms and inertia on motors of 0.12 s (its own 0.03): read through the model's
     motors alone, ladrc's flight read 0.57 and its attitude loop, given 1.75 x the gain, rang
     (0.139 rad attitude e_mse against 0.040 unrefined); through the bank, about 1."""
-    scenario = drawn_scenario(load_scenario("paper-lissajous"), {"motor_time_constant_s": 0.12}, None,
-                              load_scenario("paper-lissajous").trajectory)
-    result = simulate(scenario, load_controller("ladrc"), seeds=1)
+    result = simulate(lissajous_with(motor_time_constant_s=0.12), load_controller("ladrc"), seeds=1)
     for axis in ("roll", "pitch"):
         assert result.internals[f"authority_{axis}"][-1] == pytest.approx(1.0, abs=0.1)
 

@@ -14,7 +14,7 @@ attitude x 0.051 / 0.19, y 0.033 / 0.10, z 0.023 / 0.072 m.
 import numpy as np
 import pytest
 
-from conftest import scenario_file, load_strict_json
+from conftest import load_strict_json, scenario_file
 from inprocess import InProcessEmulator, fly_in_process
 from offboard import lag, metrics, px4
 from offboard.config import load_controller, load_scenario
